@@ -2,7 +2,7 @@
 
 ``N`` runs (default 200) of a 10 s closed loop (``kvlcc2-heading-autopilot``
 shortened to ``--duration`` s: KVLCC2 MMG, gusty wind, sensor noise) through
-:func:`workbench.campaign.run_campaign` on each executor, each into a fresh
+:func:`workbench.campaign.runner.run_campaign` on each executor, each into a fresh
 store (so the parent's file writes are in every timing alike).
 
 - ``serial``: the serial campaign, ``T_serial``.
@@ -22,7 +22,7 @@ store (so the parent's file writes are in every timing alike).
   were waiting for a core (other load), not doing extra work.
 
 The modes are measured round-robin, ``--repeat`` rounds, and the best time of
-each mode counts (as in :mod:`workbench.bench`), so a burst of load from other
+each mode counts (as in :mod:`workbench.bench.cases`), so a burst of load from other
 processes does not favour one mode. The load average is reported: on a shared
 machine the parallel modes lose cores to other processes and the efficiency
 falls with it. The per-run metrics of every executor are compared with the
@@ -52,12 +52,12 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from workbench.campaign import (  # noqa: E402
+from workbench.campaign.runner import (  # noqa: E402
     _ignore_sigint,
     _process_context,
     run_campaign,
 )
-from workbench.scenario import load_scenario  # noqa: E402
+from workbench.sim.scenario import load_scenario  # noqa: E402
 
 
 def noop(scenario: Any, overrides: Any, seed: int) -> dict[str, Any]:

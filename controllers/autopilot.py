@@ -1,7 +1,7 @@
 """Heading and course PID autopilots tuned by pole placement on a Nomoto model.
 
 The gains come from the first-order Nomoto model ``T r' + r = K delta`` of the
-ship at its operating speed (``workbench.linearize.nomoto`` extracts K and T
+ship at its operating speed (``workbench.design.linearize.nomoto`` extracts K and T
 from any plant). With the PID law ``delta = -Kp e - Kd e' - Ki int e`` the
 closed loop ``(T/K) e'' + (1/K + Kd) e' + Kp e = 0`` (integral neglected) has
 the natural frequency ``wn`` and relative damping ``zeta`` when

@@ -1065,7 +1065,7 @@ _FACTORY_KEYS = {
 
 
 def make_berthing_nmpc(plant: Any, section: Mapping[str, Any], scenario: Any) -> BerthingNMPC:
-    """Factory of the ``nmpc-berthing`` controller (``workbench.components.CONTROLLERS``).
+    """Factory of the ``nmpc-berthing`` controller (``workbench.sim.components.CONTROLLERS``).
 
     Parameters
     ----------

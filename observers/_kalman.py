@@ -31,7 +31,7 @@ __all__ = ["CHANNELS", "check_channel", "check_dt", "measurement", "joseph_updat
 
 Array = NDArray[np.float64]
 
-#: Measurement channels of the workbench (``workbench.sensors``) plus ``truth``.
+#: Measurement channels of the workbench (``workbench.sim.sensors``) plus ``truth``.
 #: An observer ignores the known channels it does not use (so one observer
 #: works in any sensor set) and rejects unknown ones.
 CHANNELS = ("gnss", "heading", "rot", "log", "wind", "truth")

@@ -1,7 +1,7 @@
 """Model-based EKF and UKF for (x, y, psi, u, v, r) on an embedded model.
 
 The filters carry a :class:`plants.embedded.EmbeddedModel` (a linear 3-DOF
-model from ``workbench.linearize``, a Nomoto model, or the full plant) and
+model from ``workbench.design.linearize``, a Nomoto model, or the full plant) and
 never import a concrete plant. If the model has only the velocity states
 ``u, v, r`` it is augmented with the planar kinematics
 

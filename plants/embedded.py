@@ -2,7 +2,7 @@
 
 An embedded model is usually not the plant: a Nomoto or linear 3-DOF model
 derived from the full plant (by linearisation or fit, in
-``workbench.linearize``/``workbench.embedded``), with its fit error recorded in
+``workbench.design.linearize``/``workbench.design.reduction``), with its fit error recorded in
 :attr:`EmbeddedModel.info`. It can also be the full plant itself
 (:meth:`EmbeddedModel.from_plant`). Controllers and observers receive one of
 these and never import a concrete plant.

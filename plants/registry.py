@@ -54,7 +54,7 @@ def import_target(target: str) -> Any:
     ----------
     target : str
         ``"module:Name"``, as in :data:`MODELS` and the registries of
-        :mod:`workbench.components`.
+        :mod:`workbench.sim.components`.
 
     Returns
     -------

@@ -18,8 +18,8 @@ from scipy.optimize import fsolve
 from plants.errors import InputError
 from plants.registry import load_ship
 from workbench.cli import main
-from workbench.integrate import simulate
-from workbench.maneuvers import turning_circle, zigzag
+from workbench.design.maneuvers import turning_circle, zigzag
+from workbench.sim.integrate import simulate
 
 DEG = math.pi / 180.0
 E5 = 1e-5

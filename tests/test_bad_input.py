@@ -12,7 +12,7 @@ import pytest
 
 from plants.errors import InputError, ParameterError, UnknownShipError
 from plants.registry import DATA_DIR, available_ships, load_ship
-from workbench.maneuvers import turning_circle, zigzag
+from workbench.design.maneuvers import turning_circle, zigzag
 
 BASE = (DATA_DIR / "cargo-nomoto2.toml").read_text()
 

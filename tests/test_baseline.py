@@ -14,7 +14,7 @@ import json
 import pytest
 
 from plants.errors import InputError
-from workbench.baseline import (
+from workbench.campaign.baseline import (
     Tolerance,
     check_baseline,
     load_baseline,
@@ -23,8 +23,8 @@ from workbench.baseline import (
     parse_tolerance,
     save_baseline,
 )
-from workbench.campaign import run_campaign
-from workbench.scenario import load_scenario
+from workbench.campaign.runner import run_campaign
+from workbench.sim.scenario import load_scenario
 from workbench.testing import (
     assert_closed_loop,
     assert_matches_baseline,

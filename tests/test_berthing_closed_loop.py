@@ -18,9 +18,9 @@ import pytest
 
 from controllers.nmpc import fit_berthing_model
 from plants.registry import load_ship
-from workbench.engine import run
-from workbench.metrics_berthing import berth_geometry, clearance_series
-from workbench.scenario import load_scenario
+from workbench.sim.engine import run
+from workbench.sim.metrics.berthing import berth_geometry, clearance_series
+from workbench.sim.scenario import load_scenario
 
 SCENARIO = "esso-berthing-nmpc"
 

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from plants.errors import InputError, WorkbenchError
-from workbench.campaign import (
+from workbench.campaign.runner import (
     CampaignStore,
     auto_chunk_size,
     expand_variants,
@@ -33,7 +33,7 @@ from workbench.campaign import (
     run_one,
     summarize,
 )
-from workbench.scenario import load_scenario
+from workbench.sim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = "kvlcc2-heading-autopilot"
@@ -221,7 +221,7 @@ def test_leftover_temp_files_are_removed_and_unreadable_runs_rerun(scen, referen
 
 @pytest.mark.parametrize("executor", ["processes"])
 def test_ctrl_c_leaves_a_consistent_store_and_the_command_resumes(tmp_path, executor):
-    text = (ROOT / "workbench" / "scenarios" / f"{SCENARIO}.toml").read_text()
+    text = (ROOT / "workbench" / "sim" / "scenarios" / f"{SCENARIO}.toml").read_text()
     text = text.replace("duration = 1800.0", "duration = 60.0")
     assert "duration = 60.0" in text
     scen_file = tmp_path / "short.toml"
@@ -359,7 +359,7 @@ def test_progress_bar_shows_rate_and_eta(scen, tmp_path, capsys):
 
 def test_worst_run_replot_is_identical(scen, reference, tmp_path):
     # determinism: the worst run simulated again gives its stored metrics
-    from workbench.campaignplots import plot_worst_run, worst_record
+    from workbench.plots.campaign import plot_worst_run, worst_record
 
     worst = worst_record(reference.records, reference.summary, "rudder_rms_deg")
     assert worst["run_id"] == reference.summary["rudder_rms_deg"]["worst"]["run_id"]

@@ -20,8 +20,8 @@ import math
 
 import pytest
 
-from workbench.engine import run
-from workbench.scenario import load_scenario
+from workbench.sim.engine import run
+from workbench.sim.scenario import load_scenario
 
 KVLCC2_L = 320.0
 

@@ -11,8 +11,8 @@ import pytest
 from plants.errors import InputError
 from plants.nomoto import Nomoto1, Nomoto2
 from plants.registry import available_ships, load_ship
-from workbench.embedded import departure, fitted_nomoto, linear_3dof, nomoto_model
-from workbench.linearize import linearize, straight_run
+from workbench.design.linearize import linearize, straight_run
+from workbench.design.reduction import departure, fitted_nomoto, linear_3dof, nomoto_model
 
 
 def test_nomoto_of_a_nomoto1_plant_is_itself_and_departs_by_nothing():

@@ -12,10 +12,10 @@ import pytest
 
 from controllers.base import Controller
 from plants.errors import DisturbanceError
-from workbench import components
-from workbench.engine import run
-from workbench.results import load_result
-from workbench.scenario import load_scenario
+from workbench.sim import components
+from workbench.sim.engine import run
+from workbench.sim.results import load_result
+from workbench.sim.scenario import load_scenario
 
 NOMOTO1 = """
 [scenario]
@@ -226,7 +226,7 @@ def test_gust_variance_equals_the_spectrum_integral(spectrum: str) -> None:
     """
     from scipy.integrate import quad
 
-    from workbench.environment import gust_series, harris_spectrum, norsok_spectrum
+    from workbench.sim.environment import gust_series, harris_spectrum, norsok_spectrum
 
     S = harris_spectrum if spectrum == "harris" else norsok_spectrum
     t = np.arange(0.0, 36000.0, 0.5)
@@ -274,7 +274,7 @@ def test_demo_writes_the_headline_run(tmp_path: Path, capsys: pytest.CaptureFixt
     """The demo's outputs (on the fast Nomoto scenario; ``make demo`` runs the headline)."""
     from workbench.cli import main
     from workbench.cli.demo import HEADLINES, headline
-    from workbench.scenario import SCENARIO_DIR
+    from workbench.sim.scenario import SCENARIO_DIR
 
     first = next(h for h in HEADLINES if (SCENARIO_DIR / f"{h}.toml").is_file())
     assert headline() == first

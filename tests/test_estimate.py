@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from workbench.cli import main
-from workbench.cli.estimate import estimate_record
-from workbench.records import COLUMNS, read_record, shared_data_dir
+from workbench.data.estimate import estimate_record
+from workbench.data.records import COLUMNS, read_record, shared_data_dir
 
 KEYS = {"observer", "sog_rms_error_mps", "cog_rms_error_deg", "samples"}
 

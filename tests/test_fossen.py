@@ -18,8 +18,8 @@ from scipy.linalg import expm
 from plants.errors import InputError, ParameterError
 from plants.fossen import Fossen3DOF, Fossen3DOFRudder
 from plants.registry import load_ship, ship_file
-from workbench.integrate import simulate, simulate_adaptive
-from workbench.maneuvers import turning_circle
+from workbench.design.maneuvers import turning_circle
+from workbench.sim.integrate import simulate, simulate_adaptive
 
 
 @pytest.fixture(scope="module")

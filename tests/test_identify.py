@@ -15,7 +15,7 @@ from plants.nomoto import Nomoto1, Norrbin
 from plants.parameters import ParameterSet
 from plants.registry import load_ship
 from workbench.cli import main
-from workbench.identify import (
+from workbench.data.identify import (
     ARXModel,
     YawData,
     fit_arx,
@@ -24,8 +24,8 @@ from workbench.identify import (
     identify,
     yaw_data,
 )
-from workbench.maneuvers import zigzag
-from workbench.records import COLUMNS, read_record, shared_data_dir
+from workbench.data.records import COLUMNS, read_record, shared_data_dir
+from workbench.design.maneuvers import zigzag
 
 DATA = shared_data_dir()
 needs_data = pytest.mark.skipif(DATA is None, reason="shared FRT-DS-ESSO records not present "

@@ -17,7 +17,7 @@ import pytest
 
 from plants.errors import InputError
 from plants.registry import load_ship
-from workbench.integrate import (
+from workbench.sim.integrate import (
     EULER,
     HEUN,
     RK4,

@@ -12,7 +12,8 @@ from plants.errors import InputError
 from plants.nomoto import Norrbin
 from plants.parameters import ParameterSet
 from plants.registry import available_ships, load_ship
-from workbench.analysis import (
+from workbench.cli import main
+from workbench.design.analysis import (
     bode_data,
     closed_loop,
     loop_transfer,
@@ -21,8 +22,7 @@ from workbench.analysis import (
     pid_by_pole_placement,
     root_locus,
 )
-from workbench.cli import main
-from workbench.linearize import (
+from workbench.design.linearize import (
     TrimError,
     course_stability,
     dynamic_states,
@@ -256,7 +256,7 @@ def test_exact_pid_places_the_three_closed_loop_poles(K, T):
     """Closed loop of C(s) K/(s (T s + 1)): poles at -zeta wn +- j wn sqrt(1 - zeta^2), -wn/10."""
     wn, z = 0.05, 0.9
     g = pid_by_pole_placement(K, T, wn, z, exact=True)
-    from workbench.linearize import NomotoParameters
+    from workbench.design.linearize import NomotoParameters
 
     nom = NomotoParameters(K, T, 0.0, 0.0, T, 0, 0, 1, 1)
     poles = np.sort_complex(closed_loop(loop_transfer(nom.transfer_function(), g)).poles())

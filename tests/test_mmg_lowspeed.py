@@ -15,8 +15,8 @@ from scipy.integrate import quad
 
 from plants.mmg_lowspeed import crossflow_integrals
 from plants.registry import load_ship
-from workbench.integrate import simulate
-from workbench.maneuvers import crash_stop
+from workbench.design.maneuvers import crash_stop
+from workbench.sim.integrate import simulate
 
 SHIP = "esso-osaka-3m"
 

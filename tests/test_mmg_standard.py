@@ -22,8 +22,8 @@ from plants.mmg_standard import full_scale_resistance, ittc57_cf
 from plants.registry import load_ship
 from plants.wind import wind_coefficients, wind_forces
 from workbench.cli import main
-from workbench.integrate import simulate
-from workbench.maneuvers import crash_stop, turning_circle, zigzag
+from workbench.design.maneuvers import crash_stop, turning_circle, zigzag
+from workbench.sim.integrate import simulate
 
 DEG = math.pi / 180.0
 
@@ -333,7 +333,7 @@ def test_independent_peer_shipmmg_gives_the_same_l7_turn(l7_runs):
     pytest.importorskip("shipmmg")
     from shipmmg.mmg_3dof import simulate_mmg_3dof
 
-    from workbench.bench_peers import shipmmg_kvlcc2_params, turning_metrics
+    from workbench.bench.peers import shipmmg_kvlcc2_params, turning_metrics
 
     plant = load_ship("kvlcc2-l7")
     basic, man, n = shipmmg_kvlcc2_params("kvlcc2-l7")

@@ -1,4 +1,4 @@
-"""Tests of workbench.replay and ``workbench replay``.
+"""Tests of workbench.data.replay and ``workbench replay``.
 
 Data-free: a record written from the plant's own simulation is replayed exactly.
 With the shared FRT-DS-ESSO records (skipped without them): errors of the
@@ -23,9 +23,9 @@ import pytest
 from plants.errors import InputError
 from plants.registry import load_ship
 from workbench.cli import main
-from workbench.integrate import Stepper
-from workbench.records import COLUMNS, read_record, shared_data_dir
-from workbench.replay import replay
+from workbench.data.records import COLUMNS, read_record, shared_data_dir
+from workbench.data.replay import replay
+from workbench.sim.integrate import Stepper
 
 DATA = shared_data_dir()
 needs_data = pytest.mark.skipif(

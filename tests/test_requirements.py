@@ -22,7 +22,7 @@ from plants.core import Plant, Signal
 from plants.parameters import ParameterSet, ParamSpec
 from plants.registry import load_ship
 from workbench.cli import main
-from workbench.requirements import ITEMS, Context, check_requirements
+from workbench.design.requirements import ITEMS, Context, check_requirements
 
 GOOD = {
     "L": 5.0, "U0": 1.0, "delta_max": math.radians(35), "delta_rate": math.radians(10),

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from workbench.scenario import ScenarioError, list_scenarios, load_scenario
+from workbench.sim.scenario import ScenarioError, list_scenarios, load_scenario
 
 BASE = """
 [scenario]

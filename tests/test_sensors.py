@@ -1,4 +1,4 @@
-"""Sensor models against their definitions (workbench.sensors module docstring).
+"""Sensor models against their definitions (workbench.sim.sensors module docstring).
 
 Noise statistics are checked for a fixed seed against sampling bounds: the mean
 within 4 standard errors, the standard deviation within 4 standard errors of a
@@ -14,7 +14,7 @@ import pytest
 
 from plants.errors import InputError
 from plants.registry import load_ship
-from workbench.sensors import KNOT, build_sensors
+from workbench.sim.sensors import KNOT, build_sensors
 
 H = 0.1
 N_TICKS = 20_000

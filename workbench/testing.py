@@ -20,7 +20,7 @@
                                 axes=[("environment.wind.speed", [0, 10])],
                                 out_dir=tmp_path)
 
-Each run goes through :func:`workbench.campaign.run_one` (the same function the
+Each run goes through :func:`workbench.campaign.runner.run_one` (the same function the
 campaign executors call), so a regression test and a campaign of the same
 scenario and seed give the same metrics. pytest is imported only by
 :func:`closed_loop_test`.
@@ -72,7 +72,7 @@ def check_bounds(record: Mapping[str, Any], bounds: Mapping[str, Bound],
     Parameters
     ----------
     record : mapping
-        A record of :func:`workbench.campaign.run_one` (``seed``, ``variant``,
+        A record of :func:`workbench.campaign.runner.run_one` (``seed``, ``variant``,
         ``status``, ``message``, ``metrics``).
     bounds : mapping
         Metric -> upper bound, ``(lower, upper)`` (inclusive; None for an open
@@ -126,7 +126,7 @@ def assert_closed_loop(
     scenario : Scenario or str
         Scenario object, name or TOML path.
     seeds : iterable of int
-        Seeds to run (each one run of :func:`workbench.campaign.run_one`).
+        Seeds to run (each one run of :func:`workbench.campaign.runner.run_one`).
     bounds : mapping
         Metric -> bound (see :func:`check_bounds`).
     overrides : mapping, optional
@@ -146,7 +146,7 @@ def assert_closed_loop(
     InputError
         Malformed bounds or no seeds.
     """
-    from workbench.campaign import run_one
+    from workbench.campaign.runner import run_one
 
     seeds = [int(s) for s in seeds]
     if not seeds:
@@ -230,13 +230,13 @@ def assert_matches_baseline(
     runs : int
         Seeds per variant (use the baseline's count for an exact comparison).
     axes : iterable of (key, values)
-        Sweeps, as for :func:`workbench.campaign.run_campaign`.
+        Sweeps, as for :func:`workbench.campaign.runner.run_campaign`.
     out_dir : path, optional
         Campaign store (a pytest ``tmp_path`` keeps runs out of the project).
     executor : str
         ``serial`` (default), ``processes`` or ``dask``.
     tolerances : mapping, optional
-        Metric -> :class:`workbench.baseline.Tolerance` overriding the stored ones.
+        Metric -> :class:`workbench.campaign.baseline.Tolerance` overriding the stored ones.
 
     Returns
     -------
@@ -248,8 +248,8 @@ def assert_matches_baseline(
     AssertionError
         Listing each statistic outside its tolerance and each missing metric.
     """
-    from workbench.baseline import check_baseline, load_baseline
-    from workbench.campaign import run_campaign
+    from workbench.campaign.baseline import check_baseline, load_baseline
+    from workbench.campaign.runner import run_campaign
 
     base = baseline if isinstance(baseline, Mapping) else load_baseline(baseline)
     res = run_campaign(scenario, runs, [(k, list(v)) for k, v in axes], executor=executor,

@@ -31,7 +31,7 @@ def register(p: argparse.ArgumentParser) -> None:
 
 def _tolerances(specs: list[str]) -> dict:
     from plants.errors import InputError
-    from workbench.baseline import parse_tolerance
+    from workbench.campaign.baseline import parse_tolerance
 
     out = {}
     for s in specs:
@@ -44,7 +44,7 @@ def _tolerances(specs: list[str]) -> dict:
 
 def run(args: argparse.Namespace) -> int:
     """Save or check a baseline; ``check`` returns 1 when it fails."""
-    from workbench.baseline import (
+    from workbench.campaign.baseline import (
         DEFAULT_TOLERANCE,
         check_baseline,
         load_baseline,

@@ -18,7 +18,7 @@ def register(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark cases; JSON: ``{"cases": [...]}``."""
-    from workbench.bench import CASES, run_cases
+    from workbench.bench.cases import CASES, run_cases
 
     if args.list:
         names = list(CASES)

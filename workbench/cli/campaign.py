@@ -54,8 +54,8 @@ def _scheduler(args: argparse.Namespace) -> str | None:
 
 def run(args: argparse.Namespace) -> int:
     """Run or resume the campaign; JSON keys ``scenario``, ``runs``, ``summary`` ..."""
-    from workbench.campaign import parse_vary, run_campaign
-    from workbench.scenario import load_scenario
+    from workbench.campaign.runner import parse_vary, run_campaign
+    from workbench.sim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
     axes = [parse_vary(v) for v in args.vary]
@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
         return 130
     plots: dict[str, str] = {}
     if args.plot:
-        from workbench.campaignplots import plot_campaign
+        from workbench.plots.campaign import plot_campaign
 
         plots = {k: str(v) for k, v in plot_campaign(
             res.records, res.summary, res.out_dir / "plots", scenario=scenario,
@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
         print_table(rows, ["metric", "n", "mean", "std", "p95", "worst", "seed", "variant"])
     variants = res.by_variant()
     if len(variants) > 1:
-        from workbench.campaignplots import headline_metric
+        from workbench.plots.campaign import headline_metric
 
         head = headline_metric(res.summary)
         vrows = []

@@ -5,10 +5,10 @@ from __future__ import annotations
 import json
 import math
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
+from workbench.jsonio import to_jsonable
 
 __all__ = [
     "to_jsonable",
@@ -18,24 +18,6 @@ __all__ = [
     "add_ship_argument",
     "add_simulation_options",
 ]
-
-
-def to_jsonable(obj: Any) -> Any:
-    """Convert numpy types and non-finite floats (to ``null``) recursively."""
-    if isinstance(obj, Mapping):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, np.bool_ | bool):
-        return bool(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.floating | float):
-        v = float(obj)
-        return v if math.isfinite(v) else None
-    return obj
 
 
 def emit_json(obj: Any) -> None:

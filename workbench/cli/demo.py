@@ -5,7 +5,7 @@ Runs the headline closed-loop scenario (the LOS path-following scenario
 a heading autopilot on the KVLCC2 MMG with sensor noise, wind and steering-gear
 dead time) and writes into ``--out``: ``track.png``, ``histories.png``,
 ``log.npz``, ``result.json``, ``scenario.json``/``scenario.toml`` (the formats of
-:mod:`workbench.results`), plus ``metrics.json`` (the run summary) and
+:mod:`workbench.sim.results`), plus ``metrics.json`` (the run summary) and
 ``metrics.md`` (a table). ``--maneuvers`` also writes the standard manoeuvres
 of the headline ship (turning circle, zig-zags, IMO criteria) to
 ``--out/maneuvers``.
@@ -28,7 +28,7 @@ HEADLINES = ("kvlcc2-los-gnss-ekf", "kvlcc2-heading-autopilot")
 
 def headline() -> str:
     """The first of :data:`HEADLINES` that is a built-in scenario."""
-    from workbench.scenario import SCENARIO_DIR
+    from workbench.sim.scenario import SCENARIO_DIR
 
     for name in HEADLINES:
         if (SCENARIO_DIR / f"{name}.toml").is_file():
@@ -49,8 +49,8 @@ def register(p: argparse.ArgumentParser) -> None:
 
 def _maneuvers(ship: str, out: Path) -> dict[str, Any]:
     from plants.registry import load_ship
-    from workbench.maneuvers import imo_criteria, turning_circle, zigzag
-    from workbench.plots import plot_maneuver
+    from workbench.design.maneuvers import imo_criteria, turning_circle, zigzag
+    from workbench.plots.common import plot_maneuver
 
     plant = load_ship(ship)
     out.mkdir(parents=True, exist_ok=True)
@@ -68,7 +68,7 @@ def _maneuvers(ship: str, out: Path) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Run the headline scenario, write plots and metrics."""
-    from workbench.engine import run as engine_run
+    from workbench.sim.engine import run as engine_run
 
     name = args.scenario or headline()
     out = Path(args.out)

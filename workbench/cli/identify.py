@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 
 from workbench.cli.common import add_json_flag, add_ship_argument, emit_json, print_table
-from workbench.identify import identify, yaw_data
-from workbench.records import read_record
+from workbench.data.identify import identify, yaw_data
+from workbench.data.records import read_record
 
 
 def register(p: argparse.ArgumentParser) -> None:

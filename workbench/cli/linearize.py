@@ -8,7 +8,7 @@ import numpy as np
 
 from plants.registry import load_ship
 from workbench.cli.common import add_json_flag, add_ship_argument, emit_json, print_table
-from workbench.linearize import linearize_report
+from workbench.design.linearize import linearize_report
 
 
 def register(p: argparse.ArgumentParser) -> None:

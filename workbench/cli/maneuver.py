@@ -8,7 +8,7 @@ import math
 from plants.registry import load_ship
 from workbench.cli import common
 from workbench.cli.common import add_json_flag, emit_json, print_table
-from workbench.maneuvers import crash_stop, turning_circle, zigzag
+from workbench.design.maneuvers import crash_stop, turning_circle, zigzag
 
 
 def register(p: argparse.ArgumentParser) -> None:
@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         res = crash_stop(plant, args.speed, h=args.step)
     if args.plot:
-        from workbench.plots import plot_maneuver
+        from workbench.plots.common import plot_maneuver
 
         plot_maneuver(res, plant, args.plot)
     out = {"ship": plant.name, "maneuver": args.kind, **res.settings, **res.metrics}

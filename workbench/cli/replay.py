@@ -7,8 +7,8 @@ import argparse
 from plants.registry import load_ship
 from workbench.cli import common
 from workbench.cli.common import add_json_flag, emit_json, print_table
-from workbench.records import read_record
-from workbench.replay import plot_replay, replay
+from workbench.data.records import read_record
+from workbench.data.replay import plot_replay, replay
 
 
 def register(p: argparse.ArgumentParser) -> None:

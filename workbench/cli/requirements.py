@@ -27,7 +27,7 @@ def register(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the checks and print verdicts; JSON keys ``ship``, ``task``, ``items``."""
-    from workbench.requirements import check_requirements, comparison_table, report_markdown
+    from workbench.design.requirements import check_requirements, comparison_table, report_markdown
 
     if args.table:
         from plants.registry import available_ships

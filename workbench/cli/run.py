@@ -28,7 +28,7 @@ def register(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the scenario and print the summary."""
     from plants.errors import InputError
-    from workbench.engine import run as engine_run
+    from workbench.sim.engine import run as engine_run
 
     if args.plot and not args.out:
         raise InputError("--plot needs --out DIR (where to write the plots)")

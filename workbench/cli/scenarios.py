@@ -17,7 +17,7 @@ def register(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """List the scenarios shipped in ``workbench/scenarios``."""
-    from workbench.scenario import list_scenarios
+    from workbench.sim.scenario import list_scenarios
 
     rows = list_scenarios()
     if args.json:

@@ -5,9 +5,9 @@ is usually not the plant (seed paper, Section 4): a Nomoto model or a linear
 Fossen 3-DOF model derived from the full plant
 
 - by **linearisation** at the straight run (:func:`nomoto_model`,
-  :func:`linear_3dof`, exact Jacobians from :mod:`workbench.linearize`), or
+  :func:`linear_3dof`, exact Jacobians from :mod:`workbench.design.linearize`), or
 - by **fit** to a simulated standard manoeuvre (:func:`fitted_nomoto`, the
-  zig-zag of the full plant identified with :func:`workbench.identify.fit_kt`).
+  zig-zag of the full plant identified with :func:`workbench.data.identify.fit_kt`).
 
 :func:`departure` reports how far a reduced model departs from the full plant
 on a standard manoeuvre: the full plant's zig-zag rudder history is replayed on
@@ -43,9 +43,9 @@ from plants.embedded import EmbeddedModel
 from plants.errors import InputError
 from plants.nomoto import Nomoto1, Nomoto2
 from plants.parameters import ParameterSet
-from workbench.identify import YawData, fit_kt
-from workbench.linearize import linearize, nomoto_from_plant, straight_run
-from workbench.maneuvers import zigzag
+from workbench.data.identify import YawData, fit_kt
+from workbench.design.linearize import linearize, nomoto_from_plant, straight_run
+from workbench.design.maneuvers import zigzag
 
 __all__ = ["ReducedModel", "nomoto_model", "fitted_nomoto", "linear_3dof", "departure"]
 
@@ -144,7 +144,7 @@ def fitted_nomoto(full: Plant, angle: float = math.radians(10.0),
     Returns
     -------
     ReducedModel
-        Nomoto1 with K, T from :func:`workbench.identify.fit_kt` (the fitted
+        Nomoto1 with K, T from :func:`workbench.data.identify.fit_kt` (the fitted
         rudder offset, 0 for a symmetric plant, is in ``parameters``).
     """
     res = zigzag(full, angle, speed=speed)

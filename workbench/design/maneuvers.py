@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from plants.core import Plant
 from plants.errors import InputError
-from workbench.integrate import Trajectory, auto_step, check_positive, simulate
+from workbench.sim.integrate import Trajectory, auto_step, check_positive, simulate
 
 __all__ = [
     "ManeuverResult",

@@ -1,6 +1,6 @@
 """Closed-loop scenarios: TOML files, validated on load.
 
-A scenario is one TOML file. Built-in scenarios are ``workbench/scenarios/<name>.toml``;
+A scenario is one TOML file. Built-in scenarios are ``workbench/sim/scenarios/<name>.toml``;
 a path to a TOML file works wherever a name does. Units in scenario files are SI
 except that **every angle is in degrees and every angular rate in deg/s**
 (headings, directions, rudder limit and rate, heading-sensor errors); the engine
@@ -50,9 +50,9 @@ free parameters are read by the registered component)::
     quantisation = 0.0                  # m
     outages = [[200.0, 230.0]]          # s, intervals without fixes
 
-    [observer]                          # type = a key of workbench.components.OBSERVERS
+    [observer]                          # type = a key of workbench.sim.components.OBSERVERS
     type = "direct"
-    [controller]                        # type = a key of workbench.components.CONTROLLERS
+    [controller]                        # type = a key of workbench.sim.components.CONTROLLERS
     type = "heading-pid"
     rate_hz = 10.0
 
@@ -63,10 +63,10 @@ free parameters are read by the registered component)::
     [reference.berth]                       # free table passed to the controller
 
     [metrics]
-    sets = ["basic", "heading"]             # keys of workbench.components.METRICS
+    sets = ["basic", "heading"]             # keys of workbench.sim.components.METRICS
 
 Sensor defaults (used when a ``[sensors.*]`` table omits a key) are in
-:mod:`workbench.sensors` with their sources.
+:mod:`workbench.sim.sensors` with their sources.
 """
 
 from __future__ import annotations
@@ -309,7 +309,7 @@ def _free_table(src: str, path: str, raw: Any, need_type: bool) -> dict[str, Any
         if not isinstance(out.get("type"), str):
             raise ScenarioError(
                 f"{src}: {path}.type = {out.get('type')!r}: expected a string naming a "
-                f"registered {path} (workbench.components)"
+                f"registered {path} (workbench.sim.components)"
             )
         if "rate_hz" in out:
             out["rate_hz"] = _coerce(src, f"{path}.rate_hz", out["rate_hz"],

@@ -42,12 +42,12 @@ OBSERVERS: dict[str, str] = {
 
 #: metric-set name -> "module:function"
 METRICS: dict[str, str] = {
-    "basic": "workbench.metrics:basic",
-    "berthing": "workbench.metrics_berthing:berthing",
-    "heading": "workbench.metrics:heading",
-    "estimation": "workbench.metrics:estimation",
-    "actuators": "workbench.metrics:actuators",
-    "path": "workbench.metrics_path:path_following",
+    "basic": "workbench.sim.metrics.basic:basic",
+    "berthing": "workbench.sim.metrics.berthing:berthing",
+    "heading": "workbench.sim.metrics.basic:heading",
+    "estimation": "workbench.sim.metrics.basic:estimation",
+    "actuators": "workbench.sim.metrics.basic:actuators",
+    "path": "workbench.sim.metrics.path:path_following",
 }
 
 

@@ -2,7 +2,7 @@
 
 Case ``turning-kvlcc2-1500s``: full-scale KVLCC2, 35 deg starboard rudder put
 over at 2.32 deg/s from a straight self-propelled run at 15.5 kn, 1500 s
-simulated. The workbench runs :func:`workbench.maneuvers.turning_circle`
+simulated. The workbench runs :func:`workbench.design.maneuvers.turning_circle`
 (fixed-step RK4, compiled CasADi step); ``shipmmg`` runs its
 ``simulate_mmg_3dof`` (scipy ``solve_ivp`` RK45 with its default tolerances,
 Python right-hand side) in the same process. Both wall times are the best of a
@@ -140,7 +140,7 @@ def turning_kvlcc2_peer_case(duration: float = 1500.0, repeat: int = 3) -> dict[
     from shipmmg.mmg_3dof import simulate_mmg_3dof
 
     from plants.registry import load_ship
-    from workbench.maneuvers import turning_circle
+    from workbench.design.maneuvers import turning_circle
 
     plant = load_ship("kvlcc2")
     rudder = math.radians(35.0)

@@ -2,7 +2,7 @@
 
 A baseline is a JSON file (``workbench-baseline/1``) holding, per metric, the
 summary statistics of a campaign (by default ``mean``, ``p95`` and ``worst``,
-see :func:`workbench.campaign.summarize`) and a tolerance per metric. A check
+see :func:`workbench.campaign.runner.summarize`) and a tolerance per metric. A check
 passes when every stored statistic of every stored metric is within
 
     ``|new - base| <= abs + rel * |base|``
@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from plants.errors import InputError
+from workbench.jsonio import atomic_write_json
 
 __all__ = [
     "FORMAT",
@@ -150,7 +151,7 @@ def load_summary(source: str | os.PathLike[str]) -> dict[str, Any]:
         ``scenario``, ``runs`` (number of runs), ``summary`` (per metric) and
         ``counts`` (runs per status).
     """
-    from workbench.campaign import CampaignStore, status_counts, summarize
+    from workbench.campaign.runner import CampaignStore, status_counts, summarize
 
     p = Path(source)
     if p.is_dir():
@@ -250,11 +251,10 @@ def make_baseline(
 
 def save_baseline(baseline: Mapping[str, Any], path: str | os.PathLike[str]) -> Path:
     """Write a baseline document (atomically: temp file + :func:`os.replace`)."""
-    from workbench.campaign import _atomic_write_json
 
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    _atomic_write_json(p, baseline)
+    atomic_write_json(p, baseline)
     return p
 
 

@@ -91,7 +91,7 @@ def draw_track(
 
 
 def plot_maneuver(result: Any, plant: Any, path: str | Path, extra: Sequence[str] = ()) -> Path:
-    """Save track and time histories of a :class:`~workbench.maneuvers.ManeuverResult`.
+    """Save track and time histories of a :class:`~workbench.design.maneuvers.ManeuverResult`.
 
     Parameters
     ----------

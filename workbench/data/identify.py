@@ -43,7 +43,7 @@ from scipy.optimize import least_squares
 from plants.errors import InputError, UnknownShipError
 from plants.nomoto import Nomoto1, Norrbin
 from plants.parameters import ParameterSet
-from workbench.records import Record
+from workbench.data.records import Record
 
 __all__ = [
     "YawData",
@@ -621,7 +621,7 @@ def _plant_parameters(name: str, model: str, values: dict[str, float], source: s
                       ) -> ParameterSet:
     return ParameterSet(
         name=name, model=model, family="nomoto", values=values,
-        provenance={"paper": f"identified by workbench.identify from record {source}"},
+        provenance={"paper": f"identified by workbench.data.identify from record {source}"},
         description=f"{model} model identified from {source}",
     )
 

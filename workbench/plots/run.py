@@ -1,6 +1,6 @@
 """Plots of a closed-loop run: track with scaled ship outlines, time histories.
 
-Uses :func:`workbench.plots.draw_track` (outlines at true scale, east right,
+Uses :func:`workbench.plots.common.draw_track` (outlines at true scale, east right,
 north up) and the Agg backend (imported inside the functions).
 """
 
@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from plants.angles import wrap_to_pi
-from workbench.plots import draw_track, new_figure, save_figure
+from workbench.plots.common import draw_track, new_figure, save_figure
 
 __all__ = ["plot_run", "plot_track", "plot_histories"]
 

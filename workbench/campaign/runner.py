@@ -57,6 +57,7 @@ from typing import Any
 import numpy as np
 
 from plants.errors import InputError
+from workbench.jsonio import atomic_write_json
 
 __all__ = [
     "EXECUTORS",
@@ -236,7 +237,7 @@ class RunSpec:
     variant : dict
         Scenario overrides (dotted keys).
     seed : int
-        Seed given to :func:`workbench.engine.run`.
+        Seed given to :func:`workbench.sim.engine.run`.
     run_id : str
         :func:`run_id_for` of variant and seed.
     """
@@ -266,7 +267,7 @@ def plan_runs(variants: Sequence[Mapping[str, Any]], runs: int, base_seed: int) 
 
 @lru_cache(maxsize=8)
 def _load_cached(source: str) -> Any:
-    from workbench.scenario import load_scenario
+    from workbench.sim.scenario import load_scenario
 
     return load_scenario(source)
 
@@ -318,7 +319,7 @@ def run_one(
     Parameters
     ----------
     scenario : Scenario or str
-        A :class:`workbench.scenario.Scenario` or a scenario name / TOML path
+        A :class:`workbench.sim.scenario.Scenario` or a scenario name / TOML path
         (loaded once per process).
     overrides : mapping
         Dotted scenario keys and values (the variant).
@@ -350,7 +351,7 @@ def run_one(
         "worker": f"{socket.gethostname()}:{os.getpid()}",
     }
     try:
-        from workbench.engine import run as engine_run
+        from workbench.sim.engine import run as engine_run
 
         scen = _scenario_of(scenario)
         if overrides:
@@ -380,15 +381,6 @@ def scenario_fingerprint(scenario: Any) -> str:
     """SHA-256 (16 hex digits) of the scenario's validated data as canonical JSON."""
     data = getattr(scenario, "data", scenario)
     return hashlib.sha256(_canonical(data).encode()).hexdigest()[:16]
-
-
-def _atomic_write_json(path: Path, obj: Any) -> None:
-    from workbench.cli.common import to_jsonable
-
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
-    with open(tmp, "w", encoding="utf-8") as fh:
-        json.dump(to_jsonable(obj), fh, indent=1, allow_nan=False)
-    os.replace(tmp, path)
 
 
 class CampaignStore:
@@ -444,7 +436,7 @@ class CampaignStore:
         m["format"] = FORMAT
         m["updated"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
         self.root.mkdir(parents=True, exist_ok=True)
-        _atomic_write_json(self.manifest_path, m)
+        atomic_write_json(self.manifest_path, m)
 
     # runs -------------------------------------------------------------------
     def run_path(self, run_id: str) -> Path:
@@ -454,7 +446,7 @@ class CampaignStore:
     def write_run(self, record: Mapping[str, Any]) -> None:
         """Write one record atomically (temp file + :func:`os.replace`)."""
         self.runs_dir.mkdir(parents=True, exist_ok=True)
-        _atomic_write_json(self.run_path(str(record["run_id"])), record)
+        atomic_write_json(self.run_path(str(record["run_id"])), record)
 
     def read_run(self, run_id: str) -> dict[str, Any] | None:
         """One record, or None if missing or unreadable (then it is run again)."""
@@ -580,7 +572,7 @@ def _process_context() -> Any:
     # from the parent, unlike plain fork) that has imported the engine once.
     if "forkserver" in mp.get_all_start_methods():
         ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["workbench.campaign", "workbench.engine"])
+        ctx.set_forkserver_preload(["workbench.campaign.runner", "workbench.sim.engine"])
         return ctx
     return mp.get_context("spawn")
 

@@ -744,5 +744,5 @@ def linearize_report(plant: Plant, speed: float | None = None) -> dict[str, Any]
     return out
 
 
-#: Short alias of :func:`nomoto_from_plant` (referred to as ``workbench.linearize.nomoto``).
+#: Short alias of :func:`nomoto_from_plant` (referred to as ``workbench.design.linearize.nomoto``).
 nomoto = nomoto_from_plant

@@ -7,7 +7,7 @@ is integrated with fixed RK4 sub-steps that divide each sample interval, so no
 step crosses an input change. The prediction is compared with the record at the
 record's own sample times.
 
-Records: FRT-DS-ESSO format (:mod:`workbench.records`).
+Records: FRT-DS-ESSO format (:mod:`workbench.data.records`).
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ from numpy.typing import NDArray
 from plants.angles import wrap_to_pi
 from plants.core import Plant
 from plants.errors import InputError
-from workbench.integrate import Stepper, auto_step
-from workbench.records import Record
+from workbench.data.records import Record
+from workbench.sim.integrate import Stepper, auto_step
 
 __all__ = ["ReplayResult", "replay", "plot_replay", "HORIZONS_S"]
 
@@ -107,7 +107,7 @@ def replay(
         ``delta``; a propeller ``n`` and the wind disturbances are fed when the
         plant has them.
     record : Record
-        From :func:`workbench.records.read_record`.
+        From :func:`workbench.data.records.read_record`.
     start : float, optional
         Start time in the record, s (default: its first sample).
     duration : float, optional
@@ -222,7 +222,7 @@ def plot_replay(result: ReplayResult, plant: Plant, path: str | Path) -> Path:
     -------
     Path
     """
-    from workbench.plots import draw_track, new_figure, save_figure
+    from workbench.plots.common import draw_track, new_figure, save_figure
 
     fig, axes = new_figure(2, 3, figsize=(14, 7))
     ax = axes[0, 0]

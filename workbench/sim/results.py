@@ -9,7 +9,7 @@ Format (one directory per run; every file is plain, none is pickled):
     ``state_names``, ``input_names``, ``disturbance_names`` (unicode string
     arrays); and one (n,) array per named series under its own name
     (``meas.gnss.x``, ``est.psi``, ``ref.psi_d``, ``diag.*``, ``obs.*``, ``env.*``;
-    see :mod:`workbench.engine`). Only the rows the run computed are stored
+    see :mod:`workbench.sim.engine`). Only the rows the run computed are stored
     (a diverged run keeps its partial log).
 ``result.json``
     The run summary of ``workbench run --json``: ``scenario``, ``seed``,
@@ -32,14 +32,9 @@ from typing import Any
 import numpy as np
 
 from plants.errors import InputError
+from workbench.jsonio import to_jsonable
 
 __all__ = ["save_result", "load_result"]
-
-
-def _jsonable(obj: Any) -> Any:
-    from workbench.cli.common import to_jsonable
-
-    return to_jsonable(obj)
 
 
 def save_result(result: Any, out_dir: str | Path, scenario: Any) -> list[str]:
@@ -80,11 +75,11 @@ def save_result(result: Any, out_dir: str | Path, scenario: Any) -> list[str]:
             shutil.copyfile(scenario.source, dst)
         files.append(dst)
         summary["files"].append(str(dst))
-    files[1].write_text(json.dumps(_jsonable(summary), indent=2, allow_nan=False))
+    files[1].write_text(json.dumps(to_jsonable(summary), indent=2, allow_nan=False))
     doc = {"name": scenario.name, "plant_model": scenario.plant_model,
            "description": scenario.description, "source": str(scenario.source),
            "overrides": scenario.overrides, "data": scenario.data}
-    files[2].write_text(json.dumps(_jsonable(doc), indent=2, allow_nan=False))
+    files[2].write_text(json.dumps(to_jsonable(doc), indent=2, allow_nan=False))
     return [str(f) for f in files]
 
 
@@ -98,7 +93,7 @@ def load_result(out_dir: str | Path) -> Any:
     Returns
     -------
     RunResult
-        With a :class:`~workbench.engine.RunLog` of the stored rows
+        With a :class:`~workbench.sim.engine.RunLog` of the stored rows
         (``n_valid`` = stored rows).
 
     Raises
@@ -106,7 +101,7 @@ def load_result(out_dir: str | Path) -> Any:
     InputError
         The directory lacks ``log.npz`` or ``result.json``.
     """
-    from workbench.engine import RunLog, RunResult
+    from workbench.sim.engine import RunLog, RunResult
 
     d = Path(out_dir)
     for f in ("log.npz", "result.json"):

@@ -156,7 +156,7 @@ def shared_data_dir() -> Path | None:
     if env:
         p = Path(env)
         return p if p.is_dir() else None
-    here = Path(__file__).resolve().parents[1]
+    here = Path(__file__).resolve().parents[2]
     for base in (here, Path.cwd()):
         p = base.parent / "shared" / "data" / "frt-ds-esso"
         if p.is_dir():

@@ -1,6 +1,6 @@
 """Berthing metrics of a closed-loop run (metric set ``berthing``).
 
-Registered in :data:`workbench.components.METRICS`. The berth and the quay come
+Registered in :data:`workbench.sim.components.METRICS`. The berth and the quay come
 from the scenario's ``[reference.berth]`` table (``x``, ``y`` m, ``psi`` deg,
 ``quay`` points m, ``margin`` m, optional ``water_point``), the hull outline
 from the ship (:meth:`plants.core.Plant.outline`), the NMPC statistics from the

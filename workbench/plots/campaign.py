@@ -1,11 +1,11 @@
 """Summary plots of a campaign: metric distributions, track envelope, the worst run.
 
 matplotlib is imported inside the functions with the Agg backend (via
-:func:`workbench.plots.new_figure`). The inputs are the run records of
-:func:`workbench.campaign.run_campaign` (each with a down-sampled ``track``:
+:func:`workbench.plots.common.new_figure`). The inputs are the run records of
+:func:`workbench.campaign.runner.run_campaign` (each with a down-sampled ``track``:
 ``t`` s, ``x`` north m, ``y`` east m, ``psi`` rad) and its summary. The worst run
 is simulated again (runs are deterministic in variant and seed) through
-:func:`workbench.engine.run` with its own plots.
+:func:`workbench.sim.engine.run` with its own plots.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ def plot_distributions(records: Sequence[Mapping[str, Any]], summary: Mapping[st
     records : sequence of dict
         Run records (``metrics``, ``status``).
     summary : mapping
-        :func:`workbench.campaign.summarize` of the records.
+        :func:`workbench.campaign.runner.summarize` of the records.
     path : path
         PNG file to write.
 
@@ -44,7 +44,7 @@ def plot_distributions(records: Sequence[Mapping[str, Any]], summary: Mapping[st
     Path
         The file written.
     """
-    from workbench.plots import new_figure, save_figure
+    from workbench.plots.common import new_figure, save_figure
 
     names = _numeric_metrics(summary)
     n = max(1, len(names))
@@ -84,7 +84,7 @@ def headline_metric(summary: Mapping[str, Any]) -> str | None:
     Parameters
     ----------
     summary : mapping
-        :func:`workbench.campaign.summarize` output.
+        :func:`workbench.campaign.runner.summarize` output.
     """
     names = _numeric_metrics(summary)
     numeric = [m for m in names if summary[m].get("kind") == "number"]
@@ -140,7 +140,7 @@ def plot_track_envelope(records: Sequence[Mapping[str, Any]], path: str | os.Pat
     Path or None
         The file, or None when no record has a track.
     """
-    from workbench.plots import new_figure, save_figure
+    from workbench.plots.common import new_figure, save_figure
 
     tracks = [r for r in records if r.get("track")]
     if not tracks:
@@ -212,8 +212,8 @@ def plot_worst_run(scenario: Any, record: Mapping[str, Any],
         ``identical`` (its metrics equal the stored ones: the run is
         deterministic).
     """
-    from workbench.campaign import _clean_metrics, _scenario_of
-    from workbench.engine import run as engine_run
+    from workbench.campaign.runner import _clean_metrics, _scenario_of
+    from workbench.sim.engine import run as engine_run
 
     scen = _scenario_of(scenario)
     if record.get("variant"):

@@ -29,8 +29,8 @@ from numpy.typing import NDArray
 
 from plants.core import Plant
 from plants.errors import InputError, WorkbenchError
-from workbench.integrate import Stepper, auto_step, simulate
-from workbench.maneuvers import crash_stop, turning_circle
+from workbench.design.maneuvers import crash_stop, turning_circle
+from workbench.sim.integrate import Stepper, auto_step, simulate
 
 __all__ = ["Item", "ITEMS", "TASKS", "check_requirements", "Context", "report_markdown",
            "comparison_table"]
@@ -294,7 +294,7 @@ def check_wind_drift(ctx: Context) -> Verdict:
 
 def _single_actuator(name: str, tick: float, dead_ticks: int = 0, lower: float = -math.inf,
                      upper: float = math.inf, rate: float = math.inf, initial: float = 0.0):
-    from workbench.actuators import Actuators, ActuatorSpec
+    from workbench.sim.actuators import Actuators, ActuatorSpec
 
     return Actuators([ActuatorSpec(name, dead_ticks, lower, upper, rate)], tick, [initial])
 
@@ -522,7 +522,7 @@ def check_lateral_in_turn(ctx: Context) -> Verdict:
 def check_unstable_capable(ctx: Context) -> Verdict:
     """Unstable straight-line motion: neutral rudder turns a course-unstable ship.
 
-    The verdict at U0 comes from :func:`workbench.linearize.course_stability` (the
+    The verdict at U0 comes from :func:`workbench.design.linearize.course_stability` (the
     same as ``workbench linearize``: Jacobians averaged across the kinks of MMG
     models at v = r = 0). A course-unstable ship must then turn away from a small
     yaw-rate disturbance with the rudder held neutral (the disturbance grows at
@@ -530,7 +530,7 @@ def check_unstable_capable(ctx: Context) -> Verdict:
     nor can a marginal one whose averaged linearisation is unstable by less than
     0.05 U/L while the nonlinear model returns to straight running (n/a, said so).
     """
-    from workbench.linearize import course_stability
+    from workbench.design.linearize import course_stability
 
     p = ctx.plant
     cs = course_stability(p)

@@ -1,4 +1,4 @@
-"""Basic metric sets of a closed-loop run (registered in :data:`workbench.components.METRICS`).
+"""Basic metric sets of a closed-loop run (registered in :data:`workbench.sim.components.METRICS`).
 
 Each function takes ``(log, scenario)`` and returns a flat dict of floats and
 booleans whose names carry their unit (``_deg``, ``_m``, ``_s`` ...). Options

@@ -11,9 +11,9 @@ Per tick ``k`` (time ``t_k = k h`` from the integer index):
 3. at controller ticks: ``controller.step(t_k, observer.estimate(), reference)``;
    the commands are written into the command log row ``k`` (held between samples);
 4. actuators: actual inputs at ``k`` from the command log (dead time = rows back),
-   saturation, lag, rate limit (:mod:`workbench.actuators`);
+   saturation, lag, rate limit (:mod:`workbench.sim.actuators`);
 5. the plant is integrated over ``[t_k, t_{k+1}]`` with the actual inputs and the
-   disturbances of tick ``k`` held (compiled RK4, :class:`workbench.integrate.Stepper`);
+   disturbances of tick ``k`` held (compiled RK4, :class:`workbench.sim.integrate.Stepper`);
 6. the new state is checked: NaN, infinity or an unphysical value (outside the
    plant's state bounds, a speed above 10 times the service speed plus 10 m/s,
    a yaw rate above 2 rad/s plus 20 U/L) stops the run with a diagnostic.
@@ -47,14 +47,14 @@ from numpy.typing import NDArray
 from plants.core import Plant
 from plants.errors import InputError
 from plants.registry import load_ship
-from workbench.actuators import Actuators, build_actuators
-from workbench.components import CONTROLLERS, METRICS, OBSERVERS, resolve
-from workbench.environment import Environment, build_environment
-from workbench.integrate import Stepper
-from workbench.scenario import Scenario, load_scenario
-from workbench.sensors import Sensor, WindSensor, build_sensors, period_ticks
+from workbench.sim.actuators import Actuators, build_actuators
+from workbench.sim.components import CONTROLLERS, METRICS, OBSERVERS, resolve
+from workbench.sim.environment import Environment, build_environment
+from workbench.sim.integrate import Stepper
+from workbench.sim.scenario import Scenario, load_scenario
+from workbench.sim.sensors import Sensor, WindSensor, build_sensors, period_ticks
 
-__all__ = ["RunLog", "RunResult", "run", "build", "ClosedLoop", "bench_closed_loop"]
+__all__ = ["RunLog", "RunResult", "run", "build", "ClosedLoop"]
 
 Array = NDArray[np.float64]
 
@@ -540,7 +540,7 @@ def run(scenario: Scenario | str, seed: int | None = None, out_dir: str | Path |
     seed : int, optional
         Seed of the run's generator (default ``[scenario].seed``).
     out_dir : str or Path, optional
-        Write the results there (:mod:`workbench.results`), partial runs too.
+        Write the results there (:mod:`workbench.sim.results`), partial runs too.
     plot : bool
         Also write plots to ``out_dir`` (requires ``out_dir``).
 
@@ -577,62 +577,11 @@ def run(scenario: Scenario | str, seed: int | None = None, out_dir: str | Path |
     if plot and out_dir is None:
         raise InputError("plot = True needs out_dir (where to write the plots)")
     if out_dir is not None:
-        from workbench.results import save_result
+        from workbench.sim.results import save_result
 
         res.files = save_result(res, out_dir, cl.scenario)
         if plot:
-            from workbench.runplots import plot_run
+            from workbench.plots.run import plot_run
 
             res.files += [str(p) for p in plot_run(res, cl.plant, out_dir, cl.scenario)]
     return res
-
-
-def bench_closed_loop(scenario: str = "kvlcc2-heading-autopilot", repeat: int = 3,
-                      name: str = "closed-loop-kvlcc2-10hz") -> dict[str, Any]:
-    """Benchmark case: real-time factor of a closed loop, and where the time goes.
-
-    Runs the scenario ``repeat`` times (best loop wall time counts), then once
-    under ``cProfile`` for the split between plant step, actuators, sensors,
-    controller and observer.
-
-    Parameters
-    ----------
-    scenario : str
-        Built-in scenario name.
-    repeat : int
-        Timed runs (>= 1).
-    name : str
-        Name of the case in the result.
-    """
-    import cProfile
-    import pstats
-
-    best = math.inf
-    res = None
-    for _ in range(repeat):
-        res = run(scenario)
-        best = min(best, res.wall_s)
-    assert res is not None
-    prof = cProfile.Profile()
-    prof.enable()
-    run(scenario)
-    prof.disable()
-    stats = pstats.Stats(prof)
-    top: dict[str, float] = {}
-    for (fname, _line, func), (_cc, _nc, tt, _ct, _callers) in stats.stats.items():  # type: ignore[attr-defined]
-        key = f"{Path(fname).name}:{func}"
-        top[key] = top.get(key, 0.0) + tt
-    total = sum(top.values())
-    share = {k: round(v / total, 4) for k, v in sorted(top.items(), key=lambda kv: -kv[1])[:8]}
-    ticks = round(res.duration_s / load_scenario(scenario).tick)
-    return {
-        "name": name,
-        "scenario": scenario,
-        "project_s": best,
-        "duration_s": res.duration_s,
-        "real_time_factor": res.duration_s / best,
-        "us_per_tick": best / ticks * 1e6,
-        "status": res.status,
-        "profile_self_time_share": share,
-        "unit_note": "project_s = wall time of the tick loop for the whole scenario",
-    }

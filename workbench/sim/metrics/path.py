@@ -1,4 +1,4 @@
-"""Path-following metric set ``path`` (registered in :data:`workbench.components.METRICS`).
+"""Path-following metric set ``path`` (registered in :data:`workbench.sim.components.METRICS`).
 
 Definitions (true state of the plant, not the estimate):
 

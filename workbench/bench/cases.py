@@ -13,13 +13,14 @@ import math
 import time
 import timeit
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from workbench.bench_peers import turning_kvlcc2_peer_case
+from workbench.bench.peers import turning_kvlcc2_peer_case
 
-__all__ = ["CASES", "run_cases", "best_time", "rhs_case"]
+__all__ = ["CASES", "run_cases", "best_time", "rhs_case", "bench_closed_loop"]
 
 
 def best_time(fn: Callable[[], Any], number: int, repeat: int = 5) -> float:
@@ -34,7 +35,7 @@ def rhs_case(ship: str, label: str) -> dict[str, Any]:
     and, for contrast, CasADi's ordinary call with argument conversion.
     """
     from plants.registry import load_ship
-    from workbench.integrate import Stepper
+    from workbench.sim.integrate import Stepper
 
     plant = load_ship(ship)
     x0, u0 = plant.straight_run(plant.service_speed)
@@ -59,7 +60,7 @@ def rhs_case(ship: str, label: str) -> dict[str, Any]:
 def turning_case(ship: str, rudder_deg: float, duration: float, label: str) -> dict[str, Any]:
     """Wall time of a turning test of ``duration`` s (fixed step, auto-chosen), s."""
     from plants.registry import load_ship
-    from workbench.maneuvers import turning_circle
+    from workbench.design.maneuvers import turning_circle
 
     plant = load_ship(ship)
     res = turning_circle(plant, math.radians(rudder_deg), max_heading_change=1e9,
@@ -82,6 +83,60 @@ def turning_case(ship: str, rudder_deg: float, duration: float, label: str) -> d
 
 
 #: name -> zero-argument callable
+def bench_closed_loop(scenario: str = "kvlcc2-heading-autopilot", repeat: int = 3,
+                      name: str = "closed-loop-kvlcc2-10hz") -> dict[str, Any]:
+    """Benchmark case: real-time factor of a closed loop, and where the time goes.
+
+    Runs the scenario ``repeat`` times (best loop wall time counts), then once
+    under ``cProfile`` for the split between plant step, actuators, sensors,
+    controller and observer.
+
+    Parameters
+    ----------
+    scenario : str
+        Built-in scenario name.
+    repeat : int
+        Timed runs (>= 1).
+    name : str
+        Name of the case in the result.
+    """
+    import cProfile
+    import pstats
+
+    from workbench.sim.engine import run
+    from workbench.sim.scenario import load_scenario
+
+    best = math.inf
+    res = None
+    for _ in range(repeat):
+        res = run(scenario)
+        best = min(best, res.wall_s)
+    assert res is not None
+    prof = cProfile.Profile()
+    prof.enable()
+    run(scenario)
+    prof.disable()
+    stats = pstats.Stats(prof)
+    top: dict[str, float] = {}
+    for (fname, _line, func), (_cc, _nc, tt, _ct, _callers) in stats.stats.items():  # type: ignore[attr-defined]
+        key = f"{Path(fname).name}:{func}"
+        top[key] = top.get(key, 0.0) + tt
+    total = sum(top.values())
+    share = {k: round(v / total, 4) for k, v in sorted(top.items(), key=lambda kv: -kv[1])[:8]}
+    ticks = round(res.duration_s / load_scenario(scenario).tick)
+    return {
+        "name": name,
+        "scenario": scenario,
+        "project_s": best,
+        "duration_s": res.duration_s,
+        "real_time_factor": res.duration_s / best,
+        "us_per_tick": best / ticks * 1e6,
+        "status": res.status,
+        "profile_self_time_share": share,
+        "unit_note": "project_s = wall time of the tick loop for the whole scenario",
+    }
+
+
 CASES: dict[str, Callable[[], dict[str, Any]]] = {
     "rhs-nomoto2": lambda: rhs_case("cargo-nomoto2", "nomoto2"),
     "rhs-fossen": lambda: rhs_case("otter", "fossen"),
@@ -89,8 +144,9 @@ CASES: dict[str, Callable[[], dict[str, Any]]] = {
     "rhs-mmg-kvlcc2": lambda: rhs_case("kvlcc2", "mmg-kvlcc2"),
     "rhs-mmg-lowspeed": lambda: rhs_case("esso-osaka-3m", "mmg-lowspeed"),
     "turning-kvlcc2-1500s": lambda: turning_kvlcc2_peer_case(),
-    "closed-loop-kvlcc2-10hz": lambda: __import__("workbench.engine").engine.bench_closed_loop(),
-    "closed-loop-kvlcc2-los-gnss-ekf": lambda: __import__("workbench.engine").engine.bench_closed_loop("kvlcc2-los-gnss-ekf", 1, "closed-loop-kvlcc2-los-gnss-ekf"),  # noqa: E501
+    "closed-loop-kvlcc2-10hz": lambda: bench_closed_loop(),
+    "closed-loop-kvlcc2-los-gnss-ekf": lambda: bench_closed_loop("kvlcc2-los-gnss-ekf", 1,
+                                                                 "closed-loop-kvlcc2-los-gnss-ekf"),
 }
 
 

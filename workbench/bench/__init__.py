@@ -1,0 +1,1 @@
+"""Benchmarks: the cases of ``workbench bench`` and the peer implementations they compare with."""

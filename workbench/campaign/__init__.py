@@ -1,0 +1,1 @@
+"""Monte Carlo campaigns: runs, store, executors, summaries, baselines."""

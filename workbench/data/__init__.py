@@ -1,0 +1,1 @@
+"""Recorded data: free-running records, identification, replay, estimation on records."""

@@ -1,0 +1,3 @@
+"""Design tools: trim and linearisation, Nomoto, frequency analysis, model reduction,
+manoeuvres, requirements.
+"""

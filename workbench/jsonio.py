@@ -1,0 +1,58 @@
+"""JSON conversion and atomic JSON files, shared by results, campaigns and the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import uuid
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["to_jsonable", "atomic_write_json"]
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Convert numpy types and non-finite floats (to ``null``) recursively.
+
+    Examples
+    --------
+    >>> to_jsonable({"a": np.float64(1.5), "b": [np.int64(2), float("nan")]})
+    {'a': 1.5, 'b': [2, None]}
+    """
+    if isinstance(obj, Mapping):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, np.bool_ | bool):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.floating | float):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    return obj
+
+
+def atomic_write_json(path: Path, obj: Any) -> None:
+    """Write ``obj`` as JSON to ``path`` through a temporary file and a rename.
+
+    A reader never sees a half-written file; non-finite floats become ``null``.
+
+    Parameters
+    ----------
+    path : Path
+        Destination file; its folder must exist.
+    obj : Any
+        JSON-convertible object (see :func:`to_jsonable`).
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+    with open(tmp, "w", encoding="utf-8") as fh:
+        json.dump(to_jsonable(obj), fh, indent=1, allow_nan=False)
+    os.replace(tmp, path)

@@ -1,0 +1,1 @@
+"""Figures of manoeuvres, runs, replays and campaigns."""

@@ -1,0 +1,3 @@
+"""The closed loop: integration, engine, scenarios, components, actuators, sensors,
+environment, results, metrics.
+"""

@@ -1,0 +1,3 @@
+"""Metric sets of a closed-loop run: basic and heading (``basic``), path following
+(``path``), berthing (``berthing``).
+"""

@@ -457,7 +457,8 @@ class Plant(ABC):
         )
 
     @cached_property
-    def _fast_f(self) -> FastFunction:
+    def fast_f(self) -> FastFunction:
+        """The compiled right-hand side as a buffered :class:`FastFunction` (hot loops)."""
         return FastFunction(self.f)
 
     def rhs(self, x: ArrayLike, u: ArrayLike, w: ArrayLike | None = None) -> Array:
@@ -465,7 +466,7 @@ class Plant(ABC):
         xv = as_vector(x, self.nx, "x")
         uv = as_vector(u, self.nu, "u")
         wv = as_vector(w, self.nw, "w")
-        return self._fast_f(xv, uv, wv).copy()
+        return self.fast_f(xv, uv, wv).copy()
 
     def jacobians(
         self, x: ArrayLike, u: ArrayLike, w: ArrayLike | None = None

@@ -204,7 +204,7 @@ def fujiwara_coefficients(
 
     Examples
     --------
-    Esso Osaka 3 m model (``shared/reference/esso_osaka_3m.md``, L_OA = L_pp):
+    Esso Osaka 3 m model (Miyauchi et al. 2022, L_OA = L_pp):
 
     >>> c = fujiwara_coefficients(0.13544, 0.52038, 0.1423, -0.01299, -0.06209,
     ...                           0.294, 0.10359, 0.48925, 3.0)

@@ -81,7 +81,7 @@ def test_wind_coefficients_from_geometry(plant):
 ])
 @pytest.mark.parametrize("wind", [[0.0, 0.0], [1.5, 2.0]])
 def test_rhs_and_jacobians_finite_at_singular_points(plant, state, inputs, wind):
-    """No NaN or inf in f, A, B, E at u = 0, n = 0, U = 0, U_A = 0 (issue 3, item 2)."""
+    """No NaN or inf in f, A, B, E at u = 0, n = 0, U = 0, U_A = 0."""
     f = plant.rhs(state, inputs, wind)
     A, B, E = plant.jacobians(state, inputs, wind)
     assert np.all(np.isfinite(f))

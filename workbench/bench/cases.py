@@ -39,7 +39,7 @@ def rhs_case(ship: str, label: str) -> dict[str, Any]:
 
     plant = load_ship(ship)
     x0, u0 = plant.straight_run(plant.service_speed)
-    fast = plant._fast_f
+    fast = plant.fast_f
     fast(x0, u0, np.zeros(plant.nw))
     rhs_s = best_time(fast.evaluate, 200_000)
     stepper = Stepper(plant)

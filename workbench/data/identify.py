@@ -61,7 +61,7 @@ __all__ = [
 Array = NDArray[np.float64]
 
 #: Esso Osaka 3 m model facts used when the ship file ``esso-osaka-3m`` is not
-#: available: L_pp and B from ``shared/reference/esso_osaka_3m.md``; 35 deg rudder.
+#: available: L_pp and B of the Esso Osaka 3 m model (Miyauchi et al. 2022); 35 deg rudder.
 ESSO_3M = {"L": 3.0, "B": 0.48925, "delta_max": math.radians(35.0)}
 
 

@@ -19,8 +19,7 @@ Model, per input, on the base tick ``h`` (tick index ``k``, command ``c``, actua
 reversal therefore passes through zero at the rate limit. Defaults:
 steering gear 2.32 deg/s (SOLAS II-1/29: 35 deg to 30 deg the other side in
 28 s) and 35 deg, the ship's parameter file; dead time, propeller rate and lag
-have no standard value and are scenario parameters
-(``shared/reference/sensors_actuators.md``).
+have no standard value and are scenario parameters.
 """
 
 from __future__ import annotations

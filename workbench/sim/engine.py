@@ -372,8 +372,8 @@ def _loop(cl: ClosedLoop, log: RunLog) -> tuple[str, str]:
     obs_p, ctl_p = cl.obs_period, cl.ctl_period
     X[0] = cl.x0
     Uc[0] = cl.u0
-    bx, bu, bw, bh = stepper._fast.args
-    xn, step = stepper._xn, stepper._fast.evaluate
+    bx, bu, bw, bh, xn = stepper.buffers
+    step = stepper.evaluate
     bx[:] = X[0]
     bh[0] = h
     names = plant.input_names

@@ -150,6 +150,19 @@ class Stepper:
         self._fast = FastFunction(self.function)
         self._x, self._u, self._w, self._h = self._fast.args
         self._xn = self._fast.res[0]
+        #: run one step on the current contents of :attr:`buffers` (hot loops)
+        self.evaluate: Callable[[], None] = self._fast.evaluate
+
+    @property
+    def buffers(self) -> tuple[Array, Array, Array, Array, Array]:
+        """The step function's own arrays ``(x, u, w, h, x_next)``.
+
+        A hot loop writes the state, inputs, disturbances and step (``h[0]``, s)
+        into the first four, calls :attr:`evaluate`, and reads the new state from
+        the fifth; nothing is allocated per step. Results are valid until the
+        next evaluation.
+        """
+        return self._x, self._u, self._w, self._h, self._xn
 
     def step(self, x: ArrayLike, u: ArrayLike, w: ArrayLike | None, h: float) -> Array:
         """State after one step of ``h`` s with ``u`` and ``w`` held; a new array."""
@@ -329,9 +342,8 @@ def simulate(
     last = n
     # The step function's own buffers carry the state from step to step: per step one
     # copy of the input in and one of the new state out (w and h are set once).
-    bx, bu, bw, bh = stepper._fast.args
-    xn = stepper._xn
-    evaluate = stepper._fast.evaluate
+    bx, bu, bw, bh, xn = stepper.buffers
+    evaluate = stepper.evaluate
     bx[:] = x
     bw[:] = wv
     bh[0] = h

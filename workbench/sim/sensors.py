@@ -12,7 +12,7 @@ Channels (the observers' contract): ``gnss`` z = [x, y] of the antenna, m;
 [apparent speed m/s, apparent direction rad (from, relative to the bow,
 clockwise, as :func:`plants.wind.apparent_wind`)].
 
-Defaults, from ``shared/reference/sensors_actuators.md`` (scenario keys in
+Defaults, from the published figures cited per row below (scenario keys in
 brackets; scenario files give angles in degrees):
 
 ========  ==================================================================

@@ -6,8 +6,7 @@ M. S. Chislett, J. Strom-Tejsen, "Planar motion mechanism tests and full-scale
 steering and manoeuvring predictions for a Mariner class vessel", Int.
 Shipbuilding Progress 12:201-224 (1965); coefficients as tabulated by T. I.
 Fossen, Handbook of Marine Craft Hydrodynamics and Motion Control, 2nd ed.
-(Wiley 2021), and in his Marine Systems Simulator (``shared/reference/
-mariner_abkowitz.md``). The seed paper's Abkowitz equation is this form.
+(Wiley 2021), and in his Marine Systems Simulator. The seed paper's Abkowitz equation is this form.
 
 Model (prime system, L = 160.93 m, nominal U0 = 7.7175 m/s):
 

@@ -10,7 +10,7 @@ CasADi operations on column vectors ``x`` (state), ``u`` (inputs) and ``w``
 3. the symbolic expression for embedding in NMPC and EKF
    (:meth:`Plant.symbolic`, which accepts SX or MX arguments).
 
-Conventions (DESIGN.md): SI units and rad; earth frame x north, y east, psi from
+Conventions (the workbench's, everywhere): SI units and rad; earth frame x north, y east, psi from
 north clockwise positive; body frame x forward, y starboard; positive rudder
 angle turns the ship to starboard (positive yaw rate). Ship plants have the
 states ``x``, ``y``, ``psi`` and a yaw rate ``r``; 3-DOF plants also ``u`` and

@@ -5,7 +5,7 @@ Source
 H. Yasukawa, Y. Yoshimura, "Introduction of MMG standard method for ship
 maneuvering predictions", J. Mar. Sci. Technol. 20:37-52 (2015),
 doi:10.1007/s00773-014-0293-y (below "YY2015"); coefficients of the KVLCC2 in
-their Tables 1-3 (``shared/reference/kvlcc2_yy2015.md``). Comments cite the
+their Tables 1-3. Comments cite the
 equations: eq. (4) (motion equations) and eq. (16) (wake change) by number, as
 the reference file gives them; the other terms by the name of the YY2015
 sub-model they belong to ("hull force", "propeller force", "rudder force"),

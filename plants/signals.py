@@ -2,7 +2,7 @@
 
 The rudder input, the wind and current disturbance channels, the six 3-DOF
 states ``x, y, psi, u, v, r`` and their earth-frame kinematics, written once in
-the workbench conventions (DESIGN.md): earth frame x north, y east, psi
+the workbench conventions: earth frame x north, y east, psi
 clockwise from north; body frame x forward, y starboard; positive rudder turns
 the ship to starboard (positive yaw rate).
 """

@@ -23,7 +23,7 @@ from workbench.sim.integrate import simulate
 
 DEG = math.pi / 180.0
 E5 = 1e-5
-# shared/reference/mariner_abkowitz.md (x 1e-5)
+# Chislett & Strom-Tejsen (1965) as tabulated in Fossen (2021) Ch. 7 (x 1e-5)
 Yv, Yr, Yd, Y0 = -1160 * E5, -499 * E5, 278 * E5, -4 * E5
 Nv, Nr, Nd, N0 = -264 * E5, -166 * E5, -139 * E5, 3 * E5
 

@@ -1,4 +1,4 @@
-"""Table-driven bad-input checks (issue 2, item 8): every error names the
+"""Table-driven bad-input checks: every error names the
 argument or field, the value and what was expected."""
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ published manoeuvres, pinned regression values and the CLI.
 References
 ----------
 YY2015: H. Yasukawa, Y. Yoshimura, J. Mar. Sci. Technol. 20:37-52 (2015), Tables 1-3
-(``shared/reference/kvlcc2_yy2015.md``).
+(Yasukawa & Yoshimura 2015, Tables 1-3).
 SIMMAN 2008: KVLCC2 free-running model tests (MARIN, L7 model, Fn 0.142), the
 benchmark data YY2015 compare their simulations with.
 """
@@ -66,7 +66,7 @@ def full_runs(full):
 
 # ------------------------------------------------------------------ parameter files
 def test_parameter_files_carry_table_3_not_the_known_variants(l7, full):
-    """shared/reference/kvlcc2_yy2015.md: x'_P = -0.48, w_P0 = 0.40, k1 = -0.2753,
+    """Yasukawa & Yoshimura (2015) Tables 1-3: x'_P = -0.48, w_P0 = 0.40, k1 = -0.2753,
     k2 = -0.1385, C1 = 2.0, C2 = 1.6/1.1 (the variants -0.69, -0.65, 0.35, +0.2753,
     -0.1359 are transcription errors)."""
     for p in (l7.p, full.p):

@@ -17,7 +17,7 @@ from plants.wind import (
 )
 from workbench.data.records import read_record, shared_data_dir
 
-# Esso Osaka 3 m model geometry, shared/reference/esso_osaka_3m.md (L_OA = L_pp there)
+# Esso Osaka 3 m model geometry (Miyauchi et al. 2022; L_OA = L_pp there)
 GEOM = dict(A_T=0.13544, A_L=0.52038, A_OD=0.1423, C=-0.01299, C_BR=-0.06209, H_BR=0.294,
             H_C=0.10359, B=0.48925, L_OA=3.0)
 

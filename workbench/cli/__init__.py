@@ -33,6 +33,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "requirements": ("workbench.cli.requirements", "the seed paper's functional requirements"),
     "campaign": ("workbench.cli.campaign", "Monte Carlo campaigns over a scenario grid"),
     "baseline": ("workbench.cli.baseline", "save/check campaign summaries as regression baselines"),
+    "hils": ("workbench.cli.hils", "hardware in the loop: external controller, NMEA 0183 over UDP"),
+    "fmu": ("workbench.cli.fmu", "export a plant as an FMI 2.0 co-simulation FMU"),
 }
 
 

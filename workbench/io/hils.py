@@ -161,7 +161,7 @@ class UdpLink:
         self.sock.settimeout(timeout if timeout > 0 else 0.0)
         try:
             out.append(self.sock.recv(65535))
-        except (BlockingIOError, TimeoutError, socket.timeout):
+        except (BlockingIOError, TimeoutError):
             return out
         except OSError:  # e.g. ICMP port unreachable reported on the socket
             return out

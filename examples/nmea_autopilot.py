@@ -15,7 +15,11 @@ lockstep this process reproduces the in-process run bit for bit.
 Usage::
 
     python examples/nmea_autopilot.py --listen udp://127.0.0.1:10110 \
-        --send udp://127.0.0.1:10111 --kp 3.1 --kd 95 --ki 0.02 --limit 35 --tf 3
+        --kp 3.1 --kd 95 --ki 0.02 --limit 0.61 --tf 3
+
+and ``workbench hils SCENARIO --nmea-out udp://127.0.0.1:10110 --nmea-in
+udp://127.0.0.1:10111``. Commands go back to the sender of the sentences unless
+``--send udp://HOST:PORT`` is given.
 
 It prints ``listening udp://HOST:PORT`` on the first line of stdout, and a JSON
 line of counters at exit.
@@ -80,7 +84,8 @@ def main() -> int:
     """Run the autopilot until the end of the run."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--listen", default="udp://127.0.0.1:10110")
-    ap.add_argument("--send", default="udp://127.0.0.1:10111")
+    ap.add_argument("--send", default=None,
+                    help="where commands go (default: back to the sender of the sentences)")
     ap.add_argument("--kp", type=float, required=True, help="heading gain, -")
     ap.add_argument("--kd", type=float, required=True, help="yaw-rate gain, s")
     ap.add_argument("--ki", type=float, required=True, help="integral gain, 1/s")
@@ -99,13 +104,15 @@ def main() -> int:
         sock.settimeout(a.idle_timeout)
         host, port = sock.getsockname()
         print(f"listening udp://{host}:{port}", flush=True)
-        dest = udp(a.send)
+        dest = udp(a.send) if a.send else None
         psi = r = psi_d = None
         while True:
             try:
-                raw = sock.recv(65535)
+                raw, sender = sock.recvfrom(65535)
             except TimeoutError:
                 break
+            if a.send is None:
+                dest = sender
             counts["received"] += 1
             try:
                 msg = NMEAReader.parse(raw, userdefined=USER)

@@ -16,7 +16,8 @@ such as 180/pi) with as few significant digits (17 to 40) as make
 same decimal with 50-digit arithmetic and rounds once to a double. A reader that
 simply does ``float(field)`` gets the degrees to within one unit in the last
 place, as from any instrument; a reader that uses the decimal rule gets the
-simulator's double. ``wrap=360`` writes angles in [0, 360) deg (headings) and
+simulator's double (values below 1e-15 in the wire unit are written as 0, the one
+exception). ``wrap=360`` writes angles in [0, 360) deg (headings) and
 reads [180, 360) back as negative angles, so headings in [-pi, pi) round-trip.
 """
 
@@ -49,6 +50,7 @@ _SCALES: dict[str, Decimal] = {
     "1": Decimal(1),
 }
 
+_TINY = Decimal("1e-15")
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)")
 _ADDRESS = re.compile(r"([A-Z]{2}[A-Z]{3}|P[A-Z0-9]{3,4})")
 
@@ -105,8 +107,8 @@ def checksum(body: str) -> str:
 
     Examples
     --------
-    >>> checksum("GPGLL,5300.97914,N,00259.98174,E,125926,A")
-    '28'
+    >>> checksum("GPGGA,092750.000,5321.6802,N,00630.3372,W,1,8,1.03,61.7,M,55.2,M,,")
+    '76'
     """
     c = 0
     for ch in body.encode("ascii"):
@@ -242,6 +244,8 @@ def exact_field(x: float, unit: str = "deg", wrap: int = 0) -> str:
     if x == 0.0:
         return "0"
     d = _CTX.multiply(Decimal(x), scale_of(unit))
+    if abs(d) < _TINY:  # below 1e-15 wire units: written as zero (the only inexact case)
+        return "0"
     if wrap and d < 0:
         d = _CTX.add(d, Decimal(wrap))
     text = ""

@@ -57,7 +57,7 @@ def test_sentence_round_trip_and_pynmeagps_parses_it():
     (b"HEHDT,1,T*2E", "does not start"),
     (b"$HEHDT,1.0,T*00", "checksum"),
     (b"$HEHDT,1.0,T", "no '*hh'"),
-    ("$HEHDT,1.0,T*2E".encode() + b"\xff", "not ASCII"),
+    (b"$HEHDT,1.0,T*2E" + b"\xff", "not ASCII"),
     (("$HEHDT," + "1" * 90 + ",T*00").encode(), "characters"),
     (f"$hehdt,1,T*{checksum('hehdt,1,T')}".encode(), "address"),
 ])

@@ -233,8 +233,10 @@ def exact_field(x: float, unit: str = "deg", wrap: int = 0) -> str:
 
     Examples
     --------
-    >>> exact_field(math.pi / 2)
-    '90'
+    >>> exact_field(0.5, "rpm")  # 0.5 rev/s
+    '30'
+    >>> exact_field(math.pi / 2)  # the double nearest pi/2 is a little below it
+    '89.999999999999996'
     >>> exact_value(exact_field(-0.3, wrap=360), wrap=360) == -0.3
     True
     """

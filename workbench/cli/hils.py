@@ -7,7 +7,8 @@ acknowledgement; ``--realtime FACTOR`` keeps the wall clock.
 
 JSON (``--json``): the keys of ``workbench run --json`` plus ``hils``: ``mode``,
 ``realtime_factor``, ``listen``, ``send_to``, ``control_ticks``,
-``sentences_sent`` (per address), ``datagrams_sent``, ``send_errors``, ``input``
+``sentences_sent`` (per address), ``sentences_unsendable`` (longer than 82
+characters, skipped), ``datagrams_sent``, ``send_errors``, ``input``
 (received, commands, malformed, rejected, ignored, acks, stale_acks,
 lockstep_timeouts), ``overruns``, ``max_lateness_s``, ``watchdog_s``,
 ``failsafe``, ``events`` (watchdog and lockstep events with time), ``errors``

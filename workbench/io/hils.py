@@ -329,6 +329,7 @@ class NmeaTap:
         self.r_e = _A_WGS84 / math.sqrt(1 - _E2_WGS84 * s2)  # prime vertical
         self.coslat0 = math.cos(lat0)
         self.counts: dict[str, int] = {}
+        self.unsendable = 0
         self.k = 0
         self.pending: list[tuple[str, Array, float]] = []
         self.inputs = np.zeros(plant.nu)
@@ -385,7 +386,12 @@ class NmeaTap:
 
     # -- sentences
     def _send(self, address: str, fields: list[str]) -> None:
-        self.link.send(sentence(address, fields))
+        try:
+            text = sentence(address, fields)
+        except SentenceError:  # e.g. a diverging state too long for 82 characters
+            self.unsendable += 1
+            return
+        self.link.send(text)
         self.counts[address] = self.counts.get(address, 0) + 1
 
     def _utc(self, t: float) -> tuple[str, str]:
@@ -745,6 +751,7 @@ def run_hils(scenario: Any, link: UdpLink, options: HilsOptions | None = None,
         "send_to": link.send_to.url(),
         "control_ticks": proxy.ticks,
         "sentences_sent": dict(sorted(tap.counts.items())),
+        "sentences_unsendable": tap.unsendable,
         "datagrams_sent": link.sent,
         "send_errors": link.send_errors,
         "input": dict(proxy.counts),

@@ -722,6 +722,7 @@ def run_hils(scenario: Any, link: UdpLink, options: HilsOptions | None = None,
         cl.ctl_period = period_ticks("control_rate_hz", rate, cl.tick)
     channels = tuple(s.channel for s in cl.sensors)
     tap = NmeaTap(cl.observer, cl.obs_period, cl.plant, cl.tick, log.X, link, opt, channels)
+    tap.inputs = np.array(cl.u0, dtype=float)  # feedback before the first tick: the trim
     proxy = ExternalController(cl.plant, cl.tick, link, opt, cl.controller)
     cl.observer, cl.obs_period, cl.controller = tap, 1, proxy
     cl.controller_type = "external (NMEA)"

@@ -309,3 +309,32 @@ def test_cli_hils_json_with_the_example(tmp_path):
     assert doc["status"] == "ok" and doc["hils"]["mode"] == "lockstep"
     assert doc["hils"]["input"]["acks"] == 101
     assert doc["metrics"]["rudder_rms_deg"] == ref.metrics["rudder_rms_deg"]
+
+
+def test_scenario_observer_runs_at_its_own_rate_as_in_process(link):
+    """The tap feeds the scenario's observer (a GNSS-heading EKF, here at 2 Hz with a 5 Hz
+    GNSS and 5 Hz control) exactly as the engine does in process: an external controller
+    that replays the in-process LOS rudder orders reproduces the states and every
+    estimate series bit for bit (reference: the in-process run)."""
+    sc = load_scenario("kvlcc2-los-gnss-ekf").with_overrides(
+        {"scenario.duration": 60.0, "observer.rate_hz": 2.0, "controller.rate_hz": 5.0})
+    ref = run(sc)
+    orders = ref.log.series("cmd.delta")
+
+    def reply(k, t):
+        return [htc_rudder(float(orders[k])), ack(k)]
+
+    fake = FakeController(reply)
+    try:
+        link.connect(fake.addr)
+        out = run_hils(sc, link, HilsOptions())
+    finally:
+        fake.close()
+    log = out.result.log
+    assert out.hils["control_ticks"] == 301
+    assert np.array_equal(log.X, ref.log.X)
+    est = [n for n in ref.log.names() if n.startswith("est.")]
+    assert len(est) >= 4
+    for name in est:
+        a, b = log.series(name), ref.log.series(name)
+        assert np.array_equal(a, b, equal_nan=True), name

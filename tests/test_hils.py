@@ -338,3 +338,54 @@ def test_scenario_observer_runs_at_its_own_rate_as_in_process(link):
     for name in est:
         a, b = log.series(name), ref.log.series(name)
         assert np.array_equal(a, b, equal_nan=True), name
+
+
+@pytest.mark.parametrize("action", ["hold", "stop"])
+def test_failsafe_hold_keeps_and_stop_zeroes_every_order(link, action):
+    """kvlcc2: rudder 10 deg and propeller 1.25 rev/s until t = 1 s, then only acks; with a
+    0.5 s watchdog from t = 1.6 s ``hold`` keeps both orders and ``stop`` sets rudder and
+    propeller to 0."""
+    order, n_cmd = math.radians(10.0), 1.25
+
+    def reply(k, t):
+        cmds = [htc_rudder(order), sentence("PWBC", ["n", exact_field(n_cmd, "rpm")])]
+        return (cmds if t <= 1.0 else []) + [ack(k)]
+
+    fake = FakeController(reply)
+    try:
+        link.connect(fake.addr)
+        out = run_hils("kvlcc2-heading-autopilot", link,
+                       HilsOptions(watchdog_s=0.5, failsafe=action), duration=3.0)
+    finally:
+        fake.close()
+    log = out.result.log
+    t = log.time
+    after = t > 1.65
+    assert [e["event"] for e in out.hils["events"]] == ["failsafe"]
+    want_d, want_n = (order, n_cmd) if action == "hold" else (0.0, 0.0)
+    assert np.all(log.series("cmd.delta")[after] == want_d)
+    assert np.all(log.series("cmd.n")[after] == want_n)
+    assert np.all(log.series("cmd.n")[(t > 0.05) & (t < 1.55)] == n_cmd)
+
+
+def test_silent_controller_times_out_then_runs_free(link, tmp_path):
+    """A controller that never answers: three lockstep timeouts (0.05 s each), then the
+    run goes on without waiting, the watchdog's failsafe acts, and the results are
+    written with ``out_dir``."""
+    silent = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    silent.bind((LOOP, 0))
+    try:
+        link.connect(Endpoint(LOOP, silent.getsockname()[1]))
+        out = run_hils("cargo-nomoto2-heading", link,
+                       HilsOptions(tick_timeout_s=0.05, watchdog_s=1.0), duration=3.0,
+                       out_dir=tmp_path)
+    finally:
+        silent.close()
+    h = out.hils
+    assert out.result.status == "ok" and out.result.duration_s == pytest.approx(3.0)
+    assert h["input"]["lockstep_timeouts"] == 3 and h["input"]["received"] == 0
+    assert [e["event"] for e in h["events"]] == ["lockstep lost", "failsafe"]
+    assert np.all(out.result.log.series("cmd.delta")[out.result.log.time > 1.05] == 0.0)
+    doc = json.loads((tmp_path / "hils.json").read_text())
+    assert doc["input"]["lockstep_timeouts"] == 3
+    assert (tmp_path / "log.npz").is_file()

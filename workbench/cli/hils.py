@@ -51,6 +51,8 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="rate of the RSA and RPM sentences, Hz (default 10)")
     p.add_argument("--origin", type=float, nargs=2, default=(0.0, 0.0),
                    metavar=("LAT_DEG", "LON_DEG"), help="position of the scenario origin, deg")
+    p.add_argument("--out", default=None, help="write log.npz, result.json, scenario copy and "
+                   "hils.json here")
     p.add_argument("--allow-remote", action="store_true",
                    help="allow addresses that are not loopback")
     add_json_flag(p)
@@ -72,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
     with UdpLink(listen, dest) as link:
         print(f"workbench hils: commands on {link.listen.url()}, sentences to {dest.url()}",
               file=sys.stderr, flush=True)
-        out = run_hils(args.scenario, link, opt, seed=args.seed, duration=args.duration)
+        out = run_hils(args.scenario, link, opt, seed=args.seed, duration=args.duration,
+                       out_dir=args.out)
     res = out.result
     if args.json:
         emit_json(out.summary())
@@ -87,4 +90,6 @@ def run(args: argparse.Namespace) -> int:
         for e in h["events"]:
             print(f"t = {e['t']:.6g} s: {e['event']}: {e['detail']}")
         print_table([[k, v] for k, v in res.metrics.items()], ["metric", "value"])
+        for f in res.files:
+            print(f"wrote {f}")
     return 0 if res.status == "ok" else 1

@@ -23,11 +23,13 @@ from __future__ import annotations
 
 import datetime as _dt
 import ipaddress
+import json
 import math
 import socket
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
 
@@ -683,7 +685,8 @@ class HilsResult:
 
 
 def run_hils(scenario: Any, link: UdpLink, options: HilsOptions | None = None,
-             seed: int | None = None, duration: float | None = None) -> HilsResult:
+             seed: int | None = None, duration: float | None = None,
+             out_dir: str | Path | None = None) -> HilsResult:
     """Run a scenario with its controller outside, over NMEA 0183 on ``link``.
 
     Parameters
@@ -697,6 +700,9 @@ def run_hils(scenario: Any, link: UdpLink, options: HilsOptions | None = None,
         Overrides ``[scenario].seed``.
     duration : float, optional
         Overrides ``[scenario].duration``, s.
+    out_dir : str or Path, optional
+        Write the results there (:func:`workbench.sim.results.save_result`, partial
+        runs too) and ``hils.json`` (the link's account).
 
     Returns
     -------
@@ -763,4 +769,13 @@ def run_hils(scenario: Any, link: UdpLink, options: HilsOptions | None = None,
         "events": proxy.events,
         "errors": proxy.errors,
     }
+    if out_dir is not None:
+        from workbench.jsonio import to_jsonable
+        from workbench.sim.results import save_result
+
+        res.files = save_result(res, out_dir, cl.scenario)
+        path = Path(out_dir) / "hils.json"
+        path.write_text(json.dumps(to_jsonable(hils), indent=1, allow_nan=False) + "\n",
+                        encoding="utf-8")
+        res.files.append(str(path))
     return HilsResult(res, hils)

@@ -92,9 +92,6 @@ def main() -> int:
     ap.add_argument("--limit", type=float, required=True, help="rudder limit, rad")
     ap.add_argument("--tf", type=float, default=0.0, help="low-pass time constant, s")
     ap.add_argument("--idle-timeout", type=float, default=10.0, help="s without input")
-    ap.add_argument("--ack-only-after", type=float, default=math.inf,
-                    help="stop sending rudder orders after this simulated time, s "
-                    "(watchdog tests)")
     a = ap.parse_args()
     pid = HeadingPID(a.kp, a.kd, a.ki, a.limit, a.tf)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -133,7 +130,7 @@ def main() -> int:
             elif ident == "PWBT":
                 counts["ticks"] += 1
                 k, t = msg.payload[0], float(msg.payload[1])
-                if psi is not None and t <= a.ack_only_after:
+                if psi is not None:
                     est = {"psi": psi} if r is None else {"psi": psi, "r": r}
                     ref = {} if psi_d is None else {"psi_d": psi_d}
                     delta = pid.step(t, est, ref)["delta"]

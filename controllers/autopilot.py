@@ -1,8 +1,10 @@
 """Heading and course PID autopilots tuned by pole placement on a Nomoto model.
 
-The gains come from the first-order Nomoto model ``T r' + r = K delta`` of the
-ship at its operating speed (``workbench.design.linearize.nomoto`` extracts K and T
-from any plant). With the PID law ``delta = -Kp e - Kd e' - Ki int e`` the
+The gains come from the one PID design of :mod:`controllers.pid`: pole
+placement on the first-order Nomoto model ``T r' + r = K delta`` of the ship at
+its operating speed (``workbench.design.nomoto.nomoto`` extracts K and T from any
+plant, with an explicit policy at the straight-run kink), or gains given
+directly. With the law ``delta = -(Kp e + Kd (r - r_d) + Ki int e)`` the
 closed loop ``(T/K) e'' + (1/K + Kd) e' + Kp e = 0`` (integral neglected) has
 the natural frequency ``wn`` and relative damping ``zeta`` when
 
@@ -10,9 +12,10 @@ the natural frequency ``wn`` and relative damping ``zeta`` when
     Td = T / (K Kp) (2 zeta wn - 1/T)      (Kd = Kp Td),
     Ti = 10 / wn                           (Ki = Kp / Ti),
 
-(Fossen 2021, Handbook of Marine Craft Hydrodynamics and Motion Control, 2nd
-ed., Sec. 15.3; Fossen 2022, J. Mar. Sci. Technol. 27:806-813, the course
-autopilot of the LOS case study).
+for either sign of T (course-unstable ships have K < 0 and T < 0) (Fossen
+2021, Handbook of Marine Craft Hydrodynamics and Motion Control, 2nd ed., Sec.
+15.3; Fossen 2022, J. Mar. Sci. Technol. 27:806-813, the course autopilot of
+the LOS case study).
 
 Both autopilots add
 
@@ -26,24 +29,31 @@ Both autopilots add
 - an optional first-order filter of the rudder command (time constant
   ``command_filter_T``), as in Fossen's Mariner case study (1 s).
 
-Signs: positive rudder turns to starboard (positive r), so ``K > 0`` for a
-normal ship; the error is ``e = wrap(psi - psi_d)``.
+:attr:`HeadingAutopilot.structure` describes this law for the linear analysis.
+Signs: positive rudder turns to starboard (positive r); the error is
+``e = wrap(psi - psi_d)``.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 from controllers.base import Controller
+from controllers.pid import (
+    DESIGN_KEYS,
+    NomotoSource,
+    PIDGains,
+    PIDStructure,
+    gains_from_section,
+    pole_placement,
+)
 from plants.angles import wrap_to_pi
 from plants.errors import InputError
 
 __all__ = [
     "PIDGains",
-    "pole_placement_gains",
     "ReferenceModel3",
     "HeadingAutopilot",
     "CourseAutopilot",
@@ -73,92 +83,6 @@ def _nonneg(name: str, value: float) -> float:
     return v
 
 
-@dataclass(frozen=True)
-class PIDGains:
-    """PID gains of a Nomoto-tuned autopilot.
-
-    Attributes
-    ----------
-    Kp : float
-        Proportional gain, rad rudder per rad error.
-    Kd : float
-        Derivative gain, rad rudder per rad/s error rate (``Kp Td``).
-    Ki : float
-        Integral gain, rad rudder per rad s (``Kp / Ti``).
-    Td, Ti : float
-        Derivative and integral time constants, s.
-    wn, zeta : float
-        Design natural frequency (rad/s) and relative damping.
-    K, T : float
-        The Nomoto gain (1/s) and time constant (s) the gains were placed on.
-    """
-
-    Kp: float
-    Kd: float
-    Ki: float
-    Td: float
-    Ti: float
-    wn: float
-    zeta: float
-    K: float
-    T: float
-
-
-def pole_placement_gains(K: float, T: float, wn: float, zeta: float = 1.0,
-                         integral: bool = True) -> PIDGains:
-    """PID gains placing the heading loop poles of a Nomoto ship.
-
-    Parameters
-    ----------
-    K : float
-        Nomoto gain, 1/s (r per rad rudder at steady state); must be non-zero.
-        A negative K (unusual rudder sign) gives negative gains, still stable.
-    T : float
-        Nomoto time constant, s (> 0).
-    wn : float
-        Closed-loop natural frequency, rad/s (> 0). Fossen's rule ``wn`` well
-        below ``1/T`` is not enforced but ``2 zeta wn - 1/T`` is: a negative
-        value would give a negative derivative gain, which is rejected.
-    zeta : float, optional
-        Relative damping (> 0), default 1 (critical).
-    integral : bool, optional
-        If False, ``Ki = 0`` (``Ti = inf``).
-
-    Returns
-    -------
-    PIDGains
-        ``Kp = (T/K) wn^2``, ``Td = T/(K Kp) (2 zeta wn - 1/T)``, ``Ti = 10/wn``.
-
-    Raises
-    ------
-    InputError
-        Non-finite or out-of-range arguments.
-
-    Examples
-    --------
-    >>> g = pole_placement_gains(K=0.1, T=20.0, wn=0.1)
-    >>> round(g.Kp, 6), round(g.Kd, 6), round(g.Ti, 6)
-    (2.0, 30.0, 100.0)
-    """
-    Kf = float(K)
-    if not math.isfinite(Kf) or Kf == 0.0:
-        raise InputError(f"K = {K!r}: expected a finite non-zero Nomoto gain (1/s)")
-    T = _positive("T", T)
-    wn = _positive("wn", wn)
-    zeta = _positive("zeta", zeta)
-    if 2.0 * zeta * wn - 1.0 / T <= 0.0:
-        raise InputError(
-            f"wn = {wn!r} rad/s, zeta = {zeta!r} with T = {T!r} s: 2 zeta wn - 1/T = "
-            f"{2 * zeta * wn - 1 / T:.4g} <= 0 gives a negative derivative gain; "
-            f"expected wn > 1/(2 zeta T) = {1 / (2 * zeta * T):.4g} rad/s"
-        )
-    Kp = T / Kf * wn**2
-    Td = T / (Kf * Kp) * (2.0 * zeta * wn - 1.0 / T)
-    Ti = 10.0 / wn if integral else math.inf
-    Ki = Kp / Ti if integral else 0.0
-    return PIDGains(Kp=Kp, Kd=Kp * Td, Ki=Ki, Td=Td, Ti=Ti, wn=wn, zeta=zeta, K=Kf, T=T)
-
-
 class ReferenceModel3:
     """Third-order reference model of an angle set-point.
 
@@ -180,6 +104,9 @@ class ReferenceModel3:
         Saturation of the desired acceleration, rad/s^2 (inf: none).
     """
 
+    #: Largest explicit-Euler sub-step, s.
+    SUBSTEP = 0.05
+
     def __init__(self, wn: float, zeta: float = 1.0, rate_max: float = math.inf,
                  acc_max: float = math.inf) -> None:
         self.wn = _positive("wn", wn)
@@ -197,7 +124,7 @@ class ReferenceModel3:
     def step(self, target: float, dt: float) -> tuple[float, float, float]:
         """Advance ``dt`` s towards ``target`` rad; returns ``(x_d, x_d', x_d'')``."""
         dt = _nonneg("dt", dt)
-        n = max(1, math.ceil(dt / 0.05))
+        n = max(1, math.ceil(dt / self.SUBSTEP))
         h = dt / n
         wn, z = self.wn, self.zeta
         for _ in range(n):
@@ -220,8 +147,8 @@ class _NomotoPID(Controller):
 
     def __init__(
         self,
-        K: float,
-        T: float,
+        K: float | None = None,
+        T: float | None = None,
         wn: float = 0.05,
         zeta: float = 1.0,
         delta_max: float = math.radians(35.0),
@@ -233,8 +160,25 @@ class _NomotoPID(Controller):
         command_filter_T: float = 0.0,
         input_name: str = "delta",
         integral_band: float = math.inf,
+        gains: PIDGains | None = None,
     ) -> None:
-        self.gains = pole_placement_gains(K, T, wn, zeta, integral)
+        if gains is None:
+            if K is None or T is None:
+                raise InputError("autopilot: expected the Nomoto K and T, or gains "
+                                 "(PIDGains with Kp, Kd, Ki)")
+            gains = pole_placement(K, T, wn, zeta, integral=integral)
+        elif not isinstance(gains, PIDGains):
+            raise InputError(f"gains = {gains!r}: expected a PIDGains")
+        elif K is not None or T is not None:
+            raise InputError("autopilot: K, T and gains given; the gains carry their own "
+                             "Nomoto model (PIDGains.given(Kp, Kd, Ki, K, T))")
+        elif not integral and gains.Ki != 0.0:
+            raise InputError(f"integral = False with gains Ki = {gains.Ki!r} 1/s: expected "
+                             "Ki = 0 or integral = True")
+        if feedforward and not gains.has_model:
+            raise InputError("feedforward = True needs the Nomoto K and T, which the gains "
+                             "given directly do not have; give K and T or feedforward = False")
+        self.gains = gains
         self.integral_band = _limit("integral_band", integral_band)
         self.delta_max = _positive("delta_max", delta_max)
         self.h = _positive("h", h)
@@ -245,6 +189,18 @@ class _NomotoPID(Controller):
         self.commands = (str(input_name),)
         self._diag_names = (f"{self._ref_key}_ref", f"{self._ref_rate_key}_ref")
         self.reset()
+
+    @property
+    def structure(self) -> PIDStructure:
+        """The law as implemented, for the linear analysis (``workbench.design.analysis``)."""
+        ref = self.reference
+        return PIDStructure(
+            self.gains, self.h,
+            reference_wn=None if ref is None else ref.wn,
+            reference_zeta=1.0 if ref is None else ref.zeta,
+            reference_substep=ReferenceModel3.SUBSTEP,
+            feedforward=self.feedforward, measurement_filter_T=0.0,
+            command_filter_T=self.command_filter_T, limit=self.delta_max)
 
     def reset(self) -> None:
         """Zero the integrator and filters; the reference model restarts on the next step."""
@@ -343,15 +299,15 @@ class HeadingAutopilot(_NomotoPID):
     """Heading PID autopilot on a first-order Nomoto model.
 
     Reads ``psi`` and ``r`` from the estimate and ``psi_d`` (optionally ``r_d``,
-    ``r_d_dot``) from the reference. See :func:`pole_placement_gains` for the
-    tuning and the module docstring for the law.
+    ``r_d_dot``) from the reference. See :func:`controllers.pid.pole_placement` for
+    the tuning and the module docstring for the law.
 
     Parameters
     ----------
-    K : float
-        Nomoto gain, 1/s.
-    T : float
-        Nomoto time constant, s.
+    K : float, optional
+        Nomoto gain, 1/s (negative for a course-unstable ship).
+    T : float, optional
+        Nomoto time constant, s (negative for a course-unstable ship).
     wn : float, optional
         Closed-loop natural frequency, rad/s (default 0.05, Fossen 2022).
     zeta : float, optional
@@ -376,6 +332,15 @@ class HeadingAutopilot(_NomotoPID):
     integral_band : float, optional
         The integrator runs only while ``|e|`` is below this, rad (default inf):
         large transients (a course change at a waypoint) then do not wind it up.
+    gains : PIDGains, optional
+        Gains instead of ``K``, ``T``, ``wn``, ``zeta`` (e.g.
+        ``PIDGains.given(Kp, Kd, Ki)``); the feed-forward needs their ``K`` and ``T``.
+
+    Attributes
+    ----------
+    gains : PIDGains
+    structure : PIDStructure
+        The law as implemented, for the linear analysis.
     """
 
 
@@ -397,36 +362,45 @@ class CourseAutopilot(_NomotoPID):
     _ref_rate_key = "chi_d_rate"
 
 
-_AP_KEYS = {"wn", "zeta", "K", "T", "limit", "feedforward", "integral", "reference_wn",
-            "reference_rate_max", "command_filter_T", "integral_band"}
+_AP_KEYS = {"limit", "feedforward", "integral", "reference_wn", "reference_rate_max",
+            "command_filter_T", "integral_band"} | DESIGN_KEYS
 
 
-def autopilot_kwargs(plant: Any, section: Mapping[str, Any], scenario: Any) -> dict[str, Any]:
+def autopilot_kwargs(plant: Any, section: Mapping[str, Any], scenario: Any,
+                     nomoto: NomotoSource | None = None) -> dict[str, Any]:
     """Keyword arguments of an autopilot from a scenario table (shared by the factories).
 
-    Keys: ``wn`` (rad/s, default 0.05, Fossen 2022), ``zeta`` (default 1),
-    ``K`` (1/s) and ``T`` (s) (default: the plant's exact linearisation at the
-    scenario speed, first-order Nomoto matched at ``wn``,
-    :func:`controllers.heading_pid.nomoto_from_linearisation`), ``limit``
-    (deg, default the ship's rudder limit), ``feedforward``, ``integral``
-    (bool), ``reference_wn`` (rad/s), ``reference_rate_max`` (deg/s),
-    ``command_filter_T`` (s), ``integral_band`` (deg), ``rate_hz`` (sets ``h``).
-    """
-    wn = float(section.get("wn", 0.05))
-    if "K" in section and "T" in section:
-        K, T = float(section["K"]), float(section["T"])
-    else:
-        from controllers.heading_pid import nomoto_from_linearisation
+    Keys: the design keys of :func:`controllers.pid.gains_from_section` (``Kp``,
+    ``Kd``, ``Ki`` directly; or ``K`` (1/s) and ``T`` (s); or neither, and
+    ``nomoto(wn)`` supplies the model; ``wn`` rad/s, default 0.05, Fossen 2022;
+    ``zeta``, default 1), ``limit`` (deg, default the ship's rudder limit),
+    ``feedforward`` (bool, default True when a Nomoto model is known),
+    ``integral`` (bool), ``reference_wn`` (rad/s), ``reference_rate_max``
+    (deg/s), ``command_filter_T`` (s), ``integral_band`` (deg), ``rate_hz``
+    (sets ``h``).
 
-        speed = getattr(scenario, "data", {}).get("ship", {}).get("speed")
-        K, T = nomoto_from_linearisation(plant, speed, omega=wn)
+    Parameters
+    ----------
+    plant : Plant
+        For the default rudder limit.
+    section : mapping
+        The ``[controller]`` table (TOML units).
+    scenario : Scenario
+        Unused here (the factory signature).
+    nomoto : callable, optional
+        :data:`controllers.pid.NomotoSource` used when neither gains nor K and T are given.
+    """
+    del scenario
+    wn = float(section.get("wn", 0.05))
+    integral = bool(section.get("integral", True))
+    gains = gains_from_section(section, "autopilot", 0.05, 1.0, nomoto, integral)
     limit = (math.radians(float(section["limit"])) if "limit" in section
              else float(plant.rudder_limit))
     return {
-        "K": K, "T": T, "wn": wn, "zeta": float(section.get("zeta", 1.0)),
+        "gains": gains, "wn": wn,
         "delta_max": limit, "h": 1.0 / float(section.get("rate_hz", 10.0)),
-        "feedforward": bool(section.get("feedforward", True)),
-        "integral": bool(section.get("integral", True)),
+        "feedforward": bool(section.get("feedforward", gains.has_model)),
+        "integral": integral,
         "reference_wn": (None if section.get("reference_wn") is None
                          else float(section["reference_wn"])),
         "reference_rate_max": math.radians(float(section.get("reference_rate_max", math.inf))),
@@ -435,18 +409,19 @@ def autopilot_kwargs(plant: Any, section: Mapping[str, Any], scenario: Any) -> d
     }
 
 
-def make_heading_autopilot(plant: Any, section: Mapping[str, Any],
-                           scenario: Any) -> HeadingAutopilot:
+def make_heading_autopilot(plant: Any, section: Mapping[str, Any], scenario: Any,
+                           nomoto: NomotoSource | None = None) -> HeadingAutopilot:
     """Factory of ``heading-autopilot`` (keys: :func:`autopilot_kwargs`).
 
     The set-point is the scenario's ``[reference] heading`` (``psi_d``); by
     default a reference model of ``reference_wn = wn`` smooths its steps.
+    ``nomoto`` supplies K and T when the table gives neither them nor the gains.
     """
     unknown = set(section) - _AP_KEYS - {"type", "rate_hz"}
     if unknown:
         raise InputError(f"controller (heading-autopilot): unknown key(s) "
                          f"{', '.join(sorted(unknown))}; known: {', '.join(sorted(_AP_KEYS))}")
-    kw = autopilot_kwargs(plant, section, scenario)
+    kw = autopilot_kwargs(plant, section, scenario, nomoto)
     if kw["reference_wn"] is None:
         kw["reference_wn"] = kw["wn"]
     return HeadingAutopilot(**kw)

@@ -495,7 +495,8 @@ _LOS_KEYS = {"guidance", "lookahead", "kappa", "gamma", "radius", "switching", "
              "los_rate_max", "observer"}
 
 
-def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any) -> PathFollower:
+def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any,
+                       nomoto: Any = None) -> PathFollower:
     """Factory of ``los`` (LOS/ILOS/ALOS path following) from ``[controller]``.
 
     Keys: ``guidance`` ("los" on course with a course autopilot, "ilos" or
@@ -505,7 +506,8 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any) ->
     ``switching`` ("along-track" or "circle"), ``observer`` (bool, default
     True: the LOS observer), ``K_f`` (1/s, default 0.2), ``T_f`` (s),
     ``los_rate_max`` (deg/s, default 1), and the autopilot keys of
-    :func:`controllers.autopilot.autopilot_kwargs`. The waypoints are
+    :func:`controllers.autopilot.autopilot_kwargs` (``nomoto`` supplies K and T
+    when the table gives neither them nor the gains). The waypoints are
     ``[reference] waypoints`` (m, [north, east]).
     """
     from controllers.autopilot import _AP_KEYS, autopilot_kwargs
@@ -526,7 +528,7 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any) ->
                              None if "kappa" not in section else float(section["kappa"]),
                              None if "gamma" not in section else float(section["gamma"]))
     ap_kw = autopilot_kwargs(plant, {k: v for k, v in section.items() if k in _AP_KEYS
-                                     or k == "rate_hz"}, scenario)
+                                     or k == "rate_hz"}, scenario, nomoto)
     ap = CourseAutopilot(**ap_kw) if guidance.output == "chi_d" else HeadingAutopilot(**ap_kw)
     obs = None
     if bool(section.get("observer", True)):

@@ -1,4 +1,4 @@
-"""Operating points, exact linearisation, course stability and Nomoto extraction.
+"""Operating points, exact linearisation and course stability.
 
 Everything here works for any :class:`plants.core.Plant`: the Jacobians come from
 the plant's one CasADi definition (automatic differentiation, no finite
@@ -17,13 +17,9 @@ Nomoto model det = 1/(T1 T2), so C > 0 and T1 T2 > 0 coincide. The
 non-dimensional index reported here is ``det(A_vr) (L/U)^2`` (= C'/det(M')),
 ``det(-A_b) (L/U)^n`` for an n-state yaw block (1/T' for first-order Nomoto).
 
-Nomoto extraction: the yaw-rate-over-rudder transfer function of the linear
-dynamic subsystem, reduced to its minimal realisation, written as
-K (1 + T3 s)/((1 + T1 s)(1 + T2 s)) with T1, T2 the two slowest poles and T3
-the slowest zero (Nomoto et al. 1956; Fossen 2021, Section 7.2), K = G(0).
-A course-unstable ship has a pole in the right half-plane, hence T1 < 0 and,
-since G(0) = K, a negative K for a positive rudder gain, as the literature
-writes it (e.g. the fully loaded tanker of Fossen 2011 Table 7.3).
+Nomoto extraction with an explicit policy at the kinks of MMG models lives in
+:mod:`workbench.design.nomoto`; :func:`nomoto_from_plant` is its shortcut with the
+averaged policy (the ``workbench linearize`` figures).
 """
 
 from __future__ import annotations
@@ -53,12 +49,10 @@ __all__ = [
     "modes",
     "CourseStability",
     "course_stability",
-    "NomotoParameters",
-    "nomoto_from_statespace",
+    "KINK_POLICIES",
     "nomoto_from_plant",
     "stability_sweep",
     "linearize_report",
-    "nomoto",
 ]
 
 Array = NDArray[np.float64]
@@ -219,11 +213,12 @@ def _jac(plant: Plant, x: Array, u: Array, w: Array) -> tuple[Array, Array, Arra
     )
 
 
-def _jacobian_at(plant: Plant, op: OperatingPoint, average: bool) -> tuple[Array, Array, bool]:
-    """(A, B, kink): exact Jacobians, averaged across a kink when ``average``."""
-    _, A, B, _ = _jac(plant, op.x, op.u, op.w)
-    if not average:
-        return A, B, False
+#: Policies at a kink of a piecewise-smooth model (see :func:`linearize`).
+KINK_POLICIES = ("average", "starboard", "port", "exact")
+
+
+def _kink_step(plant: Plant, op: OperatingPoint) -> Array:
+    """A hair (1e-7 relative) in every dynamic state, the direction the averaging uses."""
     nav = plant.nav_indices()
     U = abs(op.x[nav["u"]]) if "u" in nav else plant.service_speed
     U = max(U, 1e-3)
@@ -232,13 +227,42 @@ def _jacobian_at(plant: Plant, op: OperatingPoint, average: bool) -> tuple[Array
         i = plant.state_index(n)
         char = {"v": U, "r": U / plant.length, "u": max(U, abs(op.x[i]))}.get(n, 1.0)
         step[i] = 1e-7 * max(char, abs(op.x[i]))
+    return step
+
+
+def _rudder_side_step(plant: Plant, op: OperatingPoint, B: Array) -> Array:
+    """A hair along the state direction a starboard (positive) rudder starts: B[:, delta]."""
+    if not plant.has_rudder:
+        raise InputError(f"kinks = 'starboard'/'port' need a rudder input 'delta'; "
+                         f"{plant.name} has inputs {plant.input_names}")
+    scale = _kink_step(plant, op)  # 1e-7 times each state's characteristic size
+    d = np.zeros(plant.nx)
+    for n in dynamic_states(plant):
+        i = plant.state_index(n)
+        d[i] = B[i, plant.input_index("delta")] / scale[i]
+    m = np.max(np.abs(d), initial=0.0)
+    if m == 0.0:
+        raise InputError(f"the rudder of {plant.name} does not act on its dynamic states at "
+                         "this point: no starboard/port side")
+    return scale * d / m
+
+
+def _jacobian_at(plant: Plant, op: OperatingPoint, policy: str) -> tuple[Array, Array, bool]:
+    """(A, B, kink found) with the Jacobians chosen by ``policy`` (:data:`KINK_POLICIES`)."""
+    _, A, B, _ = _jac(plant, op.x, op.u, op.w)
+    step = _kink_step(plant, op)
     _, Ap, Bp, _ = _jac(plant, op.x + step, op.u, op.w)
     _, Am, Bm, _ = _jac(plant, op.x - step, op.u, op.w)
     sa = np.max(np.abs(A), initial=0.0) + 1e-300
     sb = np.max(np.abs(B), initial=0.0) + 1e-300
-    if np.max(np.abs(Ap - Am)) > 1e-5 * sa or np.max(np.abs(Bp - Bm)) > 1e-5 * sb:
+    kink = bool(np.max(np.abs(Ap - Am)) > 1e-5 * sa or np.max(np.abs(Bp - Bm)) > 1e-5 * sb)
+    if policy == "exact" or not kink:
+        return A, B, kink
+    if policy == "average":
         return 0.5 * (Ap + Am), 0.5 * (Bp + Bm), True
-    return A, B, False
+    side = _rudder_side_step(plant, op, B) * (1.0 if policy == "starboard" else -1.0)
+    _, As, Bs, _ = _jac(plant, op.x + side, op.u, op.w)
+    return As, Bs, True
 
 
 def straight_run(plant: Plant, speed: float | None = None, tol: float = 1e-10) -> OperatingPoint:
@@ -348,12 +372,21 @@ def linearize(
     MMG models are only piecewise smooth at a straight run (|v|, |r| terms; the
     flow-straightening coefficient gamma_R differs for beta_R < 0 and > 0,
     Yasukawa & Yoshimura 2015), so their Jacobian at v = r = 0 depends on the
-    side. With ``kinks="average"`` (default) a kink is detected by comparing the
-    exact Jacobians a hair (1e-7 relative) to either side of the point in the
-    dynamic states, and their mean is returned: the equivalent gain of a kink
-    for small symmetric oscillations (describing function, A. Gelb and
-    W. E. Vander Velde, Multiple-input describing functions, 1968), equal to the
-    central difference. ``kinks="exact"`` returns the AD value at the point itself.
+    side. A kink is detected by comparing the exact Jacobians a hair (1e-7
+    relative) to either side of the point in the dynamic states. The policy:
+
+    - ``"average"`` (default): their mean, the equivalent gain of a kink for
+      small symmetric oscillations (describing function, A. Gelb and
+      W. E. Vander Velde, Multiple-input describing functions, 1968), equal to
+      the central difference: heading keeping, turns both ways;
+    - ``"starboard"`` / ``"port"``: the one-sided Jacobian on the side a
+      starboard (positive) / port rudder moves the ship to, i.e. along
+      ``+-B[:, delta]``: the linear model of a turn of that sign;
+    - ``"exact"``: the AD value at the point itself, i.e. whichever branch the
+      model's ``if_else`` takes at exactly v = r = 0 (KVLCC2: the starboard side;
+      Esso Osaka: the port side), kept for reference.
+
+    Smooth points give the same matrices under every policy.
 
     Parameters
     ----------
@@ -369,7 +402,7 @@ def linearize(
     outputs : sequence of str, optional
         States measured (C selects them; D = 0). Default: the kept states.
     kinks : str
-        ``average`` (default) or ``exact``, see above.
+        ``average`` (default), ``starboard``, ``port`` or ``exact``, see above.
 
     Returns
     -------
@@ -379,9 +412,9 @@ def linearize(
     """
     if op is None:
         op = straight_run(plant)
-    if kinks not in ("average", "exact"):
-        raise InputError(f"kinks = {kinks!r}: expected 'average' or 'exact'")
-    A, B, kink = _jacobian_at(plant, op, kinks == "average")
+    if kinks not in KINK_POLICIES:
+        raise InputError(f"kinks = {kinks!r}: expected one of {', '.join(KINK_POLICIES)}")
+    A, B, kink = _jacobian_at(plant, op, kinks)
     sn = list(plant.state_names if states is None else states)
     inn = list(plant.input_names if inputs is None else inputs)
     on = list(sn if outputs is None else outputs)
@@ -399,6 +432,7 @@ def linearize(
     sys = control.ss(As, Bs, C, D, states=sn, inputs=inn, outputs=on,
                      name=f"{plant.name}_lin")
     op.info["kink"] = kink
+    op.info["kink_policy"] = kinks
     return sys
 
 
@@ -503,155 +537,12 @@ def course_stability(plant: Plant, op: OperatingPoint | None = None) -> CourseSt
     return CourseStability(stable, lam, complex(lam[0]), index, U)
 
 
-@dataclass
-class NomotoParameters:
-    """Nomoto parameters of a yaw-rate-over-rudder transfer function.
-
-    Attributes
-    ----------
-    K : float
-        Gain, 1/s (r per rad of rudder in steady state).
-    T1, T2, T3 : float
-        Time constants, s (T2 = T3 = 0 for a first-order response).
-    T : float
-        First-order equivalent T1 + T2 - T3, s.
-    K_prime, T_prime : float
-        K L/U and T U/L.
-    speed, length : float
-        U (m/s) and L (m) used for the prime system.
-    poles, zeros : ndarray of complex
-        Of the minimal yaw-rate transfer function, 1/s.
-    """
-
-    K: float
-    T1: float
-    T2: float
-    T3: float
-    T: float
-    K_prime: float
-    T_prime: float
-    speed: float
-    length: float
-    poles: NDArray[np.complex128] = field(default_factory=lambda: np.zeros(0, complex))
-    zeros: NDArray[np.complex128] = field(default_factory=lambda: np.zeros(0, complex))
-
-    def as_dict(self) -> dict[str, float]:
-        """The CLI keys: K, T1, T2, T3, T, K_prime, T_prime (SI units)."""
-        return {k: getattr(self, k) for k in ("K", "T1", "T2", "T3", "T", "K_prime", "T_prime")}
-
-    def transfer_function(self, order: int = 2) -> control.TransferFunction:
-        """Yaw rate over rudder, r [rad/s] per delta [rad].
-
-        ``order=2``: K (1 + T3 s)/((1 + T1 s)(1 + T2 s)); ``order=1``: K/(1 + T s).
-        """
-        if order == 1:
-            return control.tf([self.K], [self.T, 1.0], inputs="delta", outputs="r")
-        if order != 2:
-            raise InputError(f"order = {order!r}: expected 1 or 2")
-        num = self.K * np.array([self.T3, 1.0])
-        den = np.polymul([self.T1, 1.0], [self.T2, 1.0])
-        return control.tf(np.trim_zeros(num, "f") if self.T3 else [self.K],
-                          np.trim_zeros(den, "f"), inputs="delta", outputs="r")
-
-
-def _time_constant(p: complex) -> float:
-    return float(-1.0 / p.real) if abs(p.imag) < 1e-9 * max(1.0, abs(p)) else math.nan
-
-
-def _minimal_siso(
-    A: Array, b: Array, c: Array, rtol: float = 1e-6
-) -> tuple[NDArray[np.complex128], NDArray[np.complex128], float]:
-    """Poles, zeros and G(0) of c (sI - A)^-1 b after pole-zero cancellation.
-
-    The invariant zeros (finite generalised eigenvalues of the Rosenbrock pencil)
-    include the decoupling zeros of uncontrollable or unobservable modes; every
-    pole matched by such a zero is cancelled, which leaves the minimal
-    realisation's poles and zeros (no slycot needed).
-    """
-    from scipy.linalg import eigvals
-
-    n = A.shape[0]
-    poles = list(np.linalg.eigvals(A))
-    M = np.block([[A, b], [c, np.zeros((1, 1))]])
-    N = np.zeros((n + 1, n + 1))
-    N[:n, :n] = np.eye(n)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        zz = eigvals(M, N)
-    zeros = [z for z in zz if np.isfinite(z) and abs(z) < 1e12]
-    kept_p, kept_z = [], list(zeros)
-    for p in poles:
-        match = [j for j, z in enumerate(kept_z) if abs(z - p) <= rtol * max(1.0, abs(p))]
-        if match:
-            kept_z.pop(match[0])
-        else:
-            kept_p.append(p)
-    pr, zr = np.array(kept_p, complex), np.array(kept_z, complex)
-    # gain from one evaluation of the full transfer function at s0
-    s0 = 1j * (1.0 + np.max(np.abs(poles), initial=0.0))
-    g0 = complex((c @ np.linalg.solve(s0 * np.eye(n) - A, b))[0, 0])
-    if g0 == 0 or pr.size == 0:
-        return pr, zr, 0.0
-    k = g0 * np.prod(s0 - pr) / np.prod(s0 - zr)
-    if np.any(np.abs(pr) == 0):
-        return pr, zr, math.inf
-    dc = k * np.prod(-zr) / np.prod(-pr)
-    return pr, zr, float(np.real(dc))
-
-
-def nomoto_from_statespace(
-    sys: control.StateSpace, speed: float, length: float, rudder: str = "delta",
-    yaw_rate: str = "r",
-) -> NomotoParameters:
-    """Nomoto K, T1, T2, T3 of the r/delta channel of a linear system.
-
-    Parameters
-    ----------
-    sys : control.StateSpace
-        Linear system with an input named ``rudder``; ``yaw_rate`` must be a state.
-        Position and heading should already be removed (they add integrators).
-    speed, length : float
-        U (m/s) and L (m) for the prime system.
-    rudder, yaw_rate : str
-        Signal names.
-
-    Returns
-    -------
-    NomotoParameters
-        T1, T2 from the two slowest poles, T3 from the slowest zero (0 if none),
-        K = G(0). Complex slow poles give T1 = T2 = nan, T from the sum.
-    """
-    names = list(sys.state_labels)
-    if yaw_rate not in names:
-        raise InputError(f"yaw_rate = {yaw_rate!r} is not a state of the system ({names})")
-    ins = list(sys.input_labels)
-    if rudder not in ins:
-        raise InputError(f"rudder = {rudder!r} is not an input of the system ({ins})")
-    A = np.asarray(sys.A, dtype=float)
-    b = np.asarray(sys.B, dtype=float)[:, [ins.index(rudder)]]
-    c = np.zeros((1, A.shape[0]))
-    c[0, names.index(yaw_rate)] = 1.0
-    poles, zeros, gain0 = _minimal_siso(A, b, c)
-    if poles.size == 0:
-        raise InputError("the rudder does not reach the yaw rate: no Nomoto model")
-    poles = poles[np.argsort(np.abs(poles))]
-    zeros = zeros[np.argsort(np.abs(zeros))] if zeros.size else zeros
-    K = gain0
-    T1 = _time_constant(poles[0])
-    T2 = _time_constant(poles[1]) if poles.size > 1 else 0.0
-    T3 = _time_constant(zeros[0]) if zeros.size else 0.0
-    if poles.size > 1 and not math.isfinite(T1):
-        Tsum = float(np.real(-1 / poles[0] - 1 / poles[1]))
-    else:
-        Tsum = T1 + T2
-    T = Tsum - T3
-    return NomotoParameters(K, T1, T2, T3, T, K * length / speed, T * speed / length,
-                            speed, length, poles, zeros)
-
-
 def nomoto_from_plant(
     plant: Plant, speed: float | None = None, op: OperatingPoint | None = None
-) -> NomotoParameters:
-    """Nomoto parameters of ``plant`` linearised at a straight run (or ``op``).
+) -> Any:
+    """Nomoto parameters at a straight run with the default (averaged) kink policy.
+
+    Shortcut of :func:`workbench.design.nomoto.nomoto` (``kink="average"``).
 
     Parameters
     ----------
@@ -663,15 +554,11 @@ def nomoto_from_plant(
 
     Returns
     -------
-    NomotoParameters
+    workbench.design.nomoto.NomotoParameters
     """
-    if not plant.has_rudder:
-        raise InputError(f"ship {plant.name} has no rudder input 'delta'")
-    if op is None:
-        op = straight_run(plant, speed)
-    U = op.info.get("speed", plant.service_speed if speed is None else speed)
-    sys = linearize(plant, op, states=dynamic_states(plant), inputs=["delta"])
-    return nomoto_from_statespace(sys, float(U), plant.length)
+    from workbench.design.nomoto import nomoto
+
+    return nomoto(plant, op, speed=speed)
 
 
 def stability_sweep(plant: Plant, speeds: ArrayLike) -> list[dict[str, Any]]:
@@ -743,6 +630,3 @@ def linearize_report(plant: Plant, speed: float | None = None) -> dict[str, Any]
     out["nomoto"] = nomoto_from_plant(plant, op=op).as_dict() if has else None
     return out
 
-
-#: Short alias of :func:`nomoto_from_plant` (referred to as ``workbench.design.linearize.nomoto``).
-nomoto = nomoto_from_plant

@@ -23,9 +23,9 @@ __all__ = ["CONTROLLERS", "OBSERVERS", "METRICS", "resolve"]
 
 #: controller type -> "module:factory"
 CONTROLLERS: dict[str, str] = {
-    "heading-pid": "controllers.heading_pid:make_heading_pid",
-    "heading-autopilot": "controllers.autopilot:make_heading_autopilot",
-    "los": "controllers.los:make_path_follower",
+    "heading-pid": "workbench.design.factories:make_heading_pid",
+    "heading-autopilot": "workbench.design.factories:make_heading_autopilot",
+    "los": "workbench.design.factories:make_path_follower",
     "nmpc-berthing": "controllers.nmpc:make_berthing_nmpc",
 }
 

@@ -1,0 +1,66 @@
+"""Scenario factories of the heading and course controllers, with the plant's Nomoto model.
+
+The controllers' own factories (:func:`controllers.heading_pid.make_heading_pid`,
+:func:`controllers.autopilot.make_heading_autopilot`,
+:func:`controllers.los.make_path_follower`) take gains (``Kp``, ``Kd``, ``Ki``) or
+a Nomoto model (``K``, ``T``) from the ``[controller]`` table; the controllers
+may not import the workbench, so when the table gives neither, these
+factories supply the model from the plant with :func:`workbench.design.nomoto.nomoto_source`:
+the linearisation at the scenario's straight run with the kink policy
+``nomoto_kink`` (default ``"average"``) and the first-order fit ``nomoto_fit``
+(default ``"wn"``: matched at the design frequency; ``"low-frequency"``: K and
+T = T1 + T2 - T3). The controller's ``gains.source`` reports the model, the fit
+and the policy used.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from workbench.design.nomoto import nomoto_source
+
+__all__ = ["make_heading_pid", "make_heading_autopilot", "make_path_follower",
+           "plant_nomoto"]
+
+
+def plant_nomoto(plant: Any, section: Mapping[str, Any], scenario: Any) -> Any:
+    """The ``controllers.pid.NomotoSource`` of a ``[controller]`` table (keys above).
+
+    Parameters
+    ----------
+    plant : Plant
+    section : mapping
+        The ``[controller]`` table: ``nomoto_kink``, ``nomoto_fit`` are read here.
+    scenario : Scenario
+        Its ``[ship] speed`` (m/s) is the straight run (default service speed).
+
+    Returns
+    -------
+    callable
+        ``source(wn) -> (K, T, description)``.
+    """
+    speed = getattr(scenario, "data", {}).get("ship", {}).get("speed")
+    return nomoto_source(plant, speed, str(section.get("nomoto_kink", "average")),
+                         str(section.get("nomoto_fit", "wn")))
+
+
+def make_heading_pid(plant: Any, section: Mapping[str, Any], scenario: Any) -> Any:
+    """``heading-pid`` (:func:`controllers.heading_pid.make_heading_pid`) with the plant's model."""
+    from controllers.heading_pid import make_heading_pid as make
+
+    return make(plant, section, scenario, plant_nomoto(plant, section, scenario))
+
+
+def make_heading_autopilot(plant: Any, section: Mapping[str, Any], scenario: Any) -> Any:
+    """``heading-autopilot`` (:func:`controllers.autopilot.make_heading_autopilot`) likewise."""
+    from controllers.autopilot import make_heading_autopilot as make
+
+    return make(plant, section, scenario, plant_nomoto(plant, section, scenario))
+
+
+def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any) -> Any:
+    """``los`` (:func:`controllers.los.make_path_follower`) likewise."""
+    from controllers.los import make_path_follower as make
+
+    return make(plant, section, scenario, plant_nomoto(plant, section, scenario))

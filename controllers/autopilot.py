@@ -124,7 +124,8 @@ class ReferenceModel3:
     def step(self, target: float, dt: float) -> tuple[float, float, float]:
         """Advance ``dt`` s towards ``target`` rad; returns ``(x_d, x_d', x_d'')``."""
         dt = _nonneg("dt", dt)
-        n = max(1, math.ceil(dt / self.SUBSTEP))
+        # sub-step count robust to the rounding of dt (0.2 / 0.05 = 4.000000000000001)
+        n = max(1, math.ceil(dt / self.SUBSTEP - 1e-9))
         h = dt / n
         wn, z = self.wn, self.zeta
         for _ in range(n):

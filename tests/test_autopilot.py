@@ -17,14 +17,14 @@ from controllers.autopilot import (
     CourseAutopilot,
     HeadingAutopilot,
     ReferenceModel3,
-    pole_placement_gains,
 )
+from controllers.pid import pole_placement
 from plants.errors import InputError
 
 
 def test_pole_placement_matches_fossen_formulas() -> None:
     """Kp = (T/K) wn^2, Td = T/(K Kp)(2 zeta wn - 1/T), Ti = 10/wn, hand-computed."""
-    g = pole_placement_gains(K=0.1, T=20.0, wn=0.1, zeta=1.0)
+    g = pole_placement(K=0.1, T=20.0, wn=0.1, zeta=1.0)
     assert g.Kp == pytest.approx(2.0, rel=1e-12)
     assert g.Td == pytest.approx(15.0, rel=1e-12)
     assert g.Kd == pytest.approx(30.0, rel=1e-12)
@@ -35,7 +35,7 @@ def test_pole_placement_matches_fossen_formulas() -> None:
 def test_closed_loop_poles_are_placed() -> None:
     """T s^2 + (1 + K Kd) s + K Kp = 0 has the double root -wn for zeta = 1."""
     K, T, wn = 0.05, 35.0, 0.06
-    g = pole_placement_gains(K, T, wn)
+    g = pole_placement(K, T, wn)
     roots = np.roots([T, 1.0 + K * g.Kd, K * g.Kp])
     assert np.allclose(roots, [-wn, -wn], atol=1e-6)
 
@@ -158,4 +158,4 @@ def test_course_autopilot_reads_cog_and_the_best_rate() -> None:
 )
 def test_bad_gains_are_rejected(kwargs: dict[str, float], match: str) -> None:
     with pytest.raises(InputError, match=match):
-        pole_placement_gains(**kwargs)
+        pole_placement(**kwargs)

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from controllers.pid import pole_placement
 from plants.errors import InputError
 from plants.nomoto import Norrbin
 from plants.parameters import ParameterSet
@@ -19,7 +20,6 @@ from workbench.design.analysis import (
     loop_transfer,
     margins,
     natural_frequency_from_bandwidth,
-    pid_by_pole_placement,
     root_locus,
 )
 from workbench.design.linearize import (
@@ -245,7 +245,7 @@ def test_sweep_verdict_agrees_with_nomoto_sign_and_stability_index(ship):
 
 def test_pid_pole_placement_formulas_fossen():
     """Fossen (2021) Sec. 15.3: Kp = T wn^2/K, Kd = (2 zeta wn T - 1)/K, Ki = wn Kp/10."""
-    g = pid_by_pole_placement(0.2, 50.0, 0.05, 0.8)
+    g = pole_placement(0.2, 50.0, 0.05, 0.8)
     assert g.Kp == pytest.approx(50 * 0.05**2 / 0.2)
     assert g.Kd == pytest.approx((2 * 0.8 * 0.05 * 50 - 1) / 0.2)
     assert g.Ki == pytest.approx(0.05 * g.Kp / 10)
@@ -255,8 +255,8 @@ def test_pid_pole_placement_formulas_fossen():
 def test_exact_pid_places_the_three_closed_loop_poles(K, T):
     """Closed loop of C(s) K/(s (T s + 1)): poles at -zeta wn +- j wn sqrt(1 - zeta^2), -wn/10."""
     wn, z = 0.05, 0.9
-    g = pid_by_pole_placement(K, T, wn, z, exact=True)
-    from workbench.design.linearize import NomotoParameters
+    g = pole_placement(K, T, wn, z, exact=True)
+    from workbench.design.nomoto import NomotoParameters
 
     nom = NomotoParameters(K, T, 0.0, 0.0, T, 0, 0, 1, 1)
     poles = np.sort_complex(closed_loop(loop_transfer(nom.transfer_function(), g)).poles())
@@ -294,7 +294,7 @@ def test_bandwidth_to_natural_frequency():
 
 def test_pid_rejects_zero_gain():
     with pytest.raises(InputError, match=r"K = 0.0: expected a finite number non-zero"):
-        pid_by_pole_placement(0.0, 10.0, 0.1, 1.0)
+        pole_placement(0.0, 10.0, 0.1, 1.0)
 
 
 def test_cli_linearize_json_keys(capsys):

@@ -234,7 +234,7 @@ def _signal_rows(st: PIDStructure, discrete: bool) -> tuple[list[str], Array, Ar
         ir = [names.index(k) for k in ("psi_d", "r_d", "r_d_dot")]
         rows = np.zeros((3, m))
         if discrete:
-            ns = max(1, math.ceil(h / st.reference_substep))
+            ns = max(1, math.ceil(h / st.reference_substep - 1e-9))  # as the controller
             M = np.eye(3) + (h / ns) * Ar
             mb = (h / ns) * br
             Mn, G = np.eye(3), np.zeros(3)

@@ -558,7 +558,7 @@ def nomoto_from_plant(
     """
     from workbench.design.nomoto import nomoto
 
-    return nomoto(plant, op, speed=speed)
+    return nomoto(plant, op, speed=speed if op is None else None)
 
 
 def stability_sweep(plant: Plant, speeds: ArrayLike) -> list[dict[str, Any]]:

@@ -430,6 +430,18 @@ def heading_loop(G_r: Any, structure: PIDStructure, *, rudder_lag: float = 0.0,
     of :func:`margins` are those of the loop as implemented (filters, command
     filter, rudder lag and dead time included; continuous time).
 
+    Parameters
+    ----------
+    G_r : control.StateSpace or TransferFunction
+        Rudder (rad) to yaw rate (rad/s), as :func:`heading_closed_loop`.
+    structure : PIDStructure
+        ``controller.structure``.
+    rudder_lag : float, optional
+        Steering-gear time constant, s.
+    dead_time : float, optional
+        Command dead time, s (Pade approximant).
+    pade_order : int, optional
+
     Returns
     -------
     control.StateSpace
@@ -469,8 +481,12 @@ def heading_step_prediction(
         Default: the straight run at service speed.
     kink : str, optional
         Override of the kink policy.
-    discrete, rudder_lag, dead_time
-        As :func:`heading_closed_loop`.
+    discrete : bool, optional
+        Sampled prediction, as :func:`heading_closed_loop`.
+    rudder_lag : float, optional
+        Steering-gear time constant, s.
+    dead_time : float, optional
+        Command dead time, s.
 
     Returns
     -------
@@ -528,7 +544,7 @@ def step_peak(t: ArrayLike, y: ArrayLike, target: float) -> dict[str, float]:
     >>> t = np.linspace(0, 10, 1001)
     >>> d = step_peak(t, 1 - np.exp(-t) * np.cos(2 * t), 1.0)
     >>> round(d["peak_time"], 2), round(d["overshoot"], 3)
-    (1.34, 0.208)
+    (1.34, 0.234)
     """
     tt, yy = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
     tgt = float(target)

@@ -310,9 +310,10 @@ class HeadingAutopilot(_NomotoPID):
     T : float, optional
         Nomoto time constant, s (negative for a course-unstable ship).
     wn : float, optional
-        Closed-loop natural frequency, rad/s (default 0.05, Fossen 2022).
+        Closed-loop natural frequency, rad/s (default 0.05, Fossen 2022); unused
+        with ``gains``.
     zeta : float, optional
-        Relative damping, default 1.
+        Relative damping, default 1; unused with ``gains``.
     delta_max : float, optional
         Rudder saturation, rad (default 35 deg).
     h : float, optional

@@ -166,7 +166,8 @@ def test_closed_loop_poles_are_the_designed_ones_for_either_sign(K, T, exact):
 def test_kvlcc2_linearisation_is_accepted_by_every_heading_controller(kvlcc2):
     """The library's own (kink-averaged) Nomoto model of KVLCC2, K = -0.22 1/s, once
     rejected ("K = -0.22: expected a finite number > 0"), now tunes both heading
-    controllers, in code and from a scenario table; the full linear loop is stable."""
+    controllers, in code and from a scenario table, and the LOS course autopilot; the
+    full linear loop is stable."""
     nom = nomoto(kvlcc2)
     g = pole_placement(nom.K, nom.T, 0.025, 1.0)
     pid = HeadingPID.from_gains(g, kvlcc2.rudder_limit)
@@ -176,10 +177,13 @@ def test_kvlcc2_linearisation_is_accepted_by_every_heading_controller(kvlcc2):
                   inputs=["delta"], outputs=["r"])
     for ctl in (pid, ap):
         assert np.all(np.real(heading_closed_loop(G, ctl.structure).poles()) < 0)
-    for kind in ("heading-pid", "heading-autopilot"):
+    for kind in ("heading-pid", "heading-autopilot", "los"):
         sc = _scenario("kvlcc2", {"type": kind, "wn": 0.025,
                                   "nomoto_fit": "low-frequency"}, 1.0, 0.1)
+        if kind == "los":
+            sc = sc.with_overrides({"reference.waypoints": [[0.0, 0.0], [5000.0, 0.0]]})
         c = build(sc).controller
+        c = c.autopilot if kind == "los" else c  # the LOS course autopilot
         assert c.gains.K == pytest.approx(nom.K) and c.gains.T == pytest.approx(nom.T)
         assert "kink 'average'" in c.gains.source and "low-frequency" in c.gains.source
 

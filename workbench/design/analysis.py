@@ -109,7 +109,12 @@ def loop_transfer(
 
 
 def closed_loop(L: control.TransferFunction) -> control.TransferFunction:
-    """Unity negative feedback L/(1 + L) (heading reference to heading)."""
+    """Unity negative feedback L/(1 + L) (heading reference to heading).
+
+    With ``L`` from :func:`loop_transfer` this is the textbook loop with the derivative
+    on the error; for the workbench's controllers (derivative on the measured yaw rate,
+    reference model) use :func:`heading_closed_loop`.
+    """
     return control.feedback(L, 1)
 
 

@@ -201,7 +201,9 @@ class _NomotoPID(Controller):
             reference_zeta=1.0 if ref is None else ref.zeta,
             reference_substep=ReferenceModel3.SUBSTEP,
             feedforward=self.feedforward, measurement_filter_T=0.0,
-            command_filter_T=self.command_filter_T, limit=self.delta_max)
+            command_filter_T=self.command_filter_T, limit=self.delta_max,
+            integral_band=self.integral_band,
+            reference_rate_max=math.inf if ref is None else ref.rate_max)
 
     def reset(self) -> None:
         """Zero the integrator and filters; the reference model restarts on the next step."""

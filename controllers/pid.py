@@ -257,7 +257,17 @@ class PIDStructure:
     command_filter_T : float
         Tc, s (0: none).
     limit : float
-        Rudder command limit, rad (the linear model holds below it).
+        Rudder command limit, rad.
+    integral_band : float
+        The integrator runs only while ``|e|`` is below this, rad (inf: always).
+    reference_rate_max : float
+        Rate saturation of the reference model, rad/s (inf: none).
+
+    Notes
+    -----
+    The saturations (``limit``, ``integral_band``, ``reference_rate_max``, the
+    anti-windup they trigger, and the steering gear's rate) are not linear: the
+    linear model of the law holds while none of them is reached.
     """
 
     gains: PIDGains
@@ -269,6 +279,8 @@ class PIDStructure:
     measurement_filter_T: float = 0.0
     command_filter_T: float = 0.0
     limit: float = math.inf
+    integral_band: float = math.inf
+    reference_rate_max: float = math.inf
 
 
 def gains_from_section(section: Mapping[str, Any], who: str, wn_default: float,

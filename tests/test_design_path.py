@@ -314,7 +314,7 @@ def test_linear_prediction_matches_the_nonlinear_closed_loop(ship, wn, tick, dur
 
     for discrete in (False, True):
         pr = heading_step_prediction(plant, ctl.structure, step, t, discrete=discrete)
-        assert pr["kink"] == "starboard"
+        assert pr["kink"] == "starboard" and pr["within_limits"]
         e_tp, e_os = err(pr["psi"])
         assert e_tp < TOLERANCE and e_os < TOLERANCE, (discrete, e_tp, e_os)
     G = linearize(plant, straight_run(plant), states=dynamic_states(plant), inputs=["delta"],

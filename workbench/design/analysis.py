@@ -497,7 +497,10 @@ def heading_step_prediction(
     -------
     dict
         ``t`` (s), ``psi`` (rad, change), ``r`` (rad/s), ``delta`` (rad, command change),
-        ``kink`` (policy used), ``closed_loop`` (the system).
+        ``kink`` (policy used), ``closed_loop`` (the system), ``within_limits`` (the
+        predicted command stays below ``structure.limit``, the error to the reference
+        model's output within the integral band and that output's rate below its rate
+        limit: the prediction is self-consistent; the steering gear's rate is not checked).
     """
     from workbench.design.linearize import dynamic_states, linearize, straight_run
 
@@ -523,7 +526,17 @@ def heading_step_prediction(
         y = np.vstack([np.interp(tt, tk, yk[0]), np.interp(tt, tk, yk[1]), yk[2][idx]])
     else:
         y = np.asarray(control.forced_response(cl, tt, amp * np.ones_like(tt)).outputs)
-    return {"t": tt, "psi": y[0], "r": y[1], "delta": y[2], "kink": policy, "closed_loop": cl}
+    if structure.reference_wn is None:
+        psi_d = amp * np.ones_like(tt)
+    else:
+        wr, zr = float(structure.reference_wn), float(structure.reference_zeta)
+        R = control.tf([wr**3], np.polymul([1.0, wr], [1.0, 2 * zr * wr, wr**2]))
+        psi_d = np.asarray(control.forced_response(R, tt, amp * np.ones_like(tt)).outputs)
+    linear = bool(np.max(np.abs(y[2])) < structure.limit
+                  and np.max(np.abs(y[0] - psi_d)) < structure.integral_band
+                  and np.max(np.abs(np.gradient(psi_d, tt))) < structure.reference_rate_max)
+    return {"t": tt, "psi": y[0], "r": y[1], "delta": y[2], "kink": policy, "closed_loop": cl,
+            "within_limits": linear}
 
 
 def step_peak(t: ArrayLike, y: ArrayLike, target: float) -> dict[str, float]:

@@ -100,7 +100,15 @@ import numpy as np
 from plants.core import Array, Plant, Signal, bracketed_root
 from plants.errors import InputError, ParameterError
 from plants.parameters import ParameterSet, ParamSpec
-from plants.signals import CURRENT_SIGNALS, RUDDER, earth_rates, planar_states
+from plants.signals import (
+    CURRENT_SIGNALS,
+    FORCE_SIGNALS,
+    RUDDER,
+    WIND_SIGNALS,
+    earth_rates,
+    planar_states,
+)
+from plants.wind import apparent_wind_components
 
 __all__ = ["Fossen3DOF", "Fossen3DOFRudder", "MAX_THRUSTERS"]
 
@@ -112,7 +120,7 @@ _EPS_SPEED = 1e-6
 
 _STATES = planar_states("CO (midship)")
 
-_DISTURBANCES = CURRENT_SIGNALS
+_DISTURBANCES = (*CURRENT_SIGNALS, *FORCE_SIGNALS)
 
 _BASE: dict[str, ParamSpec] = {
     "L": ParamSpec("m", "length between perpendiculars (strip-integral length)", "positive"),
@@ -144,6 +152,17 @@ _BASE: dict[str, ParamSpec] = {
     ),
     "munk": ParamSpec("-", "factor on the yaw row of C_A (Munk moment)", "fraction", 1.0),
     "coriolis": ParamSpec("-", "factor on C_RB and C_A (0: low-speed DP model)", "fraction", 1.0),
+    # wind (Fossen 2021 Sec. 10.1: C_X = -c_x cos g, C_Y = c_y sin g, C_N = c_n sin 2g);
+    # a plant with A_Fw = A_Lw = 0 (the default) does not model wind
+    "A_Fw": ParamSpec("m^2", "frontal projected wind area (0: no wind model)", "nonnegative", 0.0),
+    "A_Lw": ParamSpec("m^2", "lateral projected wind area (0: no wind model)", "nonnegative",
+                      0.0),
+    "wind_cx": ParamSpec("-", "wind surge coefficient c_x (Fossen: 0.50-0.90)", "nonnegative",
+                         0.0),
+    "wind_cy": ParamSpec("-", "wind sway coefficient c_y (Fossen: 0.70-0.95)", "nonnegative",
+                         0.0),
+    "wind_cn": ParamSpec("-", "wind yaw coefficient c_n (Fossen: 0.05-0.20)", "any", 0.0),
+    "rho_air": ParamSpec("kg/m^3", "air density", "positive", 1.225),
 }
 
 
@@ -188,6 +207,8 @@ class _FossenBase(Plant):
 
     def __init__(self, params: ParameterSet) -> None:
         super().__init__(params)
+        if self.p["A_Fw"] > 0.0 or self.p["A_Lw"] > 0.0:
+            self.DISTURBANCES = (*CURRENT_SIGNALS, *WIND_SIGNALS, *FORCE_SIGNALS)
         strips = self.p["crossflow_strips"]
         if strips != int(strips):
             raise ParameterError(
@@ -305,9 +326,50 @@ class _FossenBase(Plant):
         """
         raise NotImplementedError
 
+    def wind_forces(self, u: Any, v: Any, psi: Any, speed: Any, direction: Any,
+                    p: Mapping[str, Any] | None = None) -> list[Any]:
+        """Wind force on the hull above water, body frame (Fossen 2021 Sec. 10.1).
+
+        X = -q A_Fw c_x cos g, Y = -q A_Lw c_y sin g, N = -q A_Lw L c_n sin 2g with
+        q = rho_air U_A^2 / 2 and g the apparent wind angle (from, relative to the
+        bow, clockwise): Fossen's C_X = -c_x cos, C_Y = c_y sin, C_N = c_n sin 2 in
+        his angle, which is -g. Written in the apparent-wind components (U_A^2 cos g
+        = U_A a), so forces stay smooth at zero wind.
+
+        Parameters
+        ----------
+        u, v : float or casadi
+            Ship velocity over ground, body frame, m/s.
+        psi : float or casadi
+            Heading, rad.
+        speed : float or casadi
+            True wind speed, m/s.
+        direction : float or casadi
+            Direction the true wind comes FROM, rad, clockwise from north.
+        p : mapping, optional
+            Parameter values (default: the plant's own).
+
+        Returns
+        -------
+        list
+            [X (N), Y (N), N (N m)].
+        """
+        p = self.p if p is None else p
+        a, b = apparent_wind_components(u, v, psi, speed, direction)
+        q = 0.5 * p["rho_air"]
+        UA = ca.sqrt(a * a + b * b + _EPS_SPEED**2)
+        return [-q * p["A_Fw"] * p["wind_cx"] * UA * a,
+                -q * p["A_Lw"] * p["wind_cy"] * UA * b,
+                -q * p["A_Lw"] * p["L"] * p["wind_cn"] * 2.0 * a * b]
+
     def dynamics(self, x: Any, u: Any, w: Any, p: Mapping[str, Any]) -> Any:
         psi, uu, v, r = x[2], x[3], x[4], x[5]
         Vc, bc = w[0], w[1]
+        wi = {nm: i for i, nm in enumerate(self.disturbance_names)}
+        ext = [w[wi["X_ext"]], w[wi["Y_ext"]], w[wi["N_ext"]]]
+        if "wind_speed" in wi:
+            wf = self.wind_forces(uu, v, psi, w[wi["wind_speed"]], w[wi["wind_dir"]], p)
+            ext = [ext[i] + wf[i] for i in range(3)]
         uc = Vc * ca.cos(bc - psi)
         vc = Vc * ca.sin(bc - psi)
         ur, vr = uu - uc, v - vc
@@ -343,7 +405,7 @@ class _FossenBase(Plant):
             (a22 + (1.0 - kc) * m) * nucdot[1],
             (a23 + (1.0 - kc) * m * xg) * nucdot[1],
         ]
-        rhs = [tau[i] + damp[i] - kc * (crb[i] + ca_[i]) + mac[i] for i in range(3)]
+        rhs = [tau[i] + ext[i] + damp[i] - kc * (crb[i] + ca_[i]) + mac[i] for i in range(3)]
         nudot = self._solve3(
             m + a11, m + a22, m * xg + a23, p["I_z"] + m * xg**2 + a33, rhs
         )

@@ -65,7 +65,14 @@ import numpy as np
 from plants.core import Array, Plant, Signal, bracketed_root
 from plants.errors import InputError
 from plants.parameters import ParamSpec
-from plants.signals import CURRENT_SIGNALS, RUDDER, WIND_SIGNALS, earth_rates, planar_states
+from plants.signals import (
+    CURRENT_SIGNALS,
+    FORCE_SIGNALS,
+    RUDDER,
+    WIND_SIGNALS,
+    earth_rates,
+    planar_states,
+)
 from plants.wind import FujiwaraCoefficients, fujiwara_coefficients, wind_forces
 
 __all__ = ["StandardMMG", "ittc57_cf", "full_scale_resistance"]
@@ -226,7 +233,7 @@ class StandardMMG(Plant):
         RUDDER,
         Signal("n", "rps", "propeller revolutions per second"),
     )
-    DISTURBANCES = (*WIND_SIGNALS, *CURRENT_SIGNALS)
+    DISTURBANCES = (*WIND_SIGNALS, *CURRENT_SIGNALS, *FORCE_SIGNALS)
     PARAMETERS = _PARAMS
 
     def input_bounds(self) -> tuple[Array, Array]:
@@ -342,6 +349,7 @@ class StandardMMG(Plant):
         X = f["X_H"] + f["X_R"] + f["X_P"] + XW  # total force X_H + X_R + X_P (+ wind), YY2015
         Y = f["Y_H"] + f["Y_R"] + YW
         N = f["N_H"] + f["N_R"] + NW
+        X, Y, N = X + w[4], Y + w[5], N + w[6]  # external forces (wave drift) at midship
         mp = self.mass_properties(p)
         m, xG = mp["m"], p["x_G"]
         mx, my = mp["m_x"], mp["m_y"]

@@ -19,6 +19,7 @@ __all__ = [
     "RUDDER",
     "WIND_SIGNALS",
     "CURRENT_SIGNALS",
+    "FORCE_SIGNALS",
     "pose_signals",
     "planar_states",
     "earth_rates",
@@ -37,6 +38,15 @@ WIND_SIGNALS = (
 CURRENT_SIGNALS = (
     Signal("current_speed", "m/s", "speed of a uniform, constant current", 0.0),
     Signal("current_dir", "rad", "direction the current flows TOWARDS, clockwise from north"),
+)
+
+#: External body-frame force channels (wave drift loads, or any other force computed
+#: outside the plant): surge force (N), sway force (N, to starboard), yaw moment (N m,
+#: positive to starboard) about the plant origin; zero when not driven.
+FORCE_SIGNALS = (
+    Signal("X_ext", "N", "external surge force, body frame (wave drift)"),
+    Signal("Y_ext", "N", "external sway force to starboard, body frame (wave drift)"),
+    Signal("N_ext", "N m", "external yaw moment about the origin (wave drift)"),
 )
 
 

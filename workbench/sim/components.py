@@ -27,6 +27,7 @@ CONTROLLERS: dict[str, str] = {
     "heading-autopilot": "controllers.autopilot:make_heading_autopilot",
     "los": "controllers.los:make_path_follower",
     "nmpc-berthing": "controllers.nmpc:make_berthing_nmpc",
+    "dp-pid": "controllers.dp:make_dp_pid",
 }
 
 #: observer type -> "module:factory"
@@ -38,6 +39,8 @@ OBSERVERS: dict[str, str] = {
     "heading-ekf": "observers.heading_ekf:make_heading_ekf",
     "model-ekf": "observers.model_ekf:make_model_ekf",
     "model-ukf": "observers.model_ekf:make_model_ukf",
+    "heading-wave-filter": "observers.wave_filter:make_heading_wave_filter",
+    "passive-dp": "observers.passive_dp:make_passive_dp",
 }
 
 #: metric-set name -> "module:function"
@@ -48,6 +51,8 @@ METRICS: dict[str, str] = {
     "estimation": "workbench.sim.metrics.basic:estimation",
     "actuators": "workbench.sim.metrics.basic:actuators",
     "path": "workbench.sim.metrics.path:path_following",
+    "wave-heading": "workbench.sim.metrics.waves:wave_heading",
+    "dp": "workbench.sim.metrics.dp:station_keeping",
 }
 
 

@@ -29,7 +29,10 @@ Log series names (``RunLog.series``): ``cmd.<input>``, ``act.<input>``,
 delivered; gnss ``x``/``y``, wind ``speed``/``direction``), ``est.<name>``
 (held between controller samples), ``ref.psi_d``, ``diag.<key>`` (controller
 diagnostics), ``obs.<key>`` (observer diagnostics), ``env.wind_speed``,
-``env.wind_dir``, ``env.current_speed``, ``env.current_dir``.
+``env.wind_dir``, ``env.current_speed``, ``env.current_dir``; with waves also
+``env.wave_x``, ``env.wave_y`` (m, earth), ``env.wave_psi`` (rad), ``env.wave_r``
+(rad/s) (the wave-frequency motion added to the measurements), ``env.wave_X``,
+``env.wave_Y`` (N), ``env.wave_N`` (N m) (drift loads) and ``env.wave_elevation`` (m).
 """
 
 from __future__ import annotations
@@ -278,6 +281,8 @@ def build(scenario: Scenario | str, seed: int | None = None) -> ClosedLoop:
     for s in sensors:
         if isinstance(s, WindSensor):
             s.attach(env.wind_speed, env.wind_dir)
+        if env.waves is not None and env.waves.motion:
+            s.attach_waves(env.waves)
     ctl_sec = d.get("controller")
     controller = None
     ctl_rate = 1.0 / tick
@@ -378,6 +383,8 @@ def _loop(cl: ClosedLoop, log: RunLog) -> tuple[str, str]:
     bh[0] = h
     names = plant.input_names
     status, message = "ok", ""
+    waves = cl.env.waves
+    pose_idx = [nav[c] for c in ("x", "y", "psi") if c in nav]
     k = 0
     checked = 0
     stage = "sensor"
@@ -427,6 +434,8 @@ def _loop(cl: ClosedLoop, log: RunLog) -> tuple[str, str]:
                 break
             # 5. plant (the step function's buffer carries the state: bx is X[k])
             bu[:] = Ua[k]
+            if waves is not None:  # drift loads at the ship's pose (wave-frequency record)
+                waves.apply(k, xk[pose_idx], W[k])
             bw[:] = W[k]
             step()
             X[k + 1] = xn
@@ -515,6 +524,9 @@ def _new_log(cl: ClosedLoop) -> RunLog:
     log.data["env.current_dir"] = cl.env.current_dir
     if cl.psi_d is not None:
         log.data["ref.psi_d"] = cl.psi_d
+    if cl.env.waves is not None:
+        for key, arr in cl.env.waves.records.items():
+            log.data[f"env.wave_{key}"] = arr
     return log
 
 

@@ -30,6 +30,14 @@ The wind speed is clipped at zero.
 Current
 -------
 Uniform and constant: speed and the direction it flows TO, clockwise from north.
+
+Waves
+-----
+``[environment.waves]``: a seeded irregular sea (:mod:`workbench.sim.waves`), drawn
+after the wind and current. Its wave-frequency motion is added to the
+measurements by the sensors; its drift loads enter the plant's external force
+channels ``X_ext``, ``Y_ext``, ``N_ext``, evaluated by the engine each tick at the
+ship's position and heading.
 """
 
 from __future__ import annotations
@@ -157,6 +165,16 @@ class Environment:
     current_speed: Array
     current_dir: Array
     W: Array
+    waves: Any = None
+
+
+def _hull(plant: Plant) -> tuple[float, float, float]:
+    p = plant.p
+    for key in ("T", "d"):
+        if key in p:
+            return float(p["L"]), float(p["B"]), float(p[key])
+    raise InputError(f"environment.waves: plant {plant.name} has no waterline length L, beam "
+                     "B and draft (T or d) for the wave responses")
 
 
 def build_environment(plant: Plant, env: Mapping[str, Any], t: Array,
@@ -208,4 +226,19 @@ def build_environment(plant: Plant, env: Mapping[str, Any], t: Array,
     W = np.zeros((n, plant.nw))
     for key, series in named.items():
         W[:, plant.disturbance_names.index(key)] = series
-    return Environment(ws, wd, cs, cd, W)
+    waves = None
+    wtab = env.get("waves")
+    if wtab is not None:
+        from workbench.sim.waves import WaveField, sea_state_from_table
+
+        if wtab["drift"]:
+            plant.disturbance_vector(X_ext=0.0, Y_ext=0.0, N_ext=0.0)  # raises if absent
+        waves = WaveField.realise(sea_state_from_table(wtab), rng)
+        waves.drift, waves.motion = bool(wtab["drift"]), bool(wtab["motion"])
+        L, B, T = _hull(plant)
+        tick = float(t[1] - t[0]) if n > 1 else 1.0
+        waves.attach(L, B, T, tick, n - 1, float(plant.p.get("rho", 1025.0)))
+        if waves.drift:
+            waves.force_columns = [plant.disturbance_names.index(c)
+                                   for c in ("X_ext", "Y_ext", "N_ext")]
+    return Environment(ws, wd, cs, cd, W, waves)

@@ -30,6 +30,17 @@ free parameters are read by the registered component)::
     speed = 0.5                         # m/s
     direction = 90.0                    # deg, where the current flows TO, clockwise from north
 
+    [environment.waves]                 # irregular sea (workbench.sim.waves)
+    hs = 3.0                            # m, significant wave height
+    tp = 9.0                            # s, peak period
+    spectrum = "jonswap"                # "jonswap" | "pierson-moskowitz"
+    gamma = 3.3                         # JONSWAP peak factor, in [1, 7]
+    direction = 65.0                    # deg, mean direction the waves come FROM
+    spreading = 2                       # cos-2s exponent s (0: long-crested)
+    frequencies = 60                    # frequency bins; directions = 9 direction bins
+    motion = true                       # wave-frequency motion in the measurements
+    drift = true                        # mean and slowly varying drift loads on the plant
+
     [actuators.rudder]                  # default: the ship's own limit and rate
     dead_time = 0.5                     # s (a multiple of the tick)
     rate = 2.32                         # deg/s
@@ -59,6 +70,7 @@ free parameters are read by the registered component)::
     [reference]
     heading = [[0.0, 0.0], [100.0, 20.0]]   # [t s, heading deg] steps, or one number
     waypoints = [[0.0, 0.0], [2000.0, 0.0]] # m, [x north, y east]
+    position = [0.0, 0.0]                   # m, [x north, y east] station-keeping set point
     speed = 7.97                            # m/s, desired speed
     [reference.berth]                       # free table passed to the controller
 
@@ -231,6 +243,20 @@ SCHEMA: dict[str, dict[str, _F] | None] = {
         "speed": _F("float", 0.0, "nonnegative"),
         "direction": _F("float", 0.0),
     },
+    "environment.waves": {
+        "hs": _F("float", required=True, check="positive"),
+        "tp": _F("float", required=True, check="positive"),
+        "spectrum": _F("str", "jonswap", choices=("jonswap", "pierson-moskowitz")),
+        "gamma": _F("float", 3.3, "positive"),
+        "direction": _F("float", 0.0),
+        "spreading": _F("int", 2, "nonnegative"),
+        "frequencies": _F("int", 60, "positive"),
+        "directions": _F("int", 9, "positive"),
+        "omega_min": _F("float", 0.0, "nonnegative"),
+        "omega_max": _F("float", 0.0, "nonnegative"),
+        "motion": _F("bool", True),
+        "drift": _F("bool", True),
+    },
     "actuators.rudder": {**_ACT_COMMON, "input": _F("str", "delta")},
     "actuators.propeller": {**_ACT_COMMON, "input": _F("str", None)},
     "actuators.thrusters": {**_ACT_COMMON, "inputs": _F("strs", [])},
@@ -273,6 +299,7 @@ SCHEMA: dict[str, dict[str, _F] | None] = {
         "waypoints": _F("pairs", None),
         "speed": _F("float", None, "nonnegative"),
         "berth": _F("table", None),
+        "position": _F("floats", None, length=2),
     },
     "metrics": None,
 }
@@ -395,6 +422,17 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>") -> dict[
         if comp in data and "rate_hz" in data[comp]:
             _check_multiple(src, f"{comp}.rate_hz (period 1/rate_hz)",
                             1.0 / data[comp]["rate_hz"], tick)
+    waves = data["environment"].get("waves")
+    if waves is not None:  # ranges the types above do not express
+        if not 1.0 <= waves["gamma"] <= 7.0:
+            raise ScenarioError(f"{src}: environment.waves.gamma = {waves['gamma']!r}: "
+                                "expected a JONSWAP peak factor in [1, 7]")
+        if waves["spreading"] > 30:
+            raise ScenarioError(f"{src}: environment.waves.spreading = {waves['spreading']!r}: "
+                                "expected a cos-2s exponent in 0..30 (0: long-crested)")
+        if waves["omega_max"] and waves["omega_max"] <= waves["omega_min"]:
+            raise ScenarioError(f"{src}: environment.waves.omega_max = {waves['omega_max']!r}: "
+                                f"expected > omega_min = {waves['omega_min']!r} rad/s")
     ref = data.get("reference", {})
     if isinstance(ref.get("heading"), list):
         times = [p[0] for p in ref["heading"]]

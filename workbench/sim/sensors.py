@@ -131,6 +131,7 @@ class Sensor:
 
     channel = ""
     names: tuple[str, ...] = ()
+    waves: Any = None
 
     def __init__(self, plant: Plant, table: Mapping[str, Any], tick: float, n_ticks: int,
                  rng: np.random.Generator) -> None:
@@ -159,6 +160,17 @@ class Sensor:
 
     def _draw(self, rng: np.random.Generator) -> None:
         """Draw the sensor's random numbers (subclasses)."""
+
+    def attach_waves(self, waves: Any) -> None:
+        """Add the wave-frequency motion of ``waves`` (a :class:`workbench.sim.waves.WaveField`)
+        to the readings: GNSS position, heading and rate of turn see it; the plant state
+        (the manoeuvring, low-frequency motion) does not."""
+        self.waves = waves
+
+    def _pose(self, x: Array) -> tuple[float, float, float]:
+        i = self.idx
+        return (float(x[i["x"]]) if "x" in i else 0.0, float(x[i["y"]]) if "y" in i else 0.0,
+                float(x[i["psi"]]))
 
     def delivery_ticks(self, n_ticks: int) -> list[tuple[int, int]]:
         """(delivery tick, sample index) of every reading inside the run, outages removed."""
@@ -201,10 +213,14 @@ class GnssSensor(Sensor):
 
     def measure(self, j: int, x: Array, k: int) -> Array:
         psi = x[self.ipsi]
+        xw = yw = 0.0
+        if self.waves is not None:
+            xw, yw, pw = self.waves.evaluate(k, (x[self.ix], x[self.iy], psi))[:3]
+            psi = psi + pw
         c, s = math.cos(psi), math.sin(psi)
         z = self.z
-        z[0] = _quantise(x[self.ix] + self.lx * c - self.ly * s + self.error[j, 0], self.q)
-        z[1] = _quantise(x[self.iy] + self.lx * s + self.ly * c + self.error[j, 1], self.q)
+        z[0] = _quantise(x[self.ix] + xw + self.lx * c - self.ly * s + self.error[j, 0], self.q)
+        z[1] = _quantise(x[self.iy] + yw + self.lx * s + self.ly * c + self.error[j, 1], self.q)
         return z
 
 
@@ -227,7 +243,10 @@ class HeadingSensor(Sensor):
         self.q = math.radians(float(p.get("quantisation", 0.0)))
 
     def measure(self, j: int, x: Array, k: int) -> Array:
-        self.z[0] = wrap_to_pi(_quantise(x[self.ipsi] + self.error[j], self.q))
+        psi = x[self.ipsi]
+        if self.waves is not None:
+            psi = psi + self.waves.evaluate(k, self._pose(x))[2]
+        self.z[0] = wrap_to_pi(_quantise(psi + self.error[j], self.q))
         return self.z
 
 
@@ -245,7 +264,10 @@ class RotSensor(Sensor):
         self.bias = math.radians(float(p.get("bias", 0.0)))
 
     def measure(self, j: int, x: Array, k: int) -> Array:
-        self.z[0] = self.gain * x[self.ir] + self.bias + self.white[j]
+        r = x[self.ir]
+        if self.waves is not None:
+            r = r + self.waves.evaluate(k, self._pose(x))[3]
+        self.z[0] = self.gain * r + self.bias + self.white[j]
         return self.z
 
 

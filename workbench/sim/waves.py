@@ -98,6 +98,7 @@ __all__ = [
     "reflection_coefficient",
     "waterline",
     "drift_coefficients",
+    "mean_drift_load",
     "SeaState",
     "WaveField",
     "sea_state_from_table",
@@ -326,6 +327,47 @@ def drift_coefficients(L: float, B: float, beta: ArrayLike, entrance: float = 0.
     fy = -(w * ny).sum(axis=1)
     fn = -(w * (xm * ny - ym * nx)).sum(axis=1)
     return np.stack([fx, fy, fn], axis=1)
+
+
+def mean_drift_load(sea: SeaState, L: float, B: float, T: float, psi: float = 0.0,
+                    rho: float = RHO_WATER, points: int = 400) -> Array:
+    """Expected mean drift load of a sea on a ship at heading ``psi`` (no realisation).
+
+    F = 2 int int S(w) D(theta) C(w, theta) dw dtheta, C = (1/2) rho g R^2(kT) f(beta)
+    (module docstring), integrated by the trapezoid rule.
+
+    Parameters
+    ----------
+    sea : SeaState
+    L, B, T : float
+        Waterline length, beam and draft, m.
+    psi : float
+        Heading, rad.
+    rho : float
+        Water density, kg/m^3.
+    points : int
+        Frequency points.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        (X N, Y N, N N m), body frame.
+    """
+    lo, hi = sea.band()
+    w = np.linspace(lo, hi, points)
+    S = sea.spectral_density(w)
+    R2 = reflection_coefficient(w**2 / G * T) ** 2
+    if sea.spreading > 0:
+        th = np.linspace(-0.5 * math.pi, 0.5 * math.pi, 91)
+        D = spreading_cos2s(th, sea.spreading)
+        D = D / np.trapezoid(D, th)
+    else:
+        th, D = np.zeros(1), np.ones(1)
+    beta = sea.direction + math.pi + th - psi
+    f = drift_coefficients(L, B, beta)  # (ndir, 3)
+    per_dir = f * D[:, None]
+    fd = np.trapezoid(per_dir, th, axis=0) if th.size > 1 else per_dir[0]
+    return 2.0 * 0.5 * rho * G * np.trapezoid(S * R2, w) * fd
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,69 @@
+"""Station-keeping metrics of a dynamic-positioning run (registered as ``dp``).
+
+All over the whole run, from the plant's low-frequency state (the wave-frequency
+motion is only in the measurements) against ``[reference].position`` (m) and the
+reference heading:
+
+- ``position_error_rms_m``, ``position_error_max_m``, ``position_error_r95_m``: RMS,
+  maximum and 95th percentile of the horizontal distance of the plant origin
+  from the set point, m;
+- ``heading_error_rms_deg``: RMS of wrap(psi - psi_d), deg;
+- ``thrust_utilisation_max``: the largest |f_i| / f_max,i of any thruster over the
+  run, from the actual shaft speeds (f = k n|n|) or azimuth forces, -;
+- ``allocation_error_rms``: RMS of the allocation error |B f - tau_c| with each DOF
+  divided by its thrust capacity (controller diagnostic ``alloc_error``), -.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from plants.angles import wrap_to_pi
+from workbench.sim.metrics.basic import rms
+
+__all__ = ["station_keeping"]
+
+
+def _utilisation(log: Any, scenario: Any) -> float:
+    from plants.registry import load_ship
+
+    plant = load_ship(scenario.data["ship"]["name"])
+    if not hasattr(plant, "thrusters"):
+        return math.nan
+    p = plant.p
+    best = 0.0
+    col = 0
+    for i, kind in plant.thrusters:
+        if kind == 1:
+            n = log.series(f"act.{plant.input_names[col]}")
+            lim = np.where(n >= 0, p[f"thr{i}_n_max"], -p[f"thr{i}_n_min"])
+            best = max(best, float(np.nanmax((n / lim) ** 2)))
+            col += 1
+        else:
+            F = p[f"thr{i}_F_max"]
+            for _ in range(2):
+                best = max(best, float(np.nanmax(np.abs(log.series(
+                    f"act.{plant.input_names[col]}")) / F)))
+                col += 1
+    return best
+
+
+def station_keeping(log: Any, scenario: Any) -> dict[str, float | bool]:
+    """Position/heading errors, thrust utilisation and allocation error (module docstring)."""
+    out: dict[str, float | bool] = {}
+    pos = scenario.data.get("reference", {}).get("position")
+    if pos is not None:
+        d = np.hypot(log.state("x") - pos[0], log.state("y") - pos[1])
+        out["position_error_rms_m"] = rms(d)
+        out["position_error_max_m"] = float(np.max(d))
+        out["position_error_r95_m"] = float(np.percentile(d, 95.0))
+    if log.has("ref.psi_d"):
+        e = np.asarray(wrap_to_pi(log.state("psi") - log.series("ref.psi_d")))
+        out["heading_error_rms_deg"] = math.degrees(rms(e))
+    out["thrust_utilisation_max"] = _utilisation(log, scenario)
+    if log.has("diag.alloc_error"):
+        out["allocation_error_rms"] = rms(log.series("diag.alloc_error"))
+    return out

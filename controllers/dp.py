@@ -53,7 +53,7 @@ def dp_gains(M: Array, wn: Sequence[float], zeta: Sequence[float]) -> tuple[Arra
     Examples
     --------
     >>> Kp, Kd, Ki = dp_gains(np.diag([1e6, 2e6, 1e9]), [0.1, 0.1, 0.2], [1, 1, 1])
-    >>> [float(Kp[0, 0]), float(Kd[0, 0]), float(Ki[0, 0])]
+    >>> [round(float(Kp[0, 0]), 6), round(float(Kd[0, 0]), 6), round(float(Ki[0, 0]), 6)]
     [10000.0, 200000.0, 100.0]
     """
     w = np.asarray(wn, dtype=float)

@@ -120,7 +120,7 @@ _EPS_SPEED = 1e-6
 
 _STATES = planar_states("CO (midship)")
 
-_DISTURBANCES = (*CURRENT_SIGNALS, *FORCE_SIGNALS)
+_DISTURBANCES = CURRENT_SIGNALS
 
 _BASE: dict[str, ParamSpec] = {
     "L": ParamSpec("m", "length between perpendiculars (strip-integral length)", "positive"),
@@ -207,14 +207,25 @@ class _FossenBase(Plant):
 
     def __init__(self, params: ParameterSet) -> None:
         super().__init__(params)
-        if self.p["A_Fw"] > 0.0 or self.p["A_Lw"] > 0.0:
-            self.DISTURBANCES = (*CURRENT_SIGNALS, *WIND_SIGNALS, *FORCE_SIGNALS)
         strips = self.p["crossflow_strips"]
         if strips != int(strips):
             raise ParameterError(
                 f"{params.source_file}: parameters.crossflow_strips = {strips!r} is not an "
                 f"integer; expected a positive whole number of strips"
             )
+
+    def with_environment_loads(self) -> _FossenBase:
+        """A copy that also takes wind (when the set has wind areas) and external forces.
+
+        Disturbances of the copy: ``current_speed``, ``current_dir``, then ``wind_speed``,
+        ``wind_dir`` (only with ``A_Fw`` or ``A_Lw`` > 0), then ``X_ext``, ``Y_ext``,
+        ``N_ext`` (body-frame forces, e.g. wave drift). The plant as loaded keeps the
+        current-only vector of the published model.
+        """
+        new = type(self)(self.params)
+        wind = WIND_SIGNALS if (self.p["A_Fw"] > 0.0 or self.p["A_Lw"] > 0.0) else ()
+        new.DISTURBANCES = (*CURRENT_SIGNALS, *wind, *FORCE_SIGNALS)
+        return new
 
     # ------------------------------------------------------------ matrices
     def mass_matrices(self) -> tuple[Array, Array]:
@@ -366,9 +377,14 @@ class _FossenBase(Plant):
         psi, uu, v, r = x[2], x[3], x[4], x[5]
         Vc, bc = w[0], w[1]
         wi = {nm: i for i, nm in enumerate(self.disturbance_names)}
-        ext = [w[wi["X_ext"]], w[wi["Y_ext"]], w[wi["N_ext"]]]
+        ext: list[Any] = [0.0, 0.0, 0.0]
+        if "X_ext" in wi:
+            ext = [w[wi["X_ext"]], w[wi["Y_ext"]], w[wi["N_ext"]]]
         if "wind_speed" in wi:
-            wf = self.wind_forces(uu, v, psi, w[wi["wind_speed"]], w[wi["wind_dir"]], p)
+            # the craft-at-rest form: the ship's own velocity is left out of the apparent
+            # wind (DP speeds are small against the wind), so calm air adds no drag and the
+            # linear DP model stays linear
+            wf = self.wind_forces(0.0, 0.0, psi, w[wi["wind_speed"]], w[wi["wind_dir"]], p)
             ext = [ext[i] + wf[i] for i in range(3)]
         uc = Vc * ca.cos(bc - psi)
         vc = Vc * ca.sin(bc - psi)

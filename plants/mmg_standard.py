@@ -233,8 +233,15 @@ class StandardMMG(Plant):
         RUDDER,
         Signal("n", "rps", "propeller revolutions per second"),
     )
-    DISTURBANCES = (*WIND_SIGNALS, *CURRENT_SIGNALS, *FORCE_SIGNALS)
+    DISTURBANCES = (*WIND_SIGNALS, *CURRENT_SIGNALS)
     PARAMETERS = _PARAMS
+
+    def with_environment_loads(self) -> StandardMMG:
+        """A copy that also takes the external body-frame forces ``X_ext``, ``Y_ext``,
+        ``N_ext`` at midship (after wind and current; e.g. wave drift loads)."""
+        new = type(self)(self.params)
+        new.DISTURBANCES = (*WIND_SIGNALS, *CURRENT_SIGNALS, *FORCE_SIGNALS)
+        return new
 
     def input_bounds(self) -> tuple[Array, Array]:
         """Rudder within +-delta_max, propeller within +-n_max."""
@@ -349,7 +356,8 @@ class StandardMMG(Plant):
         X = f["X_H"] + f["X_R"] + f["X_P"] + XW  # total force X_H + X_R + X_P (+ wind), YY2015
         Y = f["Y_H"] + f["Y_R"] + YW
         N = f["N_H"] + f["N_R"] + NW
-        X, Y, N = X + w[4], Y + w[5], N + w[6]  # external forces (wave drift) at midship
+        if len(self.DISTURBANCES) > 4:  # external forces (wave drift) at midship
+            X, Y, N = X + w[4], Y + w[5], N + w[6]
         mp = self.mass_properties(p)
         m, xG = mp["m"], p["x_G"]
         mx, my = mp["m_x"], mp["m_y"]

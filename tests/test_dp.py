@@ -120,6 +120,7 @@ def test_capability_consistent(supply) -> None:
 
     res = capability(supply, step_deg=45.0)
     alloc = _allocator(supply, 1.0)
+    supply = supply.with_environment_loads()
     for d, v in zip(res["directions_deg"], res["wind_speed_max_m_s"], strict=True):
         th = math.radians(d)
         assert alloc.allocate(-environment_load(supply, v, th, 0.5)).error_norm < 1e-6

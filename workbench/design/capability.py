@@ -74,6 +74,9 @@ def environment_load(plant: Any, wind_speed: float, direction: float,
     """
     from workbench.sim.waves import SeaState, mean_drift_load
 
+    if "wind_speed" not in plant.disturbance_names:
+        raise InputError(f"ship {plant.name}: the plant has no wind channels; use "
+                         "plant.with_environment_loads() (a ship with wind areas)")
     x = np.zeros(plant.nx)
     w = plant.disturbance_vector(wind_speed=wind_speed, wind_dir=direction,
                                  current_speed=current_speed, current_dir=direction + math.pi)
@@ -116,6 +119,8 @@ def capability(plant: Any, step_deg: float = 10.0, current_speed: float = 0.5,
         if not hasattr(plant, need):
             raise InputError(f"ship {plant.name}: not a thruster vessel (no {need}); "
                              "capability needs a DP model such as supply-dp")
+    if "wind_speed" not in plant.disturbance_names and hasattr(plant, "with_environment_loads"):
+        plant = plant.with_environment_loads()
     if "wind_speed" not in plant.disturbance_names:
         raise InputError(f"ship {plant.name}: its plant has no wind model (wind areas); "
                          "a capability plot needs one")

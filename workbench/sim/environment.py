@@ -37,7 +37,8 @@ Waves
 after the wind and current. Its wave-frequency motion is added to the
 measurements by the sensors; its drift loads enter the plant's external force
 channels ``X_ext``, ``Y_ext``, ``N_ext``, evaluated by the engine each tick at the
-ship's position and heading.
+ship's position and heading (the engine builds the plant with those channels,
+``with_environment_loads``, when the scenario has waves).
 """
 
 from __future__ import annotations

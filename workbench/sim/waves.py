@@ -142,7 +142,7 @@ def pierson_moskowitz(omega: ArrayLike, Hs: float, Tp: float) -> Array:
     Examples
     --------
     >>> w = np.linspace(0.05, 6.0, 20000)
-    >>> round(4.0 * np.sqrt(np.trapezoid(pierson_moskowitz(w, 2.0, 8.0), w)), 3)
+    >>> round(4.0 * float(np.sqrt(np.trapezoid(pierson_moskowitz(w, 2.0, 8.0), w))), 3)
     2.0
     """
     Hs, Tp = _check("Hs", Hs), _check("Tp", Tp)

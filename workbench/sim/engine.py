@@ -267,8 +267,8 @@ def build(scenario: Scenario | str, seed: int | None = None) -> ClosedLoop:
     rng = np.random.Generator(np.random.PCG64(seed))
     plant = load_ship(d["ship"]["name"])
     env_tab = d.get("environment", {})
-    if hasattr(plant, "with_environment_loads") and (
-            "waves" in env_tab or ("wind" in env_tab and "wind_speed" not in plant.disturbance_names)):
+    needs_wind = "wind" in env_tab and "wind_speed" not in plant.disturbance_names
+    if hasattr(plant, "with_environment_loads") and ("waves" in env_tab or needs_wind):
         plant = plant.with_environment_loads()  # wave-drift (and wind) channels
     speed = d["ship"].get("speed", plant.service_speed)
     x0, u0 = plant.straight_run(speed)

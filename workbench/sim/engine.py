@@ -388,7 +388,9 @@ def _loop(cl: ClosedLoop, log: RunLog) -> tuple[str, str]:
     names = plant.input_names
     status, message = "ok", ""
     waves = cl.env.waves
-    pose_idx = [nav[c] for c in ("x", "y", "psi") if c in nav]
+    pose_idx = [nav[c] for c in ("x", "y", "psi", "u", "v") if c in nav] \
+        if all(c in nav for c in ("x", "y", "psi", "u", "v")) else \
+        [nav[c] for c in ("x", "y", "psi") if c in nav]
     k = 0
     checked = 0
     stage = "sensor"

@@ -232,6 +232,10 @@ def build_environment(plant: Plant, env: Mapping[str, Any], t: Array,
     if wtab is not None:
         from workbench.sim.waves import WaveField, sea_state_from_table
 
+        missing = [c for c in ("x", "y", "psi") if c not in plant.state_names]
+        if missing:
+            raise InputError(f"environment.waves: plant {plant.name} has no state(s) "
+                             f"{', '.join(missing)}; wave responses need the planar pose")
         if wtab["drift"]:
             plant.disturbance_vector(X_ext=0.0, Y_ext=0.0, N_ext=0.0)  # raises if absent
         waves = WaveField.realise(sea_state_from_table(wtab), rng)

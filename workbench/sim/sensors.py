@@ -167,10 +167,10 @@ class Sensor:
         (the manoeuvring, low-frequency motion) does not."""
         self.waves = waves
 
-    def _pose(self, x: Array) -> tuple[float, float, float]:
+    def _pose(self, x: Array) -> tuple[float, ...]:
+        """(x, y, psi, u, v) of the true state for the wave responses (0 where absent)."""
         i = self.idx
-        return (float(x[i["x"]]) if "x" in i else 0.0, float(x[i["y"]]) if "y" in i else 0.0,
-                float(x[i["psi"]]))
+        return tuple(float(x[i[c]]) if c in i else 0.0 for c in ("x", "y", "psi", "u", "v"))
 
     def delivery_ticks(self, n_ticks: int) -> list[tuple[int, int]]:
         """(delivery tick, sample index) of every reading inside the run, outages removed."""
@@ -215,7 +215,7 @@ class GnssSensor(Sensor):
         psi = x[self.ipsi]
         xw = yw = 0.0
         if self.waves is not None:
-            xw, yw, pw = self.waves.evaluate(k, (x[self.ix], x[self.iy], psi))[:3]
+            xw, yw, pw = self.waves.evaluate(k, self._pose(x))[:3]
             psi = psi + pw
         c, s = math.cos(psi), math.sin(psi)
         z = self.z

@@ -499,7 +499,8 @@ class WaveField:
                         ("x", "y", "psi", "r", "X", "Y", "N", "elevation")}
         self._done = np.zeros(rows, dtype=bool)
 
-    def _compute(self, t: float, x: float, y: float, psi: float) -> tuple[float, ...]:
+    def _compute(self, t: float, x: float, y: float, psi: float, u: float = 0.0,
+                 v: float = 0.0) -> tuple[float, ...]:
         h = self.hull
         L = h["L"]
         phi = self.omega * t - self.k * (x * np.cos(self.chi) + y * np.sin(self.chi)) + self.phase
@@ -517,9 +518,12 @@ class WaveField:
         ye = float(disp @ np.sin(self.chi))
         yaw = -aG * sb * self.k * cb * Fq
         psi_w = float(yaw @ c)
-        # yaw rate: d phi/dt = omega_e (the ship's own motion enters via x, y; the
-        # manoeuvring velocity is small against the phase speed, so omega is used)
-        r_w = float(-(yaw * self.omega) @ s)
+        # yaw rate: d phi/dt = omega_e = omega - k (x' cos chi + y' sin chi), the
+        # encounter frequency of the ship moving at (u, v) (body) over ground
+        cp, sp = math.cos(psi), math.sin(psi)
+        xd, yd = u * cp - v * sp, u * sp + v * cp
+        we = self.omega - self.k * (xd * np.cos(self.chi) + yd * np.sin(self.chi))
+        r_w = float(-(yaw * we) @ s)
         if self.drift:
             bw = np.mod(beta + math.pi, 2.0 * math.pi) - math.pi
             fr = np.empty((beta.shape[0], 3))
@@ -535,7 +539,10 @@ class WaveField:
         return xe, ye, psi_w, r_w, X, Y, N, float(self.amp @ c)
 
     def evaluate(self, k: int, state: ArrayLike) -> tuple[float, ...]:
-        """Responses at tick ``k`` of the ship in ``state`` (x, y, psi first), cached.
+        """Responses at tick ``k`` of the ship in ``state``, cached.
+
+        ``state`` is (x, y, psi) or (x, y, psi, u, v) (m, rad, body velocities m/s; the
+        velocity sets the encounter frequency of the WF yaw rate).
 
         Returns
         -------
@@ -546,7 +553,8 @@ class WaveField:
         rec = self.records
         if not self._done[k]:
             st = np.asarray(state, dtype=float)
-            vals = self._compute(k * self.tick, float(st[0]), float(st[1]), float(st[2]))
+            vel = (float(st[3]), float(st[4])) if st.shape[0] >= 5 else (0.0, 0.0)
+            vals = self._compute(k * self.tick, float(st[0]), float(st[1]), float(st[2]), *vel)
             for name, v in zip(("x", "y", "psi", "r", "X", "Y", "N", "elevation"), vals,
                                strict=True):
                 rec[name][k] = v

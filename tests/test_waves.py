@@ -15,6 +15,7 @@ from workbench.sim.waves import (
     SeaState,
     WaveField,
     drift_coefficients,
+    ittc_spectrum,
     jonswap,
     mean_drift_load,
     peak_period,
@@ -44,6 +45,16 @@ def test_pierson_moskowitz_moments_exact() -> None:
     assert peak_period(W, S) == pytest.approx(8.0, rel=1e-3)
     # JONSWAP with gamma = 1 is PM (the normalising factor is 1)
     np.testing.assert_allclose(jonswap(W, 2.5, 8.0, 1.0), S, rtol=1e-12)
+
+
+def test_ittc_is_pm_in_mean_period() -> None:
+    """ITTC in T1 (A = 173 Hs^2/T1^4, B = 691/T1^4) is PM with Tp = T1/0.772, and T1 is the
+    centroid period 2 pi m0/m1 of the curve (Fossen 2021 Sec. 10.2)."""
+    S = ittc_spectrum(W, 2.0, 7.0)
+    np.testing.assert_allclose(S, pierson_moskowitz(W, 2.0, 7.0 / 0.7717), rtol=5e-3,
+                               atol=1e-6 * S.max())
+    assert 2 * math.pi * spectral_moment(W, S) / spectral_moment(W, S, 1) == pytest.approx(
+        7.0, rel=0.01)
 
 
 @pytest.mark.parametrize("s", [1, 2, 3, 5])

@@ -91,6 +91,7 @@ __all__ = [
     "G",
     "pierson_moskowitz",
     "jonswap",
+    "ittc_spectrum",
     "wave_spectrum",
     "spreading_cos2s",
     "spectral_moment",
@@ -152,6 +153,33 @@ def pierson_moskowitz(omega: ArrayLike, Hs: float, Tp: float) -> Array:
     B = 1.25 * wp**4
     with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
         out = A * w**-5 * np.exp(-B * w**-4)
+    return np.where(w > 0.0, out, 0.0)
+
+
+def ittc_spectrum(omega: ArrayLike, Hs: float, T1: float) -> Array:
+    """ITTC (1978) two-parameter spectrum in the mean period T1: A = 173 Hs^2/T1^4, B = 691/T1^4.
+
+    The same curve as :func:`pierson_moskowitz` with Tp = T1 / 0.772 (Fossen 2021
+    Sec. 10.2; Lloyd 1998, Seakeeping).
+
+    Parameters
+    ----------
+    omega : array_like
+        Wave frequency, rad/s.
+    Hs : float
+        Significant wave height, m.
+    T1 : float
+        Mean (centroid) period 2 pi m0 / m1, s.
+
+    Returns
+    -------
+    ndarray
+        S(omega), m^2 s.
+    """
+    Hs, T1 = _check("Hs", Hs), _check("T1", T1)
+    w = np.asarray(omega, dtype=float)
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        out = 173.0 * Hs**2 / T1**4 * w**-5 * np.exp(-691.0 / T1**4 * w**-4)
     return np.where(w > 0.0, out, 0.0)
 
 

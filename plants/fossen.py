@@ -53,6 +53,13 @@ with nu_r' = nu' - nu_c' and nu_c' = (r v_c, -r u_c, 0). In full:
   (dynamic-positioning) model M nu_r' + D nu_r = tau (Ch. 7), linear when the
   nonlinear damping terms are zero.
 
+Environmental loads (:meth:`_FossenBase.with_environment_loads`, a copy of the plant
+with more disturbance channels; the plant as loaded keeps the current only): wind on a
+set with wind areas ``A_Fw``/``A_Lw`` > 0 by Fossen's coefficients for craft at rest
+(Fossen 2021 Sec. 10.1, :meth:`_FossenBase.wind_forces`; the ship's own velocity is
+left out of the apparent wind), and external body-frame forces ``X_ext``, ``Y_ext``,
+``N_ext`` (wave drift) added to tau.
+
 Actuators
 ---------
 :class:`Fossen3DOF` - thrusters, tau = B(alpha) f (Fossen 2021 Ch. 11.2):

@@ -41,6 +41,8 @@ Environment (workbench additions, not part of YY2015):
   vector in the body frame, d(u_c, v_c)/dt = (r v_c, -r u_c);
 - wind: Fujiwara et al. (1998) via :mod:`plants.wind`, acting at midship, from
   the ship's velocity relative to the air (ground velocity and true wind).
+- external forces (only on the copy from :meth:`StandardMMG.with_environment_loads`):
+  ``X_ext``, ``Y_ext``, ``N_ext`` at midship added to X, Y, N (wave drift loads).
 
 Numerical choices (documented, not in YY2015): U is regularised as
 sqrt(u^2 + v^2 + eps^2) with eps = 1e-3 U0 so that the polynomials stay finite

@@ -34,7 +34,7 @@ from observers.base import Observer
 from plants.angles import wrap_to_pi
 from plants.errors import InputError
 
-__all__ = ["PassiveDPObserver", "make_passive_dp"]
+__all__ = ["PassiveDPObserver", "make_passive_dp", "actuator_force_function"]
 
 Array = NDArray[np.float64]
 
@@ -159,6 +159,29 @@ class PassiveDPObserver(Observer):
                 "bias_Y": float(self.b[1]), "bias_N": float(self.b[2])}
 
 
+def actuator_force_function(plant: Any) -> Callable[[Mapping[str, float]], Array]:
+    """``inputs mapping -> tau (3,)``: the plant's actuator force at rest, N, N m.
+
+    Built once from the plant's ``actuator_forces`` as a CasADi Function (so the
+    observer carries the thruster model without importing the plant class).
+    """
+    import casadi as ca
+
+    for need in ("mass_matrix", "linear_damping", "actuator_forces"):
+        if not hasattr(plant, need):
+            raise InputError(f"observer: plant {plant.name} has no {need} (a Fossen-type DP "
+                             "model is needed)")
+    u = ca.SX.sym("u", plant.nu)
+    tau_f = ca.Function("tau_of", [u], [ca.vertcat(*plant.actuator_forces(
+        ca.DM.zeros(3), u, plant.p))])
+    names = plant.input_names
+
+    def tau_of(inputs: Mapping[str, float]) -> Array:
+        return np.array(tau_f([inputs.get(n, 0.0) for n in names])).ravel()
+
+    return tau_of
+
+
 def make_passive_dp(plant: Any, section: Mapping[str, Any], scenario: Any) -> PassiveDPObserver:
     """Factory of ``passive-dp`` from the ``[observer]`` table.
 
@@ -168,17 +191,12 @@ def make_passive_dp(plant: Any, section: Mapping[str, Any], scenario: Any) -> Pa
     (s, 1000), ``rate_hz``. M and D come from the plant (``mass_matrix``,
     ``linear_damping``), the GNSS lever arm from ``[sensors.gnss]``.
     """
-    import casadi as ca
-
     known = {"type", "rate_hz", "omega0", "omega_c", "lambda", "k4", "k3_ratio", "T_b"}
     unknown = set(section) - known
     if unknown:
         raise InputError(f"observer (passive-dp): unknown key(s) {', '.join(sorted(unknown))}; "
                          f"known: {', '.join(sorted(known))}")
-    for need in ("mass_matrix", "linear_damping", "actuator_forces"):
-        if not hasattr(plant, need):
-            raise InputError(f"observer (passive-dp): plant {plant.name} has no {need} "
-                             "(a Fossen-type DP model is needed)")
+    tau_of = actuator_force_function(plant)
 
     def three(key: str, default: Sequence[float]) -> list[float]:
         v = section.get(key, default)
@@ -188,14 +206,6 @@ def make_passive_dp(plant: Any, section: Mapping[str, Any], scenario: Any) -> Pa
     w0_default = 2.0 * math.pi / waves["tp"] if waves else 0.8
     w0 = three("omega0", [w0_default] * 3)
     wc = three("omega_c", [1.2 * w for w in w0])
-    u = ca.SX.sym("u", plant.nu)
-    tau_f = ca.Function("tau_of", [u], [ca.vertcat(*plant.actuator_forces(
-        ca.DM.zeros(3), u, plant.p))])
-    names = plant.input_names
-
-    def tau_of(inputs: Mapping[str, float]) -> Array:
-        return np.array(tau_f([inputs.get(n, 0.0) for n in names])).ravel()
-
     lever = scenario.data.get("sensors", {}).get("gnss", {}).get("lever_arm", [0.0, 0.0])
     return PassiveDPObserver(plant.mass_matrix, plant.linear_damping(), tau_of, w0, wc,
                              float(section.get("lambda", 0.1)), three("k4", [0.1] * 3),

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from observers.dp_ekf import DPWaveEKF
 from observers.passive_dp import PassiveDPObserver
 from observers.wave_filter import HeadingWaveFilter
 from plants.errors import InputError
@@ -174,6 +175,32 @@ def test_passive_observer_notch() -> None:
     e = np.abs(np.array(ex[4000:]))
     assert e[:, 0].max() < 0.2 * a and e[:, 1].max() < 0.2 * a
     assert e[:, 2].max() < 0.2 * 0.01
+
+
+def test_dp_ekf_notch_and_bias() -> None:
+    """DP EKF: WF oscillation at omega0 stays out of the LF estimate; a constant force is
+    found as the bias (steady state of M nu' = -D nu + b + tau at rest: b = -tau)."""
+    M = np.diag([6.8e6, 1.1e7, 4.4e9])
+    D = np.diag([7.7e4, 2.5e5, 3.9e8])
+    tau = np.array([3e4, -2e4, 1e6])
+    ekf = DPWaveEKF(M, D, lambda u: tau, [0.785] * 3, [0.5, 0.5, 0.01], 0.2, 0.002,
+                    [1e-6, 1e-6, 1e-10], [4e6, 4e6, 4e10])
+    ekf.reset({})
+    a = 0.5
+    ex = []
+    for k in range(12000):
+        t = 0.1 * (k + 1)
+        ekf.predict(0.1, {})
+        ekf.update("heading", np.array([0.01 * math.sin(0.785 * t)]), t)
+        if k % 10 == 9:
+            ekf.update("gnss", np.array([a * math.sin(0.785 * t), a * math.cos(0.785 * t)]), t)
+        e = ekf.estimate()
+        ex.append((e["x"], e["y"], e["psi"]))
+    e = np.abs(np.array(ex[6000:]))
+    assert e[:, 0].max() < 0.2 * a and e[:, 1].max() < 0.2 * a
+    assert e[:, 2].max() < 0.2 * 0.01
+    d = ekf.diagnostics()
+    np.testing.assert_allclose([d["bias_X"], d["bias_Y"], d["bias_N"]], -tau, rtol=0.1)
 
 
 def test_waves_table_validated(tmp_path) -> None:

@@ -41,6 +41,7 @@ OBSERVERS: dict[str, str] = {
     "model-ukf": "observers.model_ekf:make_model_ukf",
     "heading-wave-filter": "observers.wave_filter:make_heading_wave_filter",
     "passive-dp": "observers.passive_dp:make_passive_dp",
+    "dp-ekf": "observers.dp_ekf:make_dp_ekf",
 }
 
 #: metric-set name -> "module:function"

@@ -53,6 +53,13 @@ with nu_r' = nu' - nu_c' and nu_c' = (r v_c, -r u_c, 0). In full:
   (dynamic-positioning) model M nu_r' + D nu_r = tau (Ch. 7), linear when the
   nonlinear damping terms are zero.
 
+Environmental loads (:meth:`_FossenBase.with_environment_loads`, a copy of the plant
+with more disturbance channels; the plant as loaded keeps the current only): wind on a
+set with wind areas ``A_Fw``/``A_Lw`` > 0 by Fossen's coefficients for craft at rest
+(Fossen 2021 Sec. 10.1, :meth:`_FossenBase.wind_forces`; the ship's own velocity is
+left out of the apparent wind), and external body-frame forces ``X_ext``, ``Y_ext``,
+``N_ext`` (wave drift) added to tau.
+
 Actuators
 ---------
 :class:`Fossen3DOF` - thrusters, tau = B(alpha) f (Fossen 2021 Ch. 11.2):
@@ -100,7 +107,15 @@ import numpy as np
 from plants.core import Array, Plant, Signal, bracketed_root
 from plants.errors import InputError, ParameterError
 from plants.parameters import ParameterSet, ParamSpec
-from plants.signals import CURRENT_SIGNALS, RUDDER, earth_rates, planar_states
+from plants.signals import (
+    CURRENT_SIGNALS,
+    FORCE_SIGNALS,
+    RUDDER,
+    WIND_SIGNALS,
+    earth_rates,
+    planar_states,
+)
+from plants.wind import apparent_wind_components
 
 __all__ = ["Fossen3DOF", "Fossen3DOFRudder", "MAX_THRUSTERS"]
 
@@ -144,6 +159,17 @@ _BASE: dict[str, ParamSpec] = {
     ),
     "munk": ParamSpec("-", "factor on the yaw row of C_A (Munk moment)", "fraction", 1.0),
     "coriolis": ParamSpec("-", "factor on C_RB and C_A (0: low-speed DP model)", "fraction", 1.0),
+    # wind (Fossen 2021 Sec. 10.1: C_X = -c_x cos g, C_Y = c_y sin g, C_N = c_n sin 2g);
+    # a plant with A_Fw = A_Lw = 0 (the default) does not model wind
+    "A_Fw": ParamSpec("m^2", "frontal projected wind area (0: no wind model)", "nonnegative", 0.0),
+    "A_Lw": ParamSpec("m^2", "lateral projected wind area (0: no wind model)", "nonnegative",
+                      0.0),
+    "wind_cx": ParamSpec("-", "wind surge coefficient c_x (Fossen: 0.50-0.90)", "nonnegative",
+                         0.0),
+    "wind_cy": ParamSpec("-", "wind sway coefficient c_y (Fossen: 0.70-0.95)", "nonnegative",
+                         0.0),
+    "wind_cn": ParamSpec("-", "wind yaw coefficient c_n (Fossen: 0.05-0.20)", "any", 0.0),
+    "rho_air": ParamSpec("kg/m^3", "air density", "positive", 1.225),
 }
 
 
@@ -194,6 +220,19 @@ class _FossenBase(Plant):
                 f"{params.source_file}: parameters.crossflow_strips = {strips!r} is not an "
                 f"integer; expected a positive whole number of strips"
             )
+
+    def with_environment_loads(self) -> _FossenBase:
+        """A copy that also takes wind (when the set has wind areas) and external forces.
+
+        Disturbances of the copy: ``current_speed``, ``current_dir``, then ``wind_speed``,
+        ``wind_dir`` (only with ``A_Fw`` or ``A_Lw`` > 0), then ``X_ext``, ``Y_ext``,
+        ``N_ext`` (body-frame forces, e.g. wave drift). The plant as loaded keeps the
+        current-only vector of the published model.
+        """
+        new = type(self)(self.params)
+        wind = WIND_SIGNALS if (self.p["A_Fw"] > 0.0 or self.p["A_Lw"] > 0.0) else ()
+        new.DISTURBANCES = (*CURRENT_SIGNALS, *wind, *FORCE_SIGNALS)
+        return new
 
     # ------------------------------------------------------------ matrices
     def mass_matrices(self) -> tuple[Array, Array]:
@@ -305,9 +344,55 @@ class _FossenBase(Plant):
         """
         raise NotImplementedError
 
+    def wind_forces(self, u: Any, v: Any, psi: Any, speed: Any, direction: Any,
+                    p: Mapping[str, Any] | None = None) -> list[Any]:
+        """Wind force on the hull above water, body frame (Fossen 2021 Sec. 10.1).
+
+        X = -q A_Fw c_x cos g, Y = -q A_Lw c_y sin g, N = -q A_Lw L c_n sin 2g with
+        q = rho_air U_A^2 / 2 and g the apparent wind angle (from, relative to the
+        bow, clockwise): Fossen's C_X = -c_x cos, C_Y = c_y sin, C_N = c_n sin 2 in
+        his angle, which is -g. Written in the apparent-wind components (U_A^2 cos g
+        = U_A a), so forces stay smooth at zero wind.
+
+        Parameters
+        ----------
+        u, v : float or casadi
+            Ship velocity over ground, body frame, m/s.
+        psi : float or casadi
+            Heading, rad.
+        speed : float or casadi
+            True wind speed, m/s.
+        direction : float or casadi
+            Direction the true wind comes FROM, rad, clockwise from north.
+        p : mapping, optional
+            Parameter values (default: the plant's own).
+
+        Returns
+        -------
+        list
+            [X (N), Y (N), N (N m)].
+        """
+        p = self.p if p is None else p
+        a, b = apparent_wind_components(u, v, psi, speed, direction)
+        q = 0.5 * p["rho_air"]
+        UA = ca.sqrt(a * a + b * b + _EPS_SPEED**2)
+        return [-q * p["A_Fw"] * p["wind_cx"] * UA * a,
+                -q * p["A_Lw"] * p["wind_cy"] * UA * b,
+                -q * p["A_Lw"] * p["L"] * p["wind_cn"] * 2.0 * a * b]
+
     def dynamics(self, x: Any, u: Any, w: Any, p: Mapping[str, Any]) -> Any:
         psi, uu, v, r = x[2], x[3], x[4], x[5]
         Vc, bc = w[0], w[1]
+        wi = {nm: i for i, nm in enumerate(self.disturbance_names)}
+        ext: list[Any] = [0.0, 0.0, 0.0]
+        if "X_ext" in wi:
+            ext = [w[wi["X_ext"]], w[wi["Y_ext"]], w[wi["N_ext"]]]
+        if "wind_speed" in wi:
+            # the craft-at-rest form: the ship's own velocity is left out of the apparent
+            # wind (DP speeds are small against the wind), so calm air adds no drag and the
+            # linear DP model stays linear
+            wf = self.wind_forces(0.0, 0.0, psi, w[wi["wind_speed"]], w[wi["wind_dir"]], p)
+            ext = [ext[i] + wf[i] for i in range(3)]
         uc = Vc * ca.cos(bc - psi)
         vc = Vc * ca.sin(bc - psi)
         ur, vr = uu - uc, v - vc
@@ -343,7 +428,7 @@ class _FossenBase(Plant):
             (a22 + (1.0 - kc) * m) * nucdot[1],
             (a23 + (1.0 - kc) * m * xg) * nucdot[1],
         ]
-        rhs = [tau[i] + damp[i] - kc * (crb[i] + ca_[i]) + mac[i] for i in range(3)]
+        rhs = [tau[i] + ext[i] + damp[i] - kc * (crb[i] + ca_[i]) + mac[i] for i in range(3)]
         nudot = self._solve3(
             m + a11, m + a22, m * xg + a23, p["I_z"] + m * xg**2 + a33, rhs
         )

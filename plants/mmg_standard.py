@@ -41,6 +41,8 @@ Environment (workbench additions, not part of YY2015):
   vector in the body frame, d(u_c, v_c)/dt = (r v_c, -r u_c);
 - wind: Fujiwara et al. (1998) via :mod:`plants.wind`, acting at midship, from
   the ship's velocity relative to the air (ground velocity and true wind).
+- external forces (only on the copy from :meth:`StandardMMG.with_environment_loads`):
+  ``X_ext``, ``Y_ext``, ``N_ext`` at midship added to X, Y, N (wave drift loads).
 
 Numerical choices (documented, not in YY2015): U is regularised as
 sqrt(u^2 + v^2 + eps^2) with eps = 1e-3 U0 so that the polynomials stay finite
@@ -65,7 +67,14 @@ import numpy as np
 from plants.core import Array, Plant, Signal, bracketed_root
 from plants.errors import InputError
 from plants.parameters import ParamSpec
-from plants.signals import CURRENT_SIGNALS, RUDDER, WIND_SIGNALS, earth_rates, planar_states
+from plants.signals import (
+    CURRENT_SIGNALS,
+    FORCE_SIGNALS,
+    RUDDER,
+    WIND_SIGNALS,
+    earth_rates,
+    planar_states,
+)
 from plants.wind import FujiwaraCoefficients, fujiwara_coefficients, wind_forces
 
 __all__ = ["StandardMMG", "ittc57_cf", "full_scale_resistance"]
@@ -229,6 +238,13 @@ class StandardMMG(Plant):
     DISTURBANCES = (*WIND_SIGNALS, *CURRENT_SIGNALS)
     PARAMETERS = _PARAMS
 
+    def with_environment_loads(self) -> StandardMMG:
+        """A copy that also takes the external body-frame forces ``X_ext``, ``Y_ext``,
+        ``N_ext`` at midship (after wind and current; e.g. wave drift loads)."""
+        new = type(self)(self.params)
+        new.DISTURBANCES = (*WIND_SIGNALS, *CURRENT_SIGNALS, *FORCE_SIGNALS)
+        return new
+
     def input_bounds(self) -> tuple[Array, Array]:
         """Rudder within +-delta_max, propeller within +-n_max."""
         lo, hi = super().input_bounds()
@@ -342,6 +358,8 @@ class StandardMMG(Plant):
         X = f["X_H"] + f["X_R"] + f["X_P"] + XW  # total force X_H + X_R + X_P (+ wind), YY2015
         Y = f["Y_H"] + f["Y_R"] + YW
         N = f["N_H"] + f["N_R"] + NW
+        if len(self.DISTURBANCES) > 4:  # external forces (wave drift) at midship
+            X, Y, N = X + w[4], Y + w[5], N + w[6]
         mp = self.mass_properties(p)
         m, xG = mp["m"], p["x_G"]
         mx, my = mp["m_x"], mp["m_y"]

@@ -29,7 +29,10 @@ Log series names (``RunLog.series``): ``cmd.<input>``, ``act.<input>``,
 delivered; gnss ``x``/``y``, wind ``speed``/``direction``), ``est.<name>``
 (held between controller samples), ``ref.psi_d``, ``diag.<key>`` (controller
 diagnostics), ``obs.<key>`` (observer diagnostics), ``env.wind_speed``,
-``env.wind_dir``, ``env.current_speed``, ``env.current_dir``.
+``env.wind_dir``, ``env.current_speed``, ``env.current_dir``; with waves also
+``env.wave_x``, ``env.wave_y`` (m, earth), ``env.wave_psi`` (rad), ``env.wave_r``
+(rad/s) (the wave-frequency motion added to the measurements), ``env.wave_X``,
+``env.wave_Y`` (N), ``env.wave_N`` (N m) (drift loads) and ``env.wave_elevation`` (m).
 """
 
 from __future__ import annotations
@@ -263,6 +266,10 @@ def build(scenario: Scenario | str, seed: int | None = None) -> ClosedLoop:
         raise InputError(f"seed = {seed!r}: expected an integer >= 0")
     rng = np.random.Generator(np.random.PCG64(seed))
     plant = load_ship(d["ship"]["name"])
+    env_tab = d.get("environment", {})
+    needs_wind = "wind" in env_tab and "wind_speed" not in plant.disturbance_names
+    if hasattr(plant, "with_environment_loads") and ("waves" in env_tab or needs_wind):
+        plant = plant.with_environment_loads()  # wave-drift (and wind) channels
     speed = d["ship"].get("speed", plant.service_speed)
     x0, u0 = plant.straight_run(speed)
     x0 = np.array(x0, dtype=float)
@@ -278,6 +285,8 @@ def build(scenario: Scenario | str, seed: int | None = None) -> ClosedLoop:
     for s in sensors:
         if isinstance(s, WindSensor):
             s.attach(env.wind_speed, env.wind_dir)
+        if env.waves is not None and env.waves.motion:
+            s.attach_waves(env.waves)
     ctl_sec = d.get("controller")
     controller = None
     ctl_rate = 1.0 / tick
@@ -378,6 +387,10 @@ def _loop(cl: ClosedLoop, log: RunLog) -> tuple[str, str]:
     bh[0] = h
     names = plant.input_names
     status, message = "ok", ""
+    waves = cl.env.waves
+    pose_idx = [nav[c] for c in ("x", "y", "psi", "u", "v") if c in nav] \
+        if all(c in nav for c in ("x", "y", "psi", "u", "v")) else \
+        [nav[c] for c in ("x", "y", "psi") if c in nav]
     k = 0
     checked = 0
     stage = "sensor"
@@ -427,6 +440,8 @@ def _loop(cl: ClosedLoop, log: RunLog) -> tuple[str, str]:
                 break
             # 5. plant (the step function's buffer carries the state: bx is X[k])
             bu[:] = Ua[k]
+            if waves is not None:  # drift loads at the ship's pose (wave-frequency record)
+                waves.apply(k, xk[pose_idx], W[k])
             bw[:] = W[k]
             step()
             X[k + 1] = xn
@@ -515,6 +530,9 @@ def _new_log(cl: ClosedLoop) -> RunLog:
     log.data["env.current_dir"] = cl.env.current_dir
     if cl.psi_d is not None:
         log.data["ref.psi_d"] = cl.psi_d
+    if cl.env.waves is not None:
+        for key, arr in cl.env.waves.records.items():
+            log.data[f"env.wave_{key}"] = arr
     return log
 
 

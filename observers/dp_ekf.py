@@ -196,6 +196,7 @@ def make_dp_ekf(plant: Any, section: Mapping[str, Any], scenario: Any) -> DPWave
     if unknown:
         raise InputError(f"observer (dp-ekf): unknown key(s) {', '.join(sorted(unknown))}; "
                          f"known: {', '.join(sorted(known))}")
+    tau_of = actuator_force_function(plant)  # checks first that the plant is a DP model
 
     def three(key: str, default: Sequence[float]) -> list[float]:
         v = section.get(key, default)
@@ -207,7 +208,7 @@ def make_dp_ekf(plant: Any, section: Mapping[str, Any], scenario: Any) -> DPWave
     sw[2] = math.radians(sw[2])
     gnss = scenario.data.get("sensors", {}).get("gnss", {})
     lever = gnss.get("lever_arm", [0.0, 0.0])
-    return DPWaveEKF(plant.mass_matrix, plant.linear_damping(), actuator_force_function(plant),
+    return DPWaveEKF(plant.mass_matrix, plant.linear_damping(), tau_of,
                      w0, sw, float(section.get("sigma_gnss", gnss.get("noise") or 0.5)),
                      math.radians(float(section.get("sigma_psi", 0.1))),
                      three("q_nu", [1e-6, 1e-6, 1e-10]), three("q_b", [4e6, 4e6, 4e10]),

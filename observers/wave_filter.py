@@ -25,7 +25,7 @@ estimate handed to the controller is the LF heading ``psi`` and yaw rate ``r``.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -198,14 +198,17 @@ class HeadingWaveFilter(Observer):
         return np.array(out)
 
 
-def make_heading_wave_filter(plant: Any, section: Mapping[str, Any],
-                             scenario: Any) -> HeadingWaveFilter:
+def make_heading_wave_filter(plant: Any, section: Mapping[str, Any], scenario: Any,
+                             nomoto: Callable[[float], tuple[float, float, str]] | None = None,
+                             ) -> HeadingWaveFilter:
     """Factory of ``heading-wave-filter`` from the ``[observer]`` table.
 
     Keys: ``omega0`` (rad/s, required: the encounter peak frequency), ``lambda``
     (default 0.1), ``sigma_wave`` (deg, default 0.5), ``sigma_psi`` (deg, default 0.2),
-    ``q_r``, ``q_b``, ``K`` (1/s) and ``T`` (s) (default: the plant's linearisation
-    matched at U/L, as the ``heading-pid`` controller does), ``rate_hz``.
+    ``q_r``, ``q_b``, ``K`` (1/s) and ``T`` (s) (default: ``nomoto(U/L)``, the
+    plant's Nomoto model matched at U/L, as the ``heading-pid`` controller's), ``rate_hz``.
+    The observer may not import the workbench: the scenario factory in
+    :mod:`workbench.design.factories` passes ``nomoto``.
     """
     known = {"type", "rate_hz", "omega0", "lambda", "sigma_wave", "sigma_psi", "q_r", "q_b",
              "K", "T"}
@@ -218,11 +221,11 @@ def make_heading_wave_filter(plant: Any, section: Mapping[str, Any],
                          "peak frequency) is required")
     if "K" in section and "T" in section:
         K, T = float(section["K"]), float(section["T"])
+    elif nomoto is not None:
+        K, T, _ = nomoto(1.0 / plant.time_scale())
     else:
-        from controllers.heading_pid import nomoto_from_linearisation
-
-        K, T = nomoto_from_linearisation(plant, scenario.data["ship"].get("speed"),
-                                         omega=1.0 / plant.time_scale())
+        raise InputError("observer (heading-wave-filter): give K (1/s) and T (s), or a "
+                         "Nomoto model of the plant")
     rate = float(section.get("rate_hz", scenario.data.get("controller", {}).get("rate_hz", 10.0)))
     return HeadingWaveFilter(
         K, T, float(section["omega0"]), 1.0 / rate, float(section.get("lambda", 0.1)),

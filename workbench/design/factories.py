@@ -21,7 +21,7 @@ from typing import Any
 from workbench.design.nomoto import nomoto_source
 
 __all__ = ["make_heading_pid", "make_heading_autopilot", "make_path_follower",
-           "plant_nomoto"]
+           "make_heading_wave_filter", "plant_nomoto"]
 
 
 def plant_nomoto(plant: Any, section: Mapping[str, Any], scenario: Any) -> Any:
@@ -64,3 +64,15 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any) ->
     from controllers.los import make_path_follower as make
 
     return make(plant, section, scenario, plant_nomoto(plant, section, scenario))
+
+
+def make_heading_wave_filter(plant: Any, section: Mapping[str, Any], scenario: Any) -> Any:
+    """``heading-wave-filter`` (:func:`observers.wave_filter.make_heading_wave_filter`) likewise.
+
+    The ``[observer]`` table has no kink or fit keys: the model is the ``[controller]``
+    table's (the filter predicts with the same Nomoto model the autopilot is designed on).
+    """
+    from observers.wave_filter import make_heading_wave_filter as make
+
+    ctl = getattr(scenario, "data", {}).get("controller", {})
+    return make(plant, section, scenario, plant_nomoto(plant, ctl, scenario))

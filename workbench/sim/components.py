@@ -39,7 +39,7 @@ OBSERVERS: dict[str, str] = {
     "heading-ekf": "observers.heading_ekf:make_heading_ekf",
     "model-ekf": "observers.model_ekf:make_model_ekf",
     "model-ukf": "observers.model_ekf:make_model_ukf",
-    "heading-wave-filter": "observers.wave_filter:make_heading_wave_filter",
+    "heading-wave-filter": "workbench.design.factories:make_heading_wave_filter",
     "passive-dp": "observers.passive_dp:make_passive_dp",
     "dp-ekf": "observers.dp_ekf:make_dp_ekf",
 }

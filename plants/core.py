@@ -487,6 +487,70 @@ class Plant(ABC):
             w = ca.DM.zeros(self.nw)
         return self.f(x, u, w)
 
+    # ------------------------------------------------------- python-control
+    def to_nlsys(self, disturbances: bool = False, w: ArrayLike | None = None,
+                 name: str | None = None) -> Any:
+        """The plant as a ``control.NonlinearIOSystem`` with named signals.
+
+        States, inputs and outputs carry the plant's names (outputs = the full
+        state), so python-control's ``input_output_response``, ``find_eqpt``,
+        ``linearize`` and ``interconnect`` work on any ship. python-control is
+        imported only here.
+
+        Parameters
+        ----------
+        disturbances : bool
+            Also expose the disturbance channels (:attr:`disturbance_names`,
+            SI) as inputs after the control inputs; otherwise they are held at ``w``.
+        w : array_like, optional
+            Disturbance vector held when ``disturbances`` is False (default zeros).
+        name : str, optional
+            System name (default the ship name).
+
+        Returns
+        -------
+        control.NonlinearIOSystem
+            Continuous time; ``dx/dt = f(x, u, w)`` in SI units and rad.
+
+        Examples
+        --------
+        >>> import control
+        >>> from plants.registry import load_ship
+        >>> sys = load_ship("kvlcc2").to_nlsys()
+        >>> sys.input_labels, sys.nstates
+        (['delta', 'n_p'], 6)
+        """
+        import control
+
+        nu = self.nu
+        w_fixed = as_vector(w, self.nw, "w")
+        rhs = self.rhs
+
+        if disturbances:
+            def update(t: float, x: Array, u: Array, params: Any) -> Array:
+                return rhs(x, u[:nu], u[nu:])
+            inputs = self.input_names + self.disturbance_names
+        else:
+            def update(t: float, x: Array, u: Array, params: Any) -> Array:
+                return rhs(x, u, w_fixed)
+            inputs = self.input_names
+
+        def output(t: float, x: Array, u: Array, params: Any) -> Array:
+            return np.asarray(x, dtype=float)
+
+        return control.NonlinearIOSystem(
+            update, output, inputs=inputs, outputs=self.state_names,
+            states=self.state_names, name=name or self.name)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle state without the compiled CasADi caches (rebuilt on first use).
+
+        Lets a plant travel to worker processes (campaigns with plant objects).
+        """
+        cached = {k for cls in type(self).__mro__ for k, v in vars(cls).items()
+                  if isinstance(v, cached_property)}
+        return {k: v for k, v in self.__dict__.items() if k not in cached}
+
     # ---------------------------------------------------------------- misc
     def time_scale(self, speed: float | None = None) -> float:
         """L / U, s: the natural time unit of the ship at ``speed`` (default service)."""

@@ -1,10 +1,61 @@
 """Ship control-design workbench: what binds plants, controllers and observers.
 
 Integration, manoeuvres, linearisation, the closed loop, sensors, actuators,
-scenarios, campaigns, plots and the command line. Heavy optional pieces
-(matplotlib, dask) are imported only where used.
+scenarios, campaigns, plots and the command line. ``import workbench as wb``
+gives the public API (:data:`__all__`, documented in ``docs/api.md``); its names
+load on first use, so importing the package (and starting the command line)
+stays fast. Heavy optional pieces (matplotlib, dask) are imported only where used.
+
+Examples
+--------
+>>> import workbench as wb
+>>> plant = wb.load_ship("kvlcc2")
+>>> sorted(wb.__all__)[:3]
+['Actuator', 'Current', 'Environment']
 """
 
 from __future__ import annotations
 
+from importlib import import_module
+from typing import Any
+
 __version__ = "0.1.0"
+
+#: public name -> "module:attribute"
+_PUBLIC: dict[str, str] = {
+    "load_ship": "workbench.api:load_ship",
+    "straight_run": "workbench.api:straight_run",
+    "linearize": "workbench.api:linearize",
+    "nomoto": "workbench.api:nomoto",
+    "to_nlsys": "workbench.api:to_nlsys",
+    "load_scenario": "workbench.api:load_scenario",
+    "Scenario": "workbench.sim.scenario:Scenario",
+    "run": "workbench.api:run",
+    "campaign": "workbench.campaign",  # the package is callable: workbench.api.campaign
+    "load_result": "workbench.api:load_result",
+    "Sensor": "workbench.sim.parts:Sensor",
+    "Actuator": "workbench.sim.parts:Actuator",
+    "Wind": "workbench.sim.parts:Wind",
+    "Current": "workbench.sim.parts:Current",
+    "Environment": "workbench.sim.parts:Environment",
+    "RunResult": "workbench.sim.engine:RunResult",
+    "CampaignResult": "workbench.campaign.runner:CampaignResult",
+}
+
+__all__ = sorted(_PUBLIC)
+
+
+def __getattr__(name: str) -> Any:
+    target = _PUBLIC.get(name)
+    if target is None:
+        raise AttributeError(f"module 'workbench' has no attribute {name!r}")
+    module, _, attr = target.partition(":")
+    value = import_module(module)
+    if attr:
+        value = getattr(value, attr)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -44,7 +44,6 @@ import math
 import os
 import signal
 import socket
-import sys
 import time
 import traceback
 import uuid
@@ -310,7 +309,8 @@ def _clean_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def run_one(
-    scenario: Any, overrides: Mapping[str, Any], seed: int, track_points: int = TRACK_POINTS
+    scenario: Any, overrides: Mapping[str, Any], seed: int, track_points: int = TRACK_POINTS,
+    parts: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Run one (variant, seed) of a scenario; never raises for a failing run.
 
@@ -327,6 +327,9 @@ def run_one(
         Seed of the run's random generator.
     track_points : int
         Samples of the track (t, x, y, psi) kept in the record.
+    parts : mapping, optional
+        Plant, controller or observer objects replacing the scenario's
+        (:func:`workbench.sim.engine.build`).
 
     Returns
     -------
@@ -356,7 +359,7 @@ def run_one(
         scen = _scenario_of(scenario)
         if overrides:
             scen = scen.with_overrides(dict(overrides))
-        res = engine_run(scen, seed=int(seed))
+        res = engine_run(scen, seed=int(seed), parts=parts)
         record["status"] = str(res.status)
         record["message"] = str(getattr(res, "message", "") or "")
         record["metrics"] = _clean_metrics(res.metrics)
@@ -838,18 +841,54 @@ class CampaignResult:
             "wall_s": self.wall_s,
         }
 
+    def table(self, path: str | os.PathLike[str] | None = None,
+              stats: Sequence[str] = ("median", "p5", "p95")) -> list[dict[str, Any]]:
+        """Per-variant summaries: one row per variant and metric statistic.
+
+        See :func:`workbench.campaign.analysis.variant_table`; with ``path`` the
+        rows are also written as CSV.
+
+        Examples
+        --------
+        >>> import workbench as wb
+        >>> sc = wb.load_scenario("cargo-nomoto2-heading").with_overrides(
+        ...     {"scenario.duration": 60.0})
+        >>> camp = wb.campaign(sc, runs=2, vary={"sensors.heading.noise": [0.1, 0.3]},
+        ...                    executor="serial", out=None, progress=False)
+        >>> rows = camp.table()
+        >>> [r["sensors.heading.noise"] for r in rows], rows[0]["runs"]
+        ([0.1, 0.3], 2)
+        """
+        from workbench.campaign.analysis import variant_table, write_csv
+
+        rows = variant_table(self, stats)
+        if path is not None:
+            write_csv(rows, path)
+        return rows
+
+    def plot(self, kind: str = "sweep", metrics: Sequence[str] | None = None,
+             path: str | os.PathLike[str] | None = None) -> Any:
+        """A Figure of the campaign by variant (saved only when ``path`` is given).
+
+        ``kind``: ``sweep`` (each metric against each swept parameter, median
+        and 5-95 % band), ``hist`` (histograms coloured by variant) or
+        ``envelope`` (tracks and bands). See :mod:`workbench.plots.campaign`.
+        """
+        from workbench.plots.campaign import campaign_figure
+
+        return campaign_figure(self, kind, metrics, path)
+
+    def worst(self, metric: str, n: int = 3) -> list[dict[str, Any]]:
+        """The ``n`` worst runs in ``metric`` (declared sense only), named by variant and seed."""
+        from workbench.campaign.analysis import worst_runs
+
+        return worst_runs(self.records, metric, n)
+
 
 def _progress_bar(total: int, enabled: bool | None) -> Any:
-    if enabled is None:
-        enabled = sys.stderr.isatty()
-    if not enabled or total == 0:
-        return None
-    try:
-        from tqdm import tqdm
-    except ImportError:  # pragma: no cover - tqdm is a dependency
-        return None
-    return tqdm(total=total, file=sys.stderr, unit="run", dynamic_ncols=True,
-                desc="campaign", smoothing=0.1)
+    from workbench.progress import make_bar
+
+    return make_bar(total, "campaign", "run", enabled)
 
 
 def run_campaign(
@@ -869,6 +908,7 @@ def run_campaign(
     higher_is_better: Iterable[str] = (),
     chunk_size: int | None = None,
     pool: Any = None,
+    parts_identity: str | None = None,
 ) -> CampaignResult:
     """Run (or resume) a campaign and store every run's record.
 
@@ -894,7 +934,8 @@ def run_campaign(
     base_seed : int, optional
         First seed; default the scenario's ``[scenario].seed`` (else 0).
     progress : bool, optional
-        tqdm progress bar on stderr (rate and ETA); default: if stderr is a TTY.
+        ``tqdm.auto`` progress bar (rate and ETA); default: on a terminal or in
+        Jupyter (:mod:`workbench.progress`).
     retry_errors : bool
         Re-run the stored runs whose status is ``error``.
     worker : callable
@@ -903,7 +944,8 @@ def run_campaign(
     on_record : callable, optional
         Called in this process with each new record after it is stored.
     higher_is_better : iterable of str
-        Passed to :func:`summarize`.
+        Passed to :func:`summarize`, with the metrics whose declared sense is
+        ``higher`` (:mod:`workbench.sim.metrics.registry`).
     chunk_size : int, optional
         Runs per task sent to a worker (default :func:`auto_chunk_size` from the
         number of runs, workers and the scenario's ticks); the store is written
@@ -912,6 +954,9 @@ def run_campaign(
         An executor to reuse instead of starting one (a
         ``concurrent.futures.ProcessPoolExecutor`` for ``processes``, a Dask
         ``Client`` for ``dask``); it is not shut down.
+    parts_identity : str, optional
+        Digest of objects the worker carries (controller, observer, plant);
+        part of the store's fingerprint, so a store of other objects is refused.
 
     Returns
     -------
@@ -951,6 +996,8 @@ def run_campaign(
         base_seed = int((getattr(scen, "data", {}) or {}).get("scenario", {}).get("seed", 0) or 0)
     specs = plan_runs(variants, runs, base_seed)
     fp = scenario_fingerprint(scen)
+    if parts_identity:
+        fp = hashlib.sha256(f"{fp}:{parts_identity}".encode()).hexdigest()[:16]
     root = Path(out_dir) if out_dir is not None else default_out_dir(scen.name, fp, axes,
                                                                      base_seed)
     store = CampaignStore(root)
@@ -1021,6 +1068,10 @@ def run_campaign(
         if bar is not None:
             bar.close()
     records = [done[s.run_id] for s in specs]
+    from workbench.sim.metrics.registry import higher_is_better as declared_higher
+
+    names = sorted({k for r in records for k in _flat_metrics(r.get("metrics") or {})})
+    higher_is_better = tuple(sorted(set(higher_is_better) | set(declared_higher(names))))
     summary = summarize(records, higher_is_better)
     counts = status_counts(records)
     manifest["state"] = "complete"

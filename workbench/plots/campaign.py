@@ -1,7 +1,8 @@
 """Summary plots of a campaign: metric distributions, track envelope, the worst run.
 
-matplotlib is imported inside the functions with the Agg backend (via
-:func:`workbench.plots.common.new_figure`). The inputs are the run records of
+The ``*_figure`` functions return Figures by variant and write a file only when
+given a path (:func:`campaign_figure` dispatches on ``kind``); the ``plot_*``
+functions write files (the command line's ``--plot``). The inputs are the run records of
 :func:`workbench.campaign.runner.run_campaign` (each with a down-sampled ``track``:
 ``t`` s, ``x`` north m, ``y`` east m, ``psi`` rad) and its summary. The worst run
 is simulated again (runs are deterministic in variant and seed) through
@@ -19,7 +20,8 @@ from typing import Any
 import numpy as np
 
 __all__ = ["plot_distributions", "plot_track_envelope", "plot_worst_run", "plot_campaign",
-           "worst_record", "headline_metric"]
+           "worst_record", "headline_metric", "campaign_figure", "sweep_figure",
+           "histogram_figure", "envelope_figure"]
 
 
 def _numeric_metrics(summary: Mapping[str, Any]) -> list[str]:
@@ -140,7 +142,16 @@ def plot_track_envelope(records: Sequence[Mapping[str, Any]], path: str | os.Pat
     Path or None
         The file, or None when no record has a track.
     """
-    from workbench.plots.common import new_figure, save_figure
+    from workbench.plots.common import save_figure
+
+    fig = envelope_figure(records, worst)
+    return None if fig is None else save_figure(fig, path)
+
+
+def envelope_figure(records: Sequence[Mapping[str, Any]], worst: Mapping[str, Any] | None = None,
+                    path: str | os.PathLike[str] | None = None) -> Any:
+    """The figure of :func:`plot_track_envelope` (None when no record has a track)."""
+    from workbench.plots.common import finish_figure, new_figure
 
     tracks = [r for r in records if r.get("track")]
     if not tracks:
@@ -180,7 +191,7 @@ def plot_track_envelope(records: Sequence[Mapping[str, Any]], path: str | os.Pat
     axh.set_xlabel("t [s]")
     axh.set_ylabel("heading (unwrapped) [deg]")
     axh.set_title("heading envelope")
-    return save_figure(fig, path)
+    return finish_figure(fig, path)
 
 
 def _bands(ax: Any, t: np.ndarray, a: np.ndarray, color: str, label: str) -> None:
@@ -260,3 +271,197 @@ def plot_campaign(records: Sequence[Mapping[str, Any]], summary: Mapping[str, An
         plot_worst_run(scenario, worst, out / "worst")
         paths["worst"] = out / "worst"
     return paths
+
+
+# --------------------------------------------------------------------------- by variant
+
+
+def _grid(n: int, width: float = 4.4, height: float = 3.2) -> tuple[Any, Any]:
+    from workbench.plots.common import new_figure
+
+    cols = min(3, max(1, n))
+    rows = math.ceil(max(1, n) / cols)
+    fig, axes = new_figure(rows, cols, figsize=(width * cols, height * rows), squeeze=False)
+    for ax in axes.flat[n:]:
+        ax.set_visible(False)
+    return fig, axes
+
+
+def _pick_metrics(records: Sequence[Mapping[str, Any]], metrics: Sequence[str] | None
+                  ) -> list[str]:
+    from plants.errors import InputError
+    from workbench.campaign.analysis import varying_metrics
+
+    varying = varying_metrics(records)
+    if metrics is None:
+        return varying
+    known = {k for r in records for k in _flat_names(r.get("metrics") or {})}
+    bad = [m for m in metrics if m not in known]
+    if bad:
+        raise InputError(f"metrics {bad}: not metrics of the campaign ({', '.join(sorted(known))})")
+    return list(metrics)
+
+
+def _flat_names(metrics: Mapping[str, Any]) -> list[str]:
+    out = []
+    for k, v in metrics.items():
+        if isinstance(v, Mapping):
+            out += [f"{k}.{sk}" for sk in _flat_names(v)]
+        else:
+            out.append(str(k))
+    return out
+
+
+def sweep_figure(result: Any, metrics: Sequence[str] | None = None,
+                 path: str | os.PathLike[str] | None = None) -> Any:
+    """Each metric against each swept parameter: median over the seeds and 5-95 % band.
+
+    With several axes, one line per combination of the other axes' values.
+    Constant metrics are left out.
+
+    Parameters
+    ----------
+    result : CampaignResult
+        With ``records`` and ``axes`` (at least one).
+    metrics : sequence of str, optional
+        Default: every metric that varies.
+    path : path, optional
+        Also write the figure there.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from plants.errors import InputError
+    from workbench.campaign.analysis import metric_values, variant_label
+    from workbench.plots.common import finish_figure
+
+    axes_def = list(getattr(result, "axes", []) or [])
+    if not axes_def:
+        raise InputError("kind = 'sweep' needs a campaign with swept keys (vary); "
+                         "use kind = 'hist' for a single variant")
+    records = result.records
+    names = _pick_metrics(records, metrics)
+    if not names:
+        raise InputError("no metric varies over the campaign; nothing to plot")
+    panels = [(k, vals, m) for k, vals in axes_def for m in names]
+    fig, grid = _grid(len(panels))
+    for ax, (key, values, m) in zip(grid.flat, panels, strict=False):
+        numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+        pos = {json_key(v): (float(v) if numeric else i) for i, v in enumerate(values)}
+        others: dict[str, list[Mapping[str, Any]]] = {}
+        for r in records:
+            var = dict(r.get("variant") or {})
+            rest = {k: v for k, v in var.items() if k != key}
+            others.setdefault(variant_label(rest) if rest else "", []).append(r)
+        for ci, (label, recs) in enumerate(others.items()):
+            xs, med, lo, hi = [], [], [], []
+            for v in values:
+                sel = [r for r in recs if json_key((r.get("variant") or {}).get(key)) ==
+                       json_key(v)]
+                vals = np.array([x for x, _ in metric_values(sel, m)])
+                if vals.size == 0:
+                    continue
+                xs.append(pos[json_key(v)])
+                p5, p50, p95 = np.percentile(vals, [5, 50, 95])
+                med.append(p50)
+                lo.append(p5)
+                hi.append(p95)
+            color = f"C{ci % 10}"
+            ax.fill_between(xs, lo, hi, color=color, alpha=0.25, lw=0)
+            ax.plot(xs, med, "o-", color=color, lw=1.4, ms=4,
+                    label=(label + ": " if label else "") + "median, 5-95 %")
+        if not numeric:
+            ax.set_xticks(range(len(values)), [str(v) for v in values])
+        ax.set_xlabel(key)
+        ax.set_ylabel(m)
+        ax.grid(True, lw=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"{result.scenario}: metrics by swept parameter "
+                 f"({len(records)} runs)", fontsize=10)
+    return finish_figure(fig, path)
+
+
+def json_key(v: Any) -> str:
+    """A hashable key of a variant value (lists and floats alike)."""
+    import json
+
+    return json.dumps(v, sort_keys=True)
+
+
+def histogram_figure(result: Any, metrics: Sequence[str] | None = None,
+                     path: str | os.PathLike[str] | None = None) -> Any:
+    """One histogram per metric, coloured by variant; the worst run named by variant
+    and seed where the metric's sense is declared.
+
+    Parameters
+    ----------
+    result : CampaignResult or sequence of dict
+        A campaign or its records.
+    metrics : sequence of str, optional
+        Default: every metric that varies.
+    path : path, optional
+        Also write the figure there.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from plants.errors import InputError
+    from workbench.campaign.analysis import metric_values, variant_groups, variant_label
+    from workbench.plots.common import finish_figure
+    from workbench.sim.metrics.registry import sense
+
+    records = list(getattr(result, "records", result))
+    names = _pick_metrics(records, metrics)
+    if not names:
+        raise InputError("no metric varies over the campaign; nothing to plot")
+    groups = variant_groups(records)
+    fig, grid = _grid(len(names))
+    for ax, m in zip(grid.flat, names, strict=False):
+        allv = np.array([v for v, _ in metric_values(records, m)])
+        bins = np.histogram_bin_edges(allv, bins=min(30, max(5, int(math.sqrt(allv.size)) + 1)))
+        for ci, (variant, recs) in enumerate(groups):
+            vals = [v for v, _ in metric_values(recs, m)]
+            if vals:
+                ax.hist(vals, bins=bins, color=f"C{ci % 10}", alpha=0.55,
+                        label=variant_label(variant))
+        sn = sense(m)
+        if sn is not None and allv.size:
+            rows = metric_values(records, m)
+            wv, wr = (min if sn == "higher" else max)(rows, key=lambda vr: vr[0])
+            ax.axvline(wv, color="k", lw=1, ls=":",
+                       label=f"worst {wv:.3g}: {variant_label(wr.get('variant') or {})}, "
+                             f"seed {wr.get('seed')}")
+        ax.set_title(m + ("" if sn else " (no declared sense)"), fontsize=9)
+        ax.set_ylabel("runs")
+        ax.legend(fontsize=7)
+    fig.suptitle(f"{getattr(result, 'scenario', 'campaign')}: distributions by variant",
+                 fontsize=10)
+    return finish_figure(fig, path)
+
+
+def campaign_figure(result: Any, kind: str = "sweep", metrics: Sequence[str] | None = None,
+                    path: str | os.PathLike[str] | None = None) -> Any:
+    """A campaign figure: ``sweep`` (:func:`sweep_figure`; ``hist`` when nothing is
+    swept), ``hist`` (:func:`histogram_figure`) or ``envelope`` (:func:`envelope_figure`).
+
+    Raises
+    ------
+    InputError
+        Unknown kind, or nothing to plot.
+    """
+    from plants.errors import InputError
+
+    if kind == "sweep":
+        if not getattr(result, "axes", None):
+            return histogram_figure(result, metrics, path)
+        return sweep_figure(result, metrics, path)
+    if kind == "hist":
+        return histogram_figure(result, metrics, path)
+    if kind == "envelope":
+        fig = envelope_figure(result.records, None, path)
+        if fig is None:
+            raise InputError("kind = 'envelope': no run has a track (x, y, psi)")
+        return fig
+    raise InputError(f"kind = {kind!r}: expected 'sweep', 'hist' or 'envelope'")

@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["outline_at", "draw_track", "plot_maneuver", "new_figure", "save_figure"]
+__all__ = ["outline_at", "draw_track", "plot_maneuver", "maneuver_figure", "new_figure",
+           "save_figure", "finish_figure"]
 
 Array = NDArray[np.float64]
 
@@ -34,13 +35,38 @@ def outline_at(outline: Array, x: float, y: float, psi: float) -> Array:
 
 
 def new_figure(*args: Any, **kwargs: Any) -> tuple[Any, Any]:
-    """``plt.subplots`` with the Agg backend."""
-    import matplotlib
+    """``plt.subplots`` on whatever backend is active (no backend is forced).
 
-    matplotlib.use("Agg")
+    In Jupyter the figure shows inline; the command line sets ``MPLBACKEND=Agg``
+    when it is unset, and matplotlib falls back to Agg without a display.
+    """
     import matplotlib.pyplot as plt
 
     return plt.subplots(*args, **kwargs)
+
+
+def finish_figure(fig: Any, path: str | Path | None = None, dpi: int = 110) -> Any:
+    """Lay out a figure and, when ``path`` is given, write it there; returns the figure.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    path : str or Path, optional
+        Image file to write (format from the suffix; folder created). None: no file.
+    dpi : int
+        Resolution of the file, dots per inch.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The same figure (left open, so a notebook shows it).
+    """
+    fig.tight_layout()
+    if path is not None:
+        out = Path(path)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=dpi)
+    return fig
 
 
 def save_figure(fig: Any, path: str | Path, dpi: int = 110) -> Path:
@@ -91,26 +117,30 @@ def draw_track(
 
 
 def plot_maneuver(result: Any, plant: Any, path: str | Path, extra: Sequence[str] = ()) -> Path:
-    """Save track and time histories of a :class:`~workbench.design.maneuvers.ManeuverResult`.
+    """Write :func:`maneuver_figure` to ``path`` and close it; returns the path."""
+    return save_figure(maneuver_figure(result, plant, extra), path)
+
+
+def maneuver_figure(result: Any, plant: Any, extra: Sequence[str] = (),
+                    path: str | Path | None = None) -> Any:
+    """Track and time histories of a :class:`~workbench.design.maneuvers.ManeuverResult`.
 
     Parameters
     ----------
     result : ManeuverResult
     plant : Plant
-    path : str or Path
-        PNG file to write.
+        For the outline (true scale).
     extra : sequence of str
         Further state names to plot.
+    path : str or Path, optional
+        Also write the figure there.
 
     Returns
     -------
-    Path
+    matplotlib.figure.Figure
     """
     traj = result.trajectory
     t = traj.t
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig = plt.figure(figsize=(13, 6))
@@ -146,4 +176,4 @@ def plot_maneuver(result: Any, plant: Any, path: str | Path, extra: Sequence[str
             a.tick_params(labelbottom=False)
         else:
             a.set_xlabel("t [s]")
-    return save_figure(fig, path)
+    return finish_figure(fig, path)

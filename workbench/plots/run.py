@@ -1,7 +1,9 @@
 """Plots of a closed-loop run: track with scaled ship outlines, time histories.
 
 Uses :func:`workbench.plots.common.draw_track` (outlines at true scale, east right,
-north up) and the Agg backend (imported inside the functions).
+north up). :func:`track_figure` and :func:`histories_figure` return Figures and
+write a file only when given a path; :func:`plot_track`, :func:`plot_histories`
+and :func:`plot_run` write files (the command line's ``--plot``) and close them.
 """
 
 from __future__ import annotations
@@ -12,12 +14,48 @@ from typing import Any
 import numpy as np
 
 from plants.angles import wrap_to_pi
-from workbench.plots.common import draw_track, new_figure, save_figure
+from workbench.plots.common import draw_track, finish_figure, new_figure, save_figure
 
-__all__ = ["plot_run", "plot_track", "plot_histories"]
+__all__ = ["plot_run", "plot_track", "plot_histories", "track_figure", "histories_figure",
+           "run_figure"]
 
 
 def plot_track(result: Any, plant: Any, path: str | Path, scenario: Any = None) -> Path:
+    """Write :func:`track_figure` to ``path`` and close it; returns the path."""
+    return save_figure(track_figure(result, plant, scenario), path, dpi=120)
+
+
+def plot_histories(result: Any, path: str | Path) -> Path:
+    """Write :func:`histories_figure` to ``path`` and close it; returns the path."""
+    return save_figure(histories_figure(result), path)
+
+
+def run_figure(result: Any, kind: str = "histories", plant: Any = None, scenario: Any = None,
+               path: str | Path | None = None) -> Any:
+    """A Figure of a run: ``kind`` = ``histories`` or ``track`` (needs ``plant``).
+
+    Raises
+    ------
+    InputError
+        Unknown kind, a track of a plant without position, or an empty log.
+    """
+    from plants.errors import InputError
+
+    if result.log.n_valid < 2:
+        raise InputError(f"run {result.scenario}: the log has {result.log.n_valid} row(s); "
+                         "nothing to plot")
+    if kind == "histories":
+        return histories_figure(result, path)
+    if kind == "track":
+        if "x" not in result.log.state_names or plant is None:
+            raise InputError(f"kind = 'track': run {result.scenario} has no position states "
+                             "or no plant for the outline")
+        return track_figure(result, plant, scenario, path)
+    raise InputError(f"kind = {kind!r}: expected 'histories' or 'track'")
+
+
+def track_figure(result: Any, plant: Any, scenario: Any = None,
+                 path: str | Path | None = None) -> Any:
     """Track of the true position with ship outlines, GNSS fixes and waypoints.
 
     Parameters
@@ -25,14 +63,14 @@ def plot_track(result: Any, plant: Any, path: str | Path, scenario: Any = None) 
     result : RunResult
     plant : Plant
         For the outline (true scale).
-    path : str or Path
-        PNG to write.
     scenario : Scenario, optional
         For the waypoints of ``[reference]``.
+    path : str or Path, optional
+        Also write the figure there.
 
     Returns
     -------
-    Path
+    matplotlib.figure.Figure
     """
     log = result.log
     fig, ax = new_figure(figsize=(7, 7))
@@ -54,10 +92,10 @@ def plot_track(result: Any, plant: Any, path: str | Path, scenario: Any = None) 
     ax.set_title(f"{result.scenario} (seed {result.seed}): track, outlines to scale")
     ax.grid(True, lw=0.3)
     ax.legend(loc="best", fontsize=8)
-    return save_figure(fig, path, dpi=120)
+    return finish_figure(fig, path, dpi=120)
 
 
-def plot_histories(result: Any, path: str | Path) -> Path:
+def histories_figure(result: Any, path: str | Path | None = None) -> Any:
     """Stacked time histories: heading (true, measured, estimated, reference or
     desired course), yaw rate, rudder (commanded, actual), speed, the heading
     error and, when the controller reports ``cross_track``, the cross-track error.
@@ -65,12 +103,12 @@ def plot_histories(result: Any, path: str | Path) -> Path:
     Parameters
     ----------
     result : RunResult
-    path : str or Path
-        PNG to write.
+    path : str or Path, optional
+        Also write the figure there.
 
     Returns
     -------
-    Path
+    matplotlib.figure.Figure
     """
     log = result.log
     t = log.time
@@ -134,7 +172,7 @@ def plot_histories(result: Any, path: str | Path) -> Path:
     axes[-1].set_xlabel("time [s]")
     status = "" if result.status == "ok" else f" [{result.status}]"
     axes[0].set_title(f"{result.scenario} (seed {result.seed}){status}")
-    return save_figure(fig, path)
+    return finish_figure(fig, path)
 
 
 def plot_run(result: Any, plant: Any, out_dir: str | Path, scenario: Any = None) -> list[Path]:

@@ -157,6 +157,10 @@ class RunResult:
         Wall time of building the loop (plant compile, noise draws), s.
     files : list of str
         Files written (``out_dir``/``plot``).
+    plant : Plant or None
+        The plant of the run (for the track's outline).
+    source : Scenario or None
+        The scenario that ran.
     """
 
     scenario: str
@@ -171,6 +175,27 @@ class RunResult:
     log: RunLog
     setup_s: float = 0.0
     files: list[str] = field(default_factory=list)
+    plant: Any = field(default=None, repr=False, compare=False)
+    source: Any = field(default=None, repr=False, compare=False)
+
+    def plot(self, kind: str = "histories", path: str | Path | None = None) -> Any:
+        """A matplotlib Figure of the run; written to ``path`` only when given.
+
+        Parameters
+        ----------
+        kind : str
+            ``histories`` (heading, yaw rate, rudder, speed, errors over time) or
+            ``track`` (true track with the ship outline to scale, fixes, waypoints).
+        path : str or Path, optional
+            Image file to write as well.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from workbench.plots.run import run_figure
+
+        return run_figure(self, kind, self.plant, self.source, path)
 
     def summary(self) -> dict[str, Any]:
         """The JSON document of ``workbench run --json``.
@@ -240,9 +265,11 @@ class ClosedLoop:
     psi_d: Array | None
     controller_type: str
     observer_type: str
+    progress: Any = None
 
 
-def build(scenario: Scenario | str, seed: int | None = None) -> ClosedLoop:
+def build(scenario: Scenario | str, seed: int | None = None,
+          parts: Mapping[str, Any] | None = None) -> ClosedLoop:
     """Build plant, environment, actuators, sensors, observer and controller.
 
     Parameters
@@ -251,18 +278,32 @@ def build(scenario: Scenario | str, seed: int | None = None) -> ClosedLoop:
         A scenario, a built-in name or a TOML path.
     seed : int, optional
         Overrides ``[scenario].seed``.
+    parts : mapping, optional
+        Objects replacing the scenario's parts: ``plant`` (a
+        :class:`plants.core.Plant`), ``controller`` and ``observer`` (objects
+        of the protocols of :class:`controllers.base.Controller` and
+        :class:`observers.base.Observer`; deep-copied per run, so every run
+        starts from the object as given). An optional ``rate_hz`` attribute of
+        a controller or observer object sets its rate (else the scenario's
+        ``rate_hz``, else 10 Hz / the controller's rate).
 
     Returns
     -------
     ClosedLoop
     """
+    from workbench.sim.protocols import check_controller, check_observer
+
+    parts = dict(parts or {})
+    unknown = sorted(set(parts) - {"plant", "controller", "observer"})
+    if unknown:
+        raise InputError(f"parts {unknown}: expected only plant, controller, observer")
     sc = load_scenario(scenario)
     d = sc.data
     seed = sc.seed if seed is None else int(seed)
     if seed < 0:
         raise InputError(f"seed = {seed!r}: expected an integer >= 0")
     rng = np.random.Generator(np.random.PCG64(seed))
-    plant = load_ship(d["ship"]["name"])
+    plant = parts.get("plant") or load_ship(d["ship"]["name"])
     speed = d["ship"].get("speed", plant.service_speed)
     x0, u0 = plant.straight_run(speed)
     x0 = np.array(x0, dtype=float)
@@ -282,16 +323,26 @@ def build(scenario: Scenario | str, seed: int | None = None) -> ClosedLoop:
     controller = None
     ctl_rate = 1.0 / tick
     ctl_type = "none"
-    if ctl_sec is not None:
+    if parts.get("controller") is not None:
+        controller = check_controller(parts["controller"], plant)
+        ctl_type = type(controller).__name__
+        ctl_rate = float(getattr(controller, "rate_hz", None)
+                         or (ctl_sec or {}).get("rate_hz", 10.0))
+    elif ctl_sec is not None:
         ctl_type = ctl_sec["type"]
         controller = resolve(CONTROLLERS, "controller.type", ctl_type)(plant, ctl_sec, sc)
         ctl_rate = float(ctl_sec.get("rate_hz", 10.0))
         for c in controller.commands:
             plant.input_index(c)
     obs_sec = d.get("observer", {"type": "direct"})
-    obs_type = obs_sec["type"]
-    observer = resolve(OBSERVERS, "observer.type", obs_type)(plant, obs_sec, sc)
-    obs_rate = float(obs_sec.get("rate_hz", ctl_rate))
+    if parts.get("observer") is not None:
+        observer = check_observer(parts["observer"])
+        obs_type = type(observer).__name__
+        obs_rate = float(getattr(observer, "rate_hz", None) or obs_sec.get("rate_hz", ctl_rate))
+    else:
+        obs_type = obs_sec["type"]
+        observer = resolve(OBSERVERS, "observer.type", obs_type)(plant, obs_sec, sc)
+        obs_rate = float(obs_sec.get("rate_hz", ctl_rate))
     ctl_period = period_ticks("controller.rate_hz", ctl_rate, tick)
     obs_period = period_ticks("observer.rate_hz", obs_rate, tick)
     ref = dict(d.get("reference", {}))
@@ -359,8 +410,12 @@ def _loop(cl: ClosedLoop, log: RunLog) -> tuple[str, str]:
         initial["u"] = plant.nav(cl.x0)[3]
         initial["v"] = 0.0
     observer.reset(initial)
-    if controller is not None:
+    if controller is not None and hasattr(controller, "reset"):
         controller.reset()
+    ctl_diag = getattr(controller, "diagnostics", None)
+    obs_diag = getattr(observer, "diagnostics", None)
+    report = cl.progress
+    next_report = report.every if report is not None else n + 2
     est_cols: dict[str, Array] = {}
     diag_cols: dict[str, Array] = {}
     obs_cols: dict[str, Array] = {}
@@ -386,6 +441,8 @@ def _loop(cl: ClosedLoop, log: RunLog) -> tuple[str, str]:
             t = k * h
             xk = X[k]
             stage = "sensor"
+            if k >= next_report:
+                next_report = report.tick(k)
             # 1. sensor readings due now
             for s, j, cols in deliveries[k]:
                 ks = k - s.latency
@@ -405,7 +462,8 @@ def _loop(cl: ClosedLoop, log: RunLog) -> tuple[str, str]:
                     if ch in consumed:
                         observer.update(ch, z, ts)
                 queue.clear()
-                _record(log, obs_cols, "obs.", observer.diagnostics(), k)
+                if obs_diag is not None:
+                    _record(log, obs_cols, "obs.", obs_diag(), k)
             # 3. controller
             if k > 0:
                 Uc[k] = Uc[k - 1]
@@ -420,7 +478,8 @@ def _loop(cl: ClosedLoop, log: RunLog) -> tuple[str, str]:
                 uck = Uc[k]
                 for key, val in cmd.items():
                     uck[input_index[key]] = val
-                _record(log, diag_cols, "diag.", controller.diagnostics(), k)
+                if ctl_diag is not None:
+                    _record(log, diag_cols, "diag.", ctl_diag(), k)
             # 4. actuators
             acts.update(k, Uc, Ua[k])
             if k == n:
@@ -530,7 +589,8 @@ def compute_metrics(log: RunLog, scenario: Scenario) -> dict[str, float | bool]:
 
 
 def run(scenario: Scenario | str, seed: int | None = None, out_dir: str | Path | None = None,
-        plot: bool = False) -> RunResult:
+        plot: bool = False, parts: Mapping[str, Any] | None = None,
+        progress: bool | None = False) -> RunResult:
     """Run one scenario in closed loop.
 
     Parameters
@@ -543,18 +603,30 @@ def run(scenario: Scenario | str, seed: int | None = None, out_dir: str | Path |
         Write the results there (:mod:`workbench.sim.results`), partial runs too.
     plot : bool
         Also write plots to ``out_dir`` (requires ``out_dir``).
+    parts : mapping, optional
+        Objects replacing the scenario's plant, controller or observer (see :func:`build`).
+    progress : bool or None
+        Progress bar of the simulated time (``tqdm.auto``); None: on a terminal
+        or in Jupyter when the run is long (see :mod:`workbench.progress`).
 
     Returns
     -------
     RunResult
         Same scenario and seed give bit-identical logs and metrics.
     """
+    from workbench.progress import TickProgress
+
     t0 = time.perf_counter()
-    cl = build(scenario, seed)
+    cl = build(scenario, seed, parts)
     log = _new_log(cl)
     Stepper(cl.plant)  # compile outside the timed loop
+    cl.progress = TickProgress.maybe(progress, cl.n, cl.tick, cl.scenario.name)
     t1 = time.perf_counter()
-    status, message = _loop(cl, log)
+    try:
+        status, message = _loop(cl, log)
+    finally:
+        if cl.progress is not None:
+            cl.progress.close(log.n_valid)
     wall = time.perf_counter() - t1
     for key, col in log.data.items():  # estimates are held between controller samples
         if key.startswith("est."):
@@ -573,6 +645,8 @@ def run(scenario: Scenario | str, seed: int | None = None, out_dir: str | Path |
         message=message,
         log=log,
         setup_s=t1 - t0,
+        plant=cl.plant,
+        source=cl.scenario,
     )
     if plot and out_dir is None:
         raise InputError("plot = True needs out_dir (where to write the plots)")

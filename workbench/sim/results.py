@@ -122,10 +122,26 @@ def load_result(out_dir: str | Path) -> Any:
     metrics = dict(summary["metrics"])
     for k in summary.get("undefined_metrics", []):
         metrics[k] = float("nan")
+    plant = scen = None
+    if (d / "scenario.json").is_file():  # for the track's outline and waypoints
+        from plants.errors import WorkbenchError
+        from plants.registry import load_ship
+        from workbench.sim.scenario import Scenario
+
+        doc = json.loads((d / "scenario.json").read_text())
+        data = doc.get("data") or {}
+        scen = Scenario(str(doc.get("name")), str(doc.get("plant_model")),
+                        str(doc.get("description", "")), data, None,
+                        dict(doc.get("overrides") or {}))
+        try:
+            plant = load_ship(data["ship"]["name"])
+        except (WorkbenchError, KeyError, TypeError):  # a plant object's run: no outline
+            plant = None
     return RunResult(
         scenario=summary["scenario"], seed=summary["seed"], plant_model=summary["plant_model"],
         duration_s=summary["duration_s"], wall_s=summary["wall_s"],
         real_time_factor=summary["real_time_factor"], metrics=metrics,
         status=summary["status"], message=summary["message"], log=log,
         setup_s=summary.get("setup_s", 0.0), files=summary.get("files", []),
+        plant=plant, source=scen,
     )

@@ -325,7 +325,8 @@ def _check_multiple(src: str, key: str, seconds: float, tick: float) -> None:
         )
 
 
-def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>") -> dict[str, Any]:
+def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>",
+                      plant_info: tuple[str, tuple[str, ...]] | None = None) -> dict[str, Any]:
     """Validate a raw scenario document and return the clean nested dict.
 
     Parameters
@@ -334,6 +335,9 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>") -> dict[
         The TOML document as read.
     source : str
         File name used in error messages.
+    plant_info : (str, tuple of str), optional
+        Family word and state names of a plant object that replaces the ship
+        (then ``ship.name`` need not be a registered ship).
 
     Returns
     -------
@@ -406,22 +410,27 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>") -> dict[
     if "metrics" in data:
         sets = data["metrics"].get("sets", ["basic"])
         data["metrics"]["sets"] = _coerce(src, "metrics.sets", sets, _F("strs"))
-    _check_ship(src, data)
+    _check_ship(src, data, plant_info)
     return data
 
 
-def _check_ship(src: str, data: dict[str, Any]) -> None:
+def _check_ship(src: str, data: dict[str, Any],
+                plant_info: tuple[str, tuple[str, ...]] | None = None) -> None:
     from plants.parameters import read_ship_file
     from plants.registry import plant_class, ship_file
 
-    try:
-        path = ship_file(data["ship"]["name"])
-        doc = read_ship_file(path)
-        cls = plant_class(doc["ship"]["model"])
-    except WorkbenchError as exc:
-        raise ScenarioError(f"{src}: ship.name: {exc}") from None
-    data["ship"]["_family"] = doc["ship"]["family"]
-    names = [s.name for s in cls.STATES]
+    if plant_info is not None:
+        data["ship"]["_family"] = plant_info[0]
+        names = list(plant_info[1])
+    else:
+        try:
+            path = ship_file(data["ship"]["name"])
+            doc = read_ship_file(path)
+            cls = plant_class(doc["ship"]["model"])
+        except WorkbenchError as exc:
+            raise ScenarioError(f"{src}: ship.name: {exc}") from None
+        data["ship"]["_family"] = doc["ship"]["family"]
+        names = [s.name for s in cls.STATES]
     for key, val in data["ship"].get("initial", {}).items():
         if key not in names:
             raise ScenarioError(
@@ -448,6 +457,19 @@ class Scenario:
         The validated nested dict (TOML units: degrees for angles).
     source : Path or None
         The file it came from.
+    overrides : dict
+        Dotted keys set by :meth:`with_overrides`.
+    plant_info : (str, tuple of str) or None
+        Family and state names of a plant object given in place of the ship.
+
+    Examples
+    --------
+    >>> import workbench as wb
+    >>> sc = wb.load_scenario("kvlcc2-heading-autopilot")
+    >>> sc.name, sc.plant_model, sc.tick
+    ('kvlcc2-heading-autopilot', 'mmg', 0.1)
+    >>> sc.with_overrides({"environment.wind.speed": 5.0}).data["environment"]["wind"]["speed"]
+    5.0
     """
 
     name: str
@@ -456,6 +478,61 @@ class Scenario:
     data: dict[str, Any]
     source: Path | None = None
     overrides: dict[str, Any] = field(default_factory=dict)
+    plant_info: tuple[str, tuple[str, ...]] | None = None
+
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any], source: str = "<dict>",
+                  plant: Any = None) -> Scenario:
+        """A scenario from a nested dict laid out as the TOML file, with the same validation.
+
+        Parameters
+        ----------
+        doc : mapping
+            ``{"scenario": {...}, "ship": {...}, ...}`` in the file's units
+            (degrees for angles).
+        source : str
+            Name used in error messages.
+        plant : Plant, optional
+            A plant object that will replace the ship (its family and state
+            names are checked instead of the registry's).
+
+        Returns
+        -------
+        Scenario
+
+        Raises
+        ------
+        ScenarioError
+            As for a file: naming the key, the value and what was expected.
+
+        Examples
+        --------
+        >>> import workbench as wb
+        >>> sc = wb.Scenario.from_dict({
+        ...     "scenario": {"name": "my-turn", "duration": 60.0},
+        ...     "ship": {"name": "kvlcc2"},
+        ...     "reference": {"heading": [[0.0, 0.0], [10.0, 10.0]]},
+        ...     "controller": {"type": "heading-pid"}})
+        >>> sc.name, sc.duration, sc.plant_model
+        ('my-turn', 60.0, 'mmg')
+        >>> wb.Scenario.from_dict({"scenario": {"name": "x"},
+        ...                        "ship": {"name": "kvlcc2"}})  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        workbench.sim.scenario.ScenarioError: <dict>: scenario.duration is missing; ...
+        """
+        if not isinstance(doc, Mapping):
+            raise ScenarioError(f"{source}: doc = {doc!r}: expected a dict of tables")
+        info = None
+        if plant is not None:
+            info = (str(plant.FAMILY), tuple(plant.state_names))
+        raw = copy.deepcopy(dict(doc))
+        if isinstance(raw.get("ship"), dict):
+            raw["ship"].pop("_family", None)
+        data = validate_scenario(raw, source, info)
+        sc = data["scenario"]
+        return cls(sc["name"], data["ship"]["_family"], sc["description"], data, None,
+                   plant_info=info)
 
     @property
     def duration(self) -> float:
@@ -494,9 +571,9 @@ class Scenario:
                 node = nxt
             node[parts[-1]] = value
         src = f"{self.source or self.name} (with overrides {dict(overrides)!r})"
-        data = validate_scenario(raw, src)
+        data = validate_scenario(raw, src, self.plant_info)
         return Scenario(self.name, data["ship"]["_family"], self.description, data, self.source,
-                        {**self.overrides, **dict(overrides)})
+                        {**self.overrides, **dict(overrides)}, self.plant_info)
 
 
 def scenario_path(name_or_path: str | Path) -> Path:

@@ -518,7 +518,7 @@ class Plant(ABC):
         >>> from plants.registry import load_ship
         >>> sys = load_ship("kvlcc2").to_nlsys()
         >>> sys.input_labels, sys.nstates
-        (['delta', 'n_p'], 6)
+        (['delta', 'n'], 6)
         """
         import control
 

@@ -9,9 +9,8 @@ stays fast. Heavy optional pieces (matplotlib, dask) are imported only where use
 Examples
 --------
 >>> import workbench as wb
->>> plant = wb.load_ship("kvlcc2")
->>> sorted(wb.__all__)[:3]
-['Actuator', 'Current', 'Environment']
+>>> {"run", "campaign", "load_ship", "Scenario"} <= set(wb.__all__)
+True
 """
 
 from __future__ import annotations

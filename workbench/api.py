@@ -110,11 +110,17 @@ def nomoto(plant: Any, op: Any = None) -> Any:
 
     Examples
     --------
+    The 3 m Esso Osaka model at 0.3 m/s is course stable (T > 0); the
+    effective time constant is T = T1 + T2 - T3 by definition:
+
     >>> import workbench as wb
-    >>> plant = wb.load_ship("kvlcc2")
-    >>> nom = wb.nomoto(plant, wb.straight_run(plant))
-    >>> nom.K != 0 and nom.T > 0
-    True
+    >>> plant = wb.load_ship("esso-osaka-3m")
+    >>> nom = wb.nomoto(plant, wb.straight_run(plant, speed=0.3))
+    >>> nom.K > 0 and nom.T > 0, round(nom.T - (nom.T1 + nom.T2 - nom.T3), 9)
+    (True, 0.0)
+
+    The integrator will point this name at the single ``nomoto(plant, op, ...)``
+    of :mod:`workbench.design`; the signature ``nomoto(plant, op)`` stays.
     """
     from workbench.design.linearize import nomoto_from_plant
 
@@ -321,8 +327,9 @@ def load_result(path: str | os.PathLike[str]) -> Any:
     >>> import tempfile, workbench as wb
     >>> d = tempfile.mkdtemp()
     >>> res = wb.run("cargo-nomoto2-heading", duration=30.0, out=d, progress=False)
-    >>> wb.load_result(d).metrics == res.summary()["metrics"]
-    True
+    >>> back = wb.load_result(d)
+    >>> back.summary()["metrics"] == res.summary()["metrics"], back.log.n_valid
+    (True, 301)
     """
     from workbench.sim.results import load_result as _lr
 

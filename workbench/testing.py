@@ -1,24 +1,52 @@
 """Closed-loop regression tests in one line: a scenario, seeds and metric bounds.
 
-::
+Bounds: a number is an upper bound, a ``(lower, upper)`` pair bounds both sides
+(None for an open side), a boolean is a required value. Metric names are those
+of the scenario's ``[metrics].sets`` (``workbench run NAME --json`` lists them).
 
-    from workbench.testing import assert_closed_loop, closed_loop_test
+>>> from workbench.testing import assert_closed_loop
+>>> records = assert_closed_loop("cargo-nomoto2-heading", seeds=[1],
+...                              bounds={"heading_error_rms_deg": 4.0,      # upper bound
+...                                      "rudder_rms_deg": (0.5, 10.0),     # [lower, upper]
+...                                      "completed": True})                # required value
+>>> records[0]["status"]
+'ok'
 
-    def test_heading_autopilot_holds_course():
-        assert_closed_loop("kvlcc2-heading-autopilot", seeds=range(3),
-                           bounds={"heading_error_rms_deg": 2.0,        # upper bound
-                                   "rudder_saturated_fraction": (0, 0.2), # [lower, upper]
-                                   "settled": True})                    # required value
+A violated bound raises AssertionError naming the seed, the metric and the value:
 
-    # or, one pytest case per seed:
-    test_berthing = closed_loop_test("esso-osaka-berthing", seeds=[1, 2],
-                                     bounds={"berth_position_error": 2.0})
+>>> assert_closed_loop("cargo-nomoto2-heading", seeds=[1],
+...                    bounds={"heading_error_rms_deg": 0.5})  # doctest: +ELLIPSIS
+Traceback (most recent call last):
+...
+AssertionError: closed loop cargo-nomoto2-heading: 1 violation(s)
+  seed 1: heading_error_rms_deg = 2.66... > upper bound 0.5
 
-    # or a whole campaign against a stored baseline (workbench baseline save):
-    def test_wind_sweep_regression(tmp_path):
-        assert_matches_baseline("kvlcc2-heading-autopilot", "baselines/wind.json", runs=20,
-                                axes=[("environment.wind.speed", [0, 10])],
-                                out_dir=tmp_path)
+One pytest case per seed (assign to a module-level ``test_*`` name); a
+controller object replaces the scenario's:
+
+>>> from workbench.testing import closed_loop_test
+>>> test_autopilot = closed_loop_test("cargo-nomoto2-heading", seeds=[1, 2],
+...                                   bounds={"heading_error_rms_deg": 4.0})
+>>> test_autopilot.pytestmark[0].args
+('seed', [1, 2])
+
+A whole campaign against a stored baseline (``workbench baseline save``, or
+:func:`workbench.campaign.baseline.make_baseline` as here):
+
+>>> import tempfile
+>>> import workbench as wb
+>>> from workbench.campaign.baseline import make_baseline, save_baseline
+>>> from workbench.testing import assert_matches_baseline
+>>> d = tempfile.mkdtemp()
+>>> sc = wb.load_scenario("cargo-nomoto2-heading").with_overrides({"scenario.duration": 200.0})
+>>> camp = wb.campaign(sc, runs=2, vary={"sensors.heading.noise": [0.1, 0.3]},
+...                    executor="serial", progress=False)
+>>> path = save_baseline(make_baseline({"scenario": camp.scenario, "runs": len(camp.records),
+...                                     "summary": camp.summary,
+...                                     "variants": camp.by_variant()}), d + "/noise.json")
+>>> assert_matches_baseline(sc, path, runs=2, axes=[("sensors.heading.noise", [0.1, 0.3])],
+...                         out_dir=d + "/store").passed
+True
 
 Each run goes through :func:`workbench.campaign.runner.run_one` (the same function the
 campaign executors call), so a regression test and a campaign of the same
@@ -118,6 +146,10 @@ def assert_closed_loop(
     bounds: Mapping[str, Bound],
     overrides: Mapping[str, Any] | None = None,
     statuses: Iterable[str] = ("ok",),
+    *,
+    controller: Any = None,
+    observer: Any = None,
+    plant: Any = None,
 ) -> list[dict[str, Any]]:
     """Run the scenario for every seed and assert the metric bounds.
 
@@ -133,6 +165,8 @@ def assert_closed_loop(
         Dotted scenario keys to set first (a variant).
     statuses : iterable of str
         Accepted run statuses (default only ``ok``).
+    controller, observer, plant : object, optional
+        Objects replacing the scenario's (as in :func:`workbench.run`).
 
     Returns
     -------
@@ -156,7 +190,9 @@ def assert_closed_loop(
     for m, b in bounds.items():
         _normalise(m, b)
     statuses = tuple(statuses)
-    records = [run_one(scenario, dict(overrides or {}), s) for s in seeds]
+    parts = {k: v for k, v in (("controller", controller), ("observer", observer),
+                               ("plant", plant)) if v is not None}
+    records = [run_one(scenario, dict(overrides or {}), s, parts=parts or None) for s in seeds]
     problems = [p for r in records for p in check_bounds(r, bounds, statuses)]
     if problems:
         name = getattr(scenario, "name", scenario)
@@ -172,6 +208,10 @@ def closed_loop_test(
     overrides: Mapping[str, Any] | None = None,
     statuses: Iterable[str] = ("ok",),
     slow: bool = False,
+    *,
+    controller: Any = None,
+    observer: Any = None,
+    plant: Any = None,
 ) -> Callable[[int], None]:
     """A pytest test function, parametrised over ``seeds``, that asserts the bounds.
 
@@ -191,6 +231,8 @@ def closed_loop_test(
         Accepted run statuses.
     slow : bool
         Mark the cases ``slow`` (run with ``--runslow``).
+    controller, observer, plant : object, optional
+        Objects replacing the scenario's.
     """
     import pytest
 
@@ -202,7 +244,8 @@ def closed_loop_test(
 
     @pytest.mark.parametrize("seed", seeds)
     def test(seed: int) -> None:
-        assert_closed_loop(scenario, [seed], bounds, overrides, statuses)
+        assert_closed_loop(scenario, [seed], bounds, overrides, statuses,
+                           controller=controller, observer=observer, plant=plant)
 
     if slow:
         test = pytest.mark.slow(test)
@@ -255,9 +298,11 @@ def assert_matches_baseline(
     res = run_campaign(scenario, runs, [(k, list(v)) for k, v in axes], executor=executor,
                        out_dir=out_dir, progress=False)
     check = check_baseline(base, {"scenario": res.scenario, "runs": len(res.records),
-                                  "summary": res.summary}, tolerances)
+                                  "summary": res.summary, "variants": res.by_variant()},
+                           tolerances)
     if not check.passed:
-        lines = [f"{c['metric']} {c['stat']} = {c['value']!r} outside [{c['lower']:.6g}, "
+        lines = [f"{c['metric']}{' [' + c['variant'] + ']' if c.get('variant') else ''} "
+                 f"{c['stat']} = {c['value']!r} outside [{c['lower']:.6g}, "
                  f"{c['upper']:.6g}] (baseline {c['baseline']:.6g})" for c in check.failures()]
         lines += [f"metric {m} missing" for m in check.missing]
         raise AssertionError(f"campaign {res.scenario} vs baseline: {len(lines)} failure(s)\n  "

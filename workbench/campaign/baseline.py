@@ -15,6 +15,12 @@ compared through their mean, the fraction of runs where they are true.
 
 Runs are deterministic, so on the same code and libraries the statistics repeat
 exactly; the tolerance is the room a change of the code is allowed.
+
+Per variant: a campaign with several variants also stores, under ``variants``
+(by variant id), each variant's statistics over its seeds, and a check compares
+each variant with the same variant of the new campaign (a stored variant the new
+campaign lacks fails), so a sweep cannot hide a regression of one variant in
+the pooled numbers.
 """
 
 from __future__ import annotations
@@ -166,9 +172,11 @@ def load_summary(source: str | os.PathLike[str]) -> dict[str, Any]:
                 f"{p}: {len(ids) - len(records)} of {len(ids)} planned runs are not finished; "
                 f"resume the campaign first"
             )
+        hib = manifest.get("higher_is_better", ())
         return {"scenario": manifest.get("scenario"), "runs": len(records),
-                "summary": summarize(records, manifest.get("higher_is_better", ())),
-                "counts": status_counts(records)}
+                "summary": summarize(records, hib),
+                "counts": status_counts(records),
+                "variants": _variants_of(records, hib)}
     if not p.is_file():
         raise InputError(f"{str(p)!r}: expected a campaign store directory or campaign JSON file")
     try:
@@ -179,7 +187,20 @@ def load_summary(source: str | os.PathLike[str]) -> dict[str, Any]:
         raise InputError(f"{p}: expected the JSON of `workbench campaign --json` (key 'summary')")
     runs = doc.get("runs")
     return {"scenario": doc.get("scenario"), "runs": len(runs) if isinstance(runs, list) else None,
-            "summary": doc["summary"], "counts": doc.get("counts", {})}
+            "summary": doc["summary"], "counts": doc.get("counts", {}),
+            "variants": doc.get("variants") or []}
+
+
+def _variants_of(records: list[dict[str, Any]], hib: Iterable[str]) -> list[dict[str, Any]]:
+    """Per variant (plan order): ``variant``, ``variant_id``, ``runs``, ``summary``."""
+    from workbench.campaign.runner import summarize, variant_id
+
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for r in records:
+        groups.setdefault(variant_id(r.get("variant") or {}), []).append(r)
+    hib = tuple(hib)
+    return [{"variant": recs[0].get("variant") or {}, "variant_id": vid, "runs": len(recs),
+             "summary": summarize(recs, hib)} for vid, recs in groups.items()]
 
 
 def _stat_value(entry: Mapping[str, Any], stat: str) -> float | None:
@@ -230,14 +251,14 @@ def make_baseline(
     unknown = [m for m in tolerances if m not in names]
     if unknown:
         raise InputError(f"tolerance for {unknown}: not a stored metric ({', '.join(names)})")
-    out_metrics: dict[str, dict[str, Any]] = {}
-    for m in names:
-        entry = summary[m]
-        use = ("mean",) if entry.get("kind") == "bool" else stats
-        vals = {s: _stat_value(entry, s) for s in use}
-        out_metrics[m] = {"kind": entry.get("kind", "number"), "n": entry.get("n"),
-                          **{s: v for s, v in vals.items() if v is not None}}
-    return {
+    out_metrics = _metric_entries(summary, names, stats)
+    variants = {}
+    if len(campaign.get("variants") or []) > 1:
+        for v in campaign["variants"]:
+            vnames = [m for m in names if m in v["summary"]]
+            variants[v["variant_id"]] = {"variant": v["variant"], "runs": v.get("runs"),
+                                         "metrics": _metric_entries(v["summary"], vnames, stats)}
+    doc = {
         "format": FORMAT,
         "scenario": campaign.get("scenario"),
         "runs": campaign.get("runs"),
@@ -247,6 +268,21 @@ def make_baseline(
         "default_tolerance": asdict(default_tolerance),
         "tolerances": {m: asdict(t) for m, t in tolerances.items()},
     }
+    if variants:
+        doc["variants"] = variants
+    return doc
+
+
+def _metric_entries(summary: Mapping[str, Any], names: Iterable[str], stats: tuple[str, ...]
+                    ) -> dict[str, dict[str, Any]]:
+    out: dict[str, dict[str, Any]] = {}
+    for m in names:
+        entry = summary[m]
+        use = ("mean",) if entry.get("kind") == "bool" else stats
+        vals = {s: _stat_value(entry, s) for s in use}
+        out[m] = {"kind": entry.get("kind", "number"), "n": entry.get("n"),
+                  **{s: v for s, v in vals.items() if v is not None}}
+    return out
 
 
 def save_baseline(baseline: Mapping[str, Any], path: str | os.PathLike[str]) -> Path:
@@ -329,22 +365,36 @@ def check_baseline(
                          f"{baseline.get('scenario')!r}")
     if campaign.get("runs") != baseline.get("runs"):
         res.notes.append(f"{campaign.get('runs')} runs, the baseline had {baseline.get('runs')}")
-    for m, stored in baseline["metrics"].items():
-        if m not in summary:
-            res.missing.append(m)
-            continue
-        tol = stored_tol.get(m, default)
-        for stat in _STATS:
-            if stat not in stored:
+    def compare(stored_metrics: Mapping[str, Any], new_summary: Mapping[str, Any],
+                variant: str | None) -> None:
+        for m, stored in stored_metrics.items():
+            if m not in new_summary:
+                res.missing.append(m if variant is None else f"{m} (variant {variant})")
                 continue
-            base = float(stored[stat])
-            new = _stat_value(summary[m], stat)
-            if new is None:
-                ok, lo, hi = False, math.nan, math.nan
-            else:
-                ok, lo, hi = tol.allows(base, new)
-            res.checks.append({"metric": m, "stat": stat, "baseline": base, "value": new,
-                               "lower": lo, "upper": hi, "passed": bool(ok)})
+            tol = stored_tol.get(m, default)
+            for stat in _STATS:
+                if stat not in stored:
+                    continue
+                base = float(stored[stat])
+                new = _stat_value(new_summary[m], stat)
+                if new is None:
+                    ok, lo, hi = False, math.nan, math.nan
+                else:
+                    ok, lo, hi = tol.allows(base, new)
+                check = {"metric": m, "stat": stat, "baseline": base, "value": new,
+                         "lower": lo, "upper": hi, "passed": bool(ok)}
+                if variant is not None:
+                    check["variant"] = variant
+                res.checks.append(check)
+
+    compare(baseline["metrics"], summary, None)
+    new_variants = {v["variant_id"]: v for v in campaign.get("variants") or []}
+    for vid, stored_v in (baseline.get("variants") or {}).items():
+        label = ", ".join(f"{k}={x}" for k, x in (stored_v.get("variant") or {}).items()) or vid
+        if vid not in new_variants:
+            res.missing.append(f"variant {label}")
+            continue
+        compare(stored_v["metrics"], new_variants[vid]["summary"], label)
     res.new = [m for m in summary if m not in baseline["metrics"]]
     res.passed = not res.missing and all(c["passed"] for c in res.checks)
     return res

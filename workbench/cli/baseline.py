@@ -79,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
                    "checks": res.checks, "missing": res.missing, "new": res.new,
                    "notes": res.notes})
     else:
-        rows = [[c["metric"], c["stat"], c["baseline"], c["value"], c["lower"], c["upper"],
+        rows = [[c["metric"] + (f" [{c['variant']}]" if c.get("variant") else ""), c["stat"],
+                 c["baseline"], c["value"], c["lower"], c["upper"],
                  "ok" if c["passed"] else "FAIL"] for c in res.checks]
         print_table(rows, ["metric", "stat", "baseline", "now", "lower", "upper", ""])
         for m in res.missing:

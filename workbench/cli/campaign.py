@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from workbench.cli.common import add_json_flag, emit_json, print_table
+from workbench.cli.common import add_json_flag, add_progress_flag, emit_json, print_table
 
 
 def register(p: argparse.ArgumentParser) -> None:
@@ -38,6 +38,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--worst-metric", default=None, metavar="METRIC",
                    help="metric that picks the worst run for --plot "
                         "(default: the first *error* metric)")
+    add_progress_flag(p)
     add_json_flag(p)
 
 
@@ -52,6 +53,13 @@ def _scheduler(args: argparse.Namespace) -> str | None:
         return None
 
 
+def _progress(args: argparse.Namespace) -> bool | None:
+    """--progress / --no-progress; by default none with --json (stdout is the document)."""
+    if args.progress is not None:
+        return bool(args.progress)
+    return False if args.json else None
+
+
 def run(args: argparse.Namespace) -> int:
     """Run or resume the campaign; JSON keys ``scenario``, ``runs``, ``summary`` ..."""
     from workbench.campaign.runner import parse_vary, run_campaign
@@ -63,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         res = run_campaign(
             scenario, args.runs, axes, executor=args.executor, workers=args.workers,
             scheduler=_scheduler(args), out_dir=args.out, base_seed=args.seed,
-            progress=False if args.json else None, retry_errors=args.retry_errors,
+            progress=_progress(args), retry_errors=args.retry_errors,
             higher_is_better=args.higher_is_better,
         )
     except KeyboardInterrupt:
@@ -80,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
         plots = {k: str(v) for k, v in plot_campaign(
             res.records, res.summary, res.out_dir / "plots", scenario=scenario,
             worst_metric=args.worst_metric).items()}
+        plots.update(_variant_plots(res))
     if args.json:
         doc = res.to_json()
         if plots:
@@ -89,9 +98,15 @@ def run(args: argparse.Namespace) -> int:
     print(f"campaign {res.scenario}: {len(res.records)} runs ({res.executed} run now, "
           f"{res.skipped} found in {res.out_dir}), executor {res.executor}, "
           f"{res.wall_s:.1f} s; " + ", ".join(f"{k} {v}" for k, v in res.counts.items()))
+    from workbench.sim.metrics.registry import sense
+
     rows = []
+    hib = set(args.higher_is_better)
     for name, s in res.summary.items():
         w = s["worst"]
+        if sense(name) is None and name not in hib:  # no declared sense: no "worst"
+            rows.append([name, s["n"], s["mean"], s["std"], s["p95"], "-", "-", "-"])
+            continue
         variant = ", ".join(f"{k}={v}" for k, v in (w["variant"] or {}).items()) or "base"
         rows.append([name, s["n"], s["mean"], s["std"], s["p95"], w["value"], w["seed"], variant])
     if rows:
@@ -118,3 +133,23 @@ def run(args: argparse.Namespace) -> int:
     for k, v in plots.items():
         print(f"plot {k}: {v}")
     return 0
+
+
+def _variant_plots(res: object) -> dict[str, str]:
+    """By-variant figures (sweep when something is swept, histograms) written to DIR/plots."""
+    import matplotlib.pyplot as plt
+
+    from plants.errors import InputError
+    from workbench.plots.campaign import campaign_figure
+
+    out = {}
+    kinds = ["sweep", "hist"] if getattr(res, "axes", None) else ["hist"]
+    for kind in kinds:
+        path = res.out_dir / "plots" / f"by_variant_{kind}.png"  # type: ignore[attr-defined]
+        try:
+            fig = campaign_figure(res, kind, None, path)
+        except InputError:  # nothing varies: no figure
+            continue
+        plt.close(fig)
+        out[f"by_variant_{kind}"] = str(path)
+    return out

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -17,7 +19,12 @@ __all__ = [
     "add_json_flag",
     "add_ship_argument",
     "add_simulation_options",
+    "add_progress_flag",
 ]
+
+# the command line writes figures to files: a non-interactive backend unless the
+# user chose one (the library itself never forces a backend)
+os.environ.setdefault("MPLBACKEND", "Agg")
 
 
 def emit_json(obj: Any) -> None:
@@ -29,6 +36,12 @@ def emit_json(obj: Any) -> None:
 def add_json_flag(parser: Any) -> None:
     """Add the ``--json`` flag every subcommand has."""
     parser.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+
+
+def add_progress_flag(parser: Any) -> None:
+    """Add ``--progress/--no-progress`` (default: a bar on a terminal, none with ``--json``)."""
+    parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                        help="progress bar on stderr (default: when stderr is a terminal)")
 
 
 def add_ship_argument(parser: Any, default: str | None = None, help: str | None = None) -> None:

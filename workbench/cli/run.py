@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import argparse
 
-from workbench.cli.common import add_json_flag, emit_json, print_table
+from workbench.cli.common import add_json_flag, add_progress_flag, emit_json, print_table
 
 
 def register(p: argparse.ArgumentParser) -> None:
@@ -22,6 +22,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=None, help="write log.npz, result.json, scenario copy here")
     p.add_argument("--plot", action="store_true", help="also write track.png, histories.png "
                    "(needs --out)")
+    add_progress_flag(p)
     add_json_flag(p)
 
 
@@ -32,7 +33,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.plot and not args.out:
         raise InputError("--plot needs --out DIR (where to write the plots)")
-    res = engine_run(args.scenario, seed=args.seed, out_dir=args.out, plot=args.plot)
+    progress = args.progress if args.progress is not None else (False if args.json else None)
+    res = engine_run(args.scenario, seed=args.seed, out_dir=args.out, plot=args.plot,
+                     progress=progress)
     doc = res.summary()
     if args.json:
         emit_json(doc)

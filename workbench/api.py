@@ -453,6 +453,10 @@ def campaign(scenario: Any = None, *, runs: int = 8, vary: Any = None,
         Worker processes (default the CPU count).
     scheduler : str, optional
         Address of a Dask scheduler (``executor="dask"``).
+    seed : int, optional
+        First seed (default the scenario's).
+    duration, tick, sensors, actuators, environment, reference, metrics, name : optional
+        Replace the scenario's, as for :func:`run`.
     out : path, optional
         The store (resumable); None: a temporary directory removed at exit.
     progress : bool or None

@@ -84,7 +84,8 @@ def turning_case(ship: str, rudder_deg: float, duration: float, label: str) -> d
 
 #: name -> zero-argument callable
 def bench_closed_loop(scenario: str = "kvlcc2-heading-autopilot", repeat: int = 3,
-                      name: str = "closed-loop-kvlcc2-10hz") -> dict[str, Any]:
+                      name: str = "closed-loop-kvlcc2-10hz", objects: bool = False
+                      ) -> dict[str, Any]:
     """Benchmark case: real-time factor of a closed loop, and where the time goes.
 
     Runs the scenario ``repeat`` times (best loop wall time counts), then once
@@ -99,6 +100,10 @@ def bench_closed_loop(scenario: str = "kvlcc2-heading-autopilot", repeat: int = 
         Timed runs (>= 1).
     name : str
         Name of the case in the result.
+    objects : bool
+        Pass the plant, controller and observer as objects (the notebook path
+        of :func:`workbench.run`: built by the scenario's own factories, so the
+        loop is the same and only the way in differs).
     """
     import cProfile
     import pstats
@@ -106,15 +111,21 @@ def bench_closed_loop(scenario: str = "kvlcc2-heading-autopilot", repeat: int = 
     from workbench.sim.engine import run
     from workbench.sim.scenario import load_scenario
 
+    parts = None
+    if objects:
+        from workbench.sim.engine import build
+
+        cl = build(scenario)
+        parts = {"plant": cl.plant, "controller": cl.controller, "observer": cl.observer}
     best = math.inf
     res = None
     for _ in range(repeat):
-        res = run(scenario)
+        res = run(scenario, parts=parts)
         best = min(best, res.wall_s)
     assert res is not None
     prof = cProfile.Profile()
     prof.enable()
-    run(scenario)
+    run(scenario, parts=parts)
     prof.disable()
     stats = pstats.Stats(prof)
     top: dict[str, float] = {}
@@ -132,6 +143,7 @@ def bench_closed_loop(scenario: str = "kvlcc2-heading-autopilot", repeat: int = 
         "real_time_factor": res.duration_s / best,
         "us_per_tick": best / ticks * 1e6,
         "status": res.status,
+        "objects": objects,
         "profile_self_time_share": share,
         "unit_note": "project_s = wall time of the tick loop for the whole scenario",
     }
@@ -147,6 +159,10 @@ CASES: dict[str, Callable[[], dict[str, Any]]] = {
     "closed-loop-kvlcc2-10hz": lambda: bench_closed_loop(),
     "closed-loop-kvlcc2-los-gnss-ekf": lambda: bench_closed_loop("kvlcc2-los-gnss-ekf", 1,
                                                                  "closed-loop-kvlcc2-los-gnss-ekf"),
+    "closed-loop-kvlcc2-10hz-objects": lambda: bench_closed_loop(
+        name="closed-loop-kvlcc2-10hz-objects", objects=True),
+    "closed-loop-kvlcc2-los-gnss-ekf-objects": lambda: bench_closed_loop(
+        "kvlcc2-los-gnss-ekf", 1, "closed-loop-kvlcc2-los-gnss-ekf-objects", objects=True),
 }
 
 

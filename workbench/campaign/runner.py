@@ -795,6 +795,15 @@ class CampaignResult:
         The sweeps.
     higher_is_better : tuple of str
         Metrics whose worst is the smallest value.
+
+    Examples
+    --------
+    >>> import workbench as wb
+    >>> camp = wb.campaign("cargo-nomoto2-heading", runs=2, duration=60.0,
+    ...                    vary={"sensors.heading.noise": [0.1, 0.3]},
+    ...                    executor="serial", progress=False)
+    >>> camp.counts, [v["runs"] for v in camp.by_variant()]
+    ({'ok': 4, 'diverged': 0, 'error': 0}, [2, 2])
     """
 
     scenario: str

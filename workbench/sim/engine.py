@@ -161,6 +161,16 @@ class RunResult:
         The plant of the run (for the track's outline).
     source : Scenario or None
         The scenario that ran.
+
+    Examples
+    --------
+    >>> import workbench as wb
+    >>> res = wb.run("cargo-nomoto2-heading", duration=60.0, progress=False)
+    >>> res.status, res.log.n_valid, res.log.state_names
+    ('ok', 601, ['x', 'y', 'psi', 'r', 'q'])
+    >>> fig = res.plot()  # a matplotlib Figure: heading, yaw rate, rudder, errors
+    >>> len(fig.axes) >= 3
+    True
     """
 
     scenario: str

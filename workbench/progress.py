@@ -63,14 +63,18 @@ def make_bar(total: int, desc: str, unit: str, progress: bool | None = None) -> 
         return None
     kwargs = {"total": total, "desc": desc, "unit": unit, "file": sys.stderr,
               "dynamic_ncols": True, "smoothing": 0.1}
-    try:
-        from tqdm.auto import tqdm
+    import importlib.util
 
-        return tqdm(**kwargs)
-    except ImportError:  # Jupyter without ipywidgets: the text bar
-        from tqdm.std import tqdm as text_tqdm
+    if importlib.util.find_spec("ipywidgets") is not None:
+        try:
+            from tqdm.auto import tqdm
 
-        return text_tqdm(**kwargs)
+            return tqdm(**kwargs)
+        except ImportError:  # an ipywidgets tqdm cannot use: the text bar
+            pass
+    from tqdm.std import tqdm as text_tqdm  # what tqdm.auto gives without ipywidgets
+
+    return text_tqdm(**kwargs)
 
 
 class TickProgress:

@@ -207,6 +207,12 @@ def test_run_plot_returns_a_figure_and_writes_only_with_a_path(tmp_path):
         res.plot("bode")
     loaded = wb.load_result(_saved(res, tmp_path / "run"))
     assert isinstance(loaded.plot("track"), Figure)
+    from workbench.design.maneuvers import turning_circle
+
+    ship = wb.load_ship("cargo-nomoto2")
+    turn = turning_circle(ship, math.radians(35.0))
+    assert isinstance(turn.plot(ship), Figure) and set(tmp_path.iterdir()) == before | {
+        tmp_path / "track.png", tmp_path / "run"}
 
 
 def _saved(res, path):

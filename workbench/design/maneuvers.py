@@ -57,6 +57,24 @@ class ManeuverResult:
     trajectory: Trajectory
     settings: dict[str, Any] = field(default_factory=dict)
 
+    def plot(self, plant: Any, path: Any = None) -> Any:
+        """Track (with the outline to scale) and time histories as a matplotlib Figure.
+
+        Parameters
+        ----------
+        plant : Plant
+            The ship that sailed it (for the outline).
+        path : str or Path, optional
+            Also write the figure there.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from workbench.plots.common import maneuver_figure
+
+        return maneuver_figure(self, plant, path=path)
+
 
 class RateLimitedRudder:
     """Rudder that follows its command at the ship's rudder rate (held per step).

@@ -102,7 +102,10 @@ def run(args: argparse.Namespace) -> int:
 
     rows = []
     hib = set(args.higher_is_better)
+    constant = {n: s["min"] for n, s in res.summary.items() if s["min"] == s["max"]}
     for name, s in res.summary.items():
+        if name in constant and len(res.records) > 1:
+            continue
         w = s["worst"]
         if sense(name) is None and name not in hib:  # no declared sense: no "worst"
             rows.append([name, s["n"], s["mean"], s["std"], s["p95"], "-", "-", "-"])
@@ -111,6 +114,10 @@ def run(args: argparse.Namespace) -> int:
         rows.append([name, s["n"], s["mean"], s["std"], s["p95"], w["value"], w["seed"], variant])
     if rows:
         print_table(rows, ["metric", "n", "mean", "std", "p95", "worst", "seed", "variant"])
+    if constant and len(res.records) > 1:
+        print("constant over all runs: " + ", ".join(
+            f"{k} = {bool(v)}" if res.summary[k]["kind"] == "bool" else f"{k} = {v:g}"
+            for k, v in constant.items()))
     variants = res.by_variant()
     if len(variants) > 1:
         from workbench.plots.campaign import headline_metric

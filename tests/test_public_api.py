@@ -162,6 +162,13 @@ def test_a_notebook_controller_gives_the_same_metrics_on_every_executor(tmp_path
                     **{**kw, "controller": Hold(3.0, 60.0)})
 
 
+def test_sweeping_a_table_an_object_replaces_is_refused():
+    Hold = _notebook_class()
+    with pytest.raises(InputError, match="'controller.zeta': the controller is an object"):
+        wb.campaign(FAST, controller=Hold(1.0, 1.0), runs=1, duration=10.0,
+                    vary={"controller.zeta": [0.7, 1.0]}, executor="serial")
+
+
 def test_an_object_that_cannot_travel_is_named():
     import threading
 

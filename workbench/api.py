@@ -503,8 +503,15 @@ def campaign(scenario: Any = None, *, runs: int = 8, vary: Any = None,
                     protocols.check_observer(parts[key])
         worker = ObjectWorker(parts)
         identity = worker.key
+    axes = _axes(vary)
+    for key, _ in axes:  # a swept table that an object replaces would change nothing
+        head = key.split(".", 1)[0]
+        if head in ("controller", "observer") and head in parts:
+            raise InputError(f"vary {key!r}: the {head} is an object here, so its scenario "
+                             f"table is not used; sweep the object's parameters in a loop of "
+                             f"wb.campaign calls, or use the scenario's {head} table")
     root = Path(out) if out is not None else _temp_store()
-    res = run_campaign(sc, runs, _axes(vary), executor=executor, workers=workers,
+    res = run_campaign(sc, runs, axes, executor=executor, workers=workers,
                        scheduler=scheduler, out_dir=root, base_seed=seed, progress=progress,
                        retry_errors=retry_errors, worker=worker, parts_identity=identity)
     died = [r for r in res.records if r.get("executor_failure")]

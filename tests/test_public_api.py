@@ -137,6 +137,8 @@ def test_bad_objects_are_refused_with_what_to_change():
         wb.run(FAST, controller=WrongInput(), duration=10.0)
     with pytest.raises(InputError, match="expected an instance"):
         wb.run(FAST, controller=WrongInput, duration=10.0)
+    with pytest.raises(InputError, match="expected a plants.core.Plant"):
+        wb.run(FAST, plant=object(), duration=10.0)
     with pytest.raises(InputError, match="give plant="):
         wb.run(None, duration=10.0)
 

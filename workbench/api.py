@@ -184,6 +184,13 @@ def _compose(scenario: Any, plant: Any, sensors: Any, actuators: Any, environmen
     from workbench.sim.scenario import Scenario
 
     plant_obj = plant if plant is not None and not isinstance(plant, str | os.PathLike) else None
+    if plant_obj is not None:
+        from plants.core import Plant
+
+        if not isinstance(plant_obj, Plant):
+            raise InputError(f"plant = {type(plant_obj).__name__} object: expected a "
+                             "plants.core.Plant (for example workbench.load_ship(name)) "
+                             "or a ship name")
     if scenario is None:
         if plant is None:
             raise InputError("scenario = None: give plant= (a Plant or a ship name) and "

@@ -314,6 +314,9 @@ def build(scenario: Scenario | str, seed: int | None = None,
         raise InputError(f"seed = {seed!r}: expected an integer >= 0")
     rng = np.random.Generator(np.random.PCG64(seed))
     plant = parts.get("plant") or load_ship(d["ship"]["name"])
+    if not isinstance(plant, Plant):
+        raise InputError(f"plant = {type(plant).__name__} object: expected a plants.core.Plant "
+                         "(for example workbench.load_ship(name))")
     speed = d["ship"].get("speed", plant.service_speed)
     x0, u0 = plant.straight_run(speed)
     x0 = np.array(x0, dtype=float)

@@ -62,9 +62,9 @@ INLINE = "module://matplotlib_inline.backend_inline"
 
 
 def test_new_user_notebook_uses_only_the_public_api():
-    # the notebook a new user starts from: nothing but `workbench` and `workbench.testing`
+    # the notebook a new user starts from: `workbench`, `workbench.testing` and python-control
     nb = nbformat.read(NB_DIR / "bring_your_own_controller.ipynb", as_version=4)
     imports = [line.strip() for c in nb.cells if c.cell_type == "code"
                for line in c.source.splitlines() if line.startswith(("import ", "from "))]
-    assert imports == ["import math", "import workbench as wb",
+    assert imports == ["import math", "import control", "import workbench as wb",
                        "from workbench.testing import assert_closed_loop, closed_loop_test"]

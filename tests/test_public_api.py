@@ -171,6 +171,20 @@ def test_sweeping_a_table_an_object_replaces_is_refused():
                     vary={"controller.zeta": [0.7, 1.0]}, executor="serial")
 
 
+def test_a_script_without_main_guard_is_told_what_to_change(tmp_path):
+    # worker processes import the main script again; a campaign at import time kills
+    # them, and the error names the fix instead of a bare BrokenProcessPool
+    script = tmp_path / "study.py"
+    script.write_text(NOTEBOOK_CELL + (
+        "import workbench as wb\n"
+        f"wb.campaign({FAST!r}, controller=HoldHeading(1.0, 1.0), runs=1, duration=10.0,\n"
+        "            executor='processes', workers=1, progress=False)\n"))
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                         cwd=tmp_path, timeout=300)
+    assert out.returncode != 0
+    assert 'if __name__ == "__main__":' in out.stderr and "InputError" in out.stderr
+
+
 def test_an_object_that_cannot_travel_is_named():
     import threading
 

@@ -29,5 +29,14 @@ class _CallableModule(types.ModuleType):
 
         return campaign(*args, **kwargs)
 
+    @property
+    def __signature__(self) -> Any:
+        """The signature of :func:`workbench.api.campaign` (for ``help`` and ``inspect``)."""
+        import inspect
+
+        from workbench.api import campaign
+
+        return inspect.signature(campaign)
+
 
 sys.modules[__name__].__class__ = _CallableModule

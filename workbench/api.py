@@ -237,8 +237,16 @@ def _compose(scenario: Any, plant: Any, sensors: Any, actuators: Any, environmen
     if not changed:
         return base
     sc = Scenario.from_dict(doc, source, plant=plant_obj)
-    if base is not None:
-        sc.description, sc.source, sc.overrides = base.description, base.source, base.overrides
+    if base is not None:  # provenance: what replaced the file's tables (scenario.json)
+        given = {"ship.name": doc["ship"]["name"] if plant is not None else None,
+                 "scenario.duration": duration, "scenario.tick": tick, "scenario.name": name,
+                 "sensors": doc["sensors"] if sensors is not None else None,
+                 "actuators": doc["actuators"] if actuators is not None else None,
+                 "environment": doc["environment"] if environment is not None else None,
+                 "reference": doc.get("reference") if reference is not None else None,
+                 "metrics.sets": list(metrics) if metrics is not None else None}
+        sc.description, sc.source = base.description, base.source
+        sc.overrides = {**base.overrides, **{k: v for k, v in given.items() if v is not None}}
     return sc
 
 

@@ -1,0 +1,350 @@
+"""Compiled trajectory kernel: many RK4 steps of a plant in one compiled call.
+
+A :class:`TrajectoryKernel` integrates a plant over an input schedule held per
+step (zero-order hold; ``substeps`` RK4 sub-steps divide each step) for a whole
+batch of trajectories at once: different initial states, input schedules and
+values of a chosen subset of the plant's parameters (the *free* parameters).
+
+Construction, once per (plant, free parameters, sub-steps, chunk length):
+
+1. one RK4 step ``step(x, c, theta) -> x+`` in CasADi SX from the plant's one
+   definition :meth:`plants.core.Plant.dynamics`, with the free parameters as
+   symbols and the others as numbers; ``c = [u; w; h]`` is the held input, the
+   disturbance and the step length of that step;
+2. ``chunk = step.mapaccum(K)``: K consecutive steps in one function;
+3. C code generated and compiled by :func:`plants.core.compile_function` (cached
+   on disk); a batch of B trajectories is ``chunk.map(B, "thread")``, so the
+   CasADi runtime spreads them over the machine's cores without Python in the loop.
+
+A schedule of any length N runs as ceil(N/K) chunk calls (the last chunk is
+padded with zero-length steps, which leave the state unchanged). The same
+construction gives exact forward sensitivities (:meth:`TrajectoryKernel.sensitivities`):
+the chunk's Jacobian with respect to its initial state and the free parameters
+by CasADi's algorithmic differentiation, chained across chunks.
+
+The RK4 step is the one of :mod:`workbench.sim.integrate` (same tableau, same
+held inputs), so results agree with :class:`workbench.sim.integrate.Stepper` to
+rounding.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+from collections.abc import Sequence
+from functools import cached_property
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from plants.core import Plant, casadi_name, compile_function
+from plants.errors import InputError, ShapeError
+
+__all__ = ["TrajectoryKernel", "default_threads"]
+
+Array = NDArray[np.float64]
+
+
+def default_threads() -> int:
+    """Threads a batch uses: ``$WORKBENCH_THREADS`` or the number of CPUs (at least 1)."""
+    env = os.environ.get("WORKBENCH_THREADS")
+    if env:
+        try:
+            n = int(env)
+        except ValueError:
+            raise InputError(f"WORKBENCH_THREADS = {env!r}: expected a positive integer") from None
+        if n < 1:
+            raise InputError(f"WORKBENCH_THREADS = {env!r}: expected a positive integer")
+        return n
+    return max(1, os.cpu_count() or 1)
+
+
+class TrajectoryKernel:
+    """N held-input RK4 steps of a plant for a batch of trajectories, compiled.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant; parameters not in ``free`` keep the plant's values.
+    free : sequence of str
+        Names of parameters given per trajectory (``theta``); default none.
+    substeps : int
+        RK4 sub-steps per schedule step (each of ``h / substeps``), >= 1.
+    chunk : int
+        Steps per compiled call (the schedule runs in chunks of this length).
+    compiled : bool
+        Generate and compile C code (default); otherwise CasADi's virtual machine.
+    threads : int, optional
+        Threads for a batch (default :func:`default_threads`).
+
+    Raises
+    ------
+    InputError
+        Unknown free parameter, substeps or chunk < 1, or a parameter the plant
+        cannot treat as a symbol.
+
+    Examples
+    --------
+    >>> from plants.registry import load_ship
+    >>> plant = load_ship("cargo-nomoto1")
+    >>> k = TrajectoryKernel(plant, compiled=False, chunk=10)
+    >>> X = k.simulate([0, 0, 0, 0], [[0.1]] * 20, 1.0)
+    >>> X.shape
+    (21, 4)
+    """
+
+    def __init__(
+        self,
+        plant: Plant,
+        free: Sequence[str] = (),
+        substeps: int = 1,
+        chunk: int = 200,
+        compiled: bool = True,
+        threads: int | None = None,
+    ) -> None:
+        self.plant = plant
+        self.free = tuple(str(f) for f in free)
+        unknown = [f for f in self.free if f not in plant.p]
+        if unknown:
+            raise InputError(
+                f"free parameters {unknown} are not parameters of {plant.name} "
+                f"({plant.MODEL}); it has: {', '.join(sorted(plant.p))}"
+            )
+        if len(set(self.free)) != len(self.free):
+            raise InputError(f"free parameters {list(self.free)} contain duplicates")
+        if int(substeps) != substeps or substeps < 1:
+            raise InputError(f"substeps = {substeps!r}: expected an integer >= 1")
+        if int(chunk) != chunk or chunk < 1:
+            raise InputError(f"chunk = {chunk!r}: expected an integer >= 1")
+        self.substeps = int(substeps)
+        self.chunk = int(chunk)
+        self.compiled = bool(compiled)
+        self.threads = default_threads() if threads is None else int(threads)
+        self.nx, self.nu, self.nw, self.np = plant.nx, plant.nu, plant.nw, len(self.free)
+        self.nc = self.nu + self.nw + 1
+        self.theta0 = np.array([plant.p[f] for f in self.free], dtype=float)
+        self._maps: dict[tuple[str, int], ca.Function] = {}
+
+    # ------------------------------------------------------------ building
+    @cached_property
+    def step_function(self) -> ca.Function:
+        """One schedule step ``(x, c, theta) -> x+`` in SX (``substeps`` RK4 sub-steps)."""
+        plant = self.plant
+        x = ca.SX.sym("x", self.nx)
+        c = ca.SX.sym("c", self.nc)
+        th = ca.SX.sym("theta", self.np)
+        params: dict[str, Any] = dict(plant.p)
+        for i, name in enumerate(self.free):
+            params[name] = th[i]
+        u, w = c[: self.nu], c[self.nu: self.nu + self.nw]
+        h = c[self.nc - 1] / self.substeps
+        xs = ca.SX.sym("xs", self.nx)
+        try:
+            rhs = ca.Function("rhs", [xs, c, th], [plant.dynamics(xs, u, w, params)])
+        except (TypeError, RuntimeError) as exc:
+            raise InputError(
+                f"the dynamics of {plant.name} cannot take parameters {list(self.free)} as "
+                f"symbols ({exc}); free only coefficients of the equations of motion"
+            ) from exc
+        xn = x
+        for _ in range(self.substeps):
+            k1 = rhs(xn, c, th)
+            k2 = rhs(xn + 0.5 * h * k1, c, th)
+            k3 = rhs(xn + 0.5 * h * k2, c, th)
+            k4 = rhs(xn + h * k3, c, th)
+            xn = xn + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        return ca.Function(self._name("kstep"), [x, c, th], [xn], ["x", "c", "theta"], ["xn"])
+
+    @cached_property
+    def chunk_function(self) -> ca.Function:
+        """``(x0, C, theta) -> X``: ``chunk`` steps, X of shape (nx, chunk), compiled."""
+        acc = self.step_function.mapaccum("acc", self.chunk)
+        x0 = ca.MX.sym("x0", self.nx)
+        C = ca.MX.sym("C", self.nc, self.chunk)
+        th = ca.MX.sym("theta", self.np)
+        X = acc(x0, C, ca.repmat(th, 1, self.chunk))
+        f = ca.Function(self._name("chunk"), [x0, C, th], [X], ["x0", "C", "theta"], ["X"])
+        return compile_function(f) if self.compiled else f
+
+    @cached_property
+    def chunk_jacobian(self) -> ca.Function:
+        """``(x0, C, theta) -> (X, dvec(X)/dx0, dvec(X)/dtheta)``, compiled."""
+        acc = self.step_function.mapaccum("acc", self.chunk)
+        x0 = ca.MX.sym("x0", self.nx)
+        C = ca.MX.sym("C", self.nc, self.chunk)
+        th = ca.MX.sym("theta", self.np)
+        X = acc(x0, C, ca.repmat(th, 1, self.chunk))
+        v = ca.vec(X)
+        f = ca.Function(self._name("chunkjac"), [x0, C, th],
+                        [X, ca.jacobian(v, x0), ca.jacobian(v, th)],
+                        ["x0", "C", "theta"], ["X", "Jx", "Jp"])
+        return compile_function(f) if self.compiled else f
+
+    def _name(self, what: str) -> str:
+        tag = hashlib.sha256(",".join(self.free).encode()).hexdigest()[:10]
+        return casadi_name(what, self.plant.MODEL, str(self.substeps), str(self.chunk), tag)
+
+    def _mapped(self, kind: str, batch: int) -> ca.Function:
+        key = (kind, batch)
+        if key not in self._maps:
+            base = self.chunk_function if kind == "chunk" else self.chunk_jacobian
+            if batch == 1:
+                self._maps[key] = base
+            else:
+                mode = "thread" if self.threads > 1 else "serial"
+                self._maps[key] = (base.map(batch, mode, self.threads) if mode == "thread"
+                                   else base.map(batch))
+        return self._maps[key]
+
+    # ------------------------------------------------------------ checks
+    def _schedule(self, x0: ArrayLike, inputs: ArrayLike, h: ArrayLike,
+                  disturbances: ArrayLike | None, theta: ArrayLike | None
+                  ) -> tuple[Array, Array, Array, bool]:
+        X0 = np.asarray(x0, dtype=float)
+        single = X0.ndim == 1
+        X0 = np.atleast_2d(X0)
+        if X0.ndim != 2 or X0.shape[1] != self.nx:
+            raise ShapeError(f"x0 must have shape ({self.nx},) or (B, {self.nx}); "
+                             f"got {np.shape(x0)}")
+        B = X0.shape[0]
+        U = np.asarray(inputs, dtype=float)
+        if U.ndim == 2:
+            U = np.broadcast_to(U, (B, *U.shape))
+        if U.ndim != 3 or U.shape[0] != B or U.shape[2] != self.nu or U.shape[1] < 1:
+            raise ShapeError(f"inputs must have shape (N, {self.nu}) or ({B}, N, {self.nu}) "
+                             f"with N >= 1; got {np.shape(inputs)}")
+        N = U.shape[1]
+        if disturbances is None:
+            W = np.zeros((B, N, self.nw))
+        else:
+            W = np.asarray(disturbances, dtype=float)
+            if W.ndim == 2:
+                W = np.broadcast_to(W, (B, *W.shape))
+            if W.shape != (B, N, self.nw):
+                raise ShapeError(f"disturbances must have shape ({N}, {self.nw}) or "
+                                 f"({B}, {N}, {self.nw}); got {np.shape(disturbances)}")
+        H = np.broadcast_to(np.asarray(h, dtype=float), (B, N)) if np.ndim(h) < 2 else \
+            np.asarray(h, dtype=float)
+        if np.ndim(h) == 1:
+            H = np.broadcast_to(np.asarray(h, dtype=float)[None, :], (B, N))
+        if H.shape != (B, N) or not np.all(np.isfinite(H)) or np.any(H < 0):
+            raise InputError(f"h: expected finite step lengths >= 0 s, a scalar, (N,) or "
+                             f"(B, N) with N = {N}; got shape {np.shape(h)}")
+        if theta is None:
+            TH = np.broadcast_to(self.theta0, (B, self.np))
+        else:
+            TH = np.asarray(theta, dtype=float)
+            if TH.ndim == 1:
+                TH = np.broadcast_to(TH, (B, TH.size))
+            if TH.shape != (B, self.np):
+                raise ShapeError(f"theta must have shape ({self.np},) or ({B}, {self.np}) "
+                                 f"for free parameters {list(self.free)}; got {np.shape(theta)}")
+        C = np.concatenate([U, W, H[:, :, None]], axis=2)  # (B, N, nc)
+        K = self.chunk
+        pad = (-N) % K
+        if pad:
+            Cp = np.zeros((B, pad, self.nc))
+            Cp[:, :, : self.nu + self.nw] = C[:, -1:, : self.nu + self.nw]
+            C = np.concatenate([C, Cp], axis=1)  # zero-length steps leave x unchanged
+        return X0, C, np.ascontiguousarray(TH), single
+
+    # ------------------------------------------------------------ running
+    def simulate(
+        self,
+        x0: ArrayLike,
+        inputs: ArrayLike,
+        h: ArrayLike,
+        disturbances: ArrayLike | None = None,
+        theta: ArrayLike | None = None,
+    ) -> Array:
+        """States along a held-input schedule, for one trajectory or a batch.
+
+        Parameters
+        ----------
+        x0 : array_like, shape (nx,) or (B, nx)
+            Initial states (SI).
+        inputs : array_like, shape (N, nu) or (B, N, nu)
+            Inputs held over each of the N steps.
+        h : float or array_like, shape (N,) or (B, N)
+            Step lengths, s (>= 0).
+        disturbances : array_like, shape (N, nw) or (B, N, nw), optional
+            Disturbances held over each step (default zero).
+        theta : array_like, shape (np,) or (B, np), optional
+            Values of the free parameters (default: the plant's).
+
+        Returns
+        -------
+        ndarray, shape (N + 1, nx) or (B, N + 1, nx)
+            States at the step boundaries, the initial state first.
+        """
+        X0, C, TH, single = self._schedule(x0, inputs, h, disturbances, theta)
+        B, Np = X0.shape[0], C.shape[1]
+        N = np.shape(inputs)[-2]
+        f = self._mapped("chunk", B)
+        K = self.chunk
+        out = np.empty((B, Np + 1, self.nx))
+        out[:, 0] = X0
+        xk = X0.T.copy()
+        thT = TH.T.copy()
+        for j in range(Np // K):
+            Cj = C[:, j * K:(j + 1) * K, :].transpose(2, 0, 1).reshape(self.nc, B * K)
+            Xj = np.asarray(f(xk, Cj, thT)).reshape(self.nx, B, K)
+            out[:, 1 + j * K: 1 + (j + 1) * K] = Xj.transpose(1, 2, 0)
+            xk = np.ascontiguousarray(Xj[:, :, -1])
+        out = out[:, : N + 1]
+        return out[0] if single else out
+
+    def sensitivities(
+        self,
+        x0: ArrayLike,
+        inputs: ArrayLike,
+        h: ArrayLike,
+        disturbances: ArrayLike | None = None,
+        theta: ArrayLike | None = None,
+    ) -> tuple[Array, Array]:
+        """States and their exact derivatives with respect to the free parameters.
+
+        Same arguments as :meth:`simulate`. The initial state does not depend on
+        theta; the sensitivity S_k = dx_k/dtheta is chained across chunks by
+        S(chunk end) = dX/dx0 S(chunk start) + dX/dtheta (CasADi AD of the unrolled
+        RK4 steps).
+
+        Returns
+        -------
+        X : ndarray, shape (B, N + 1, nx) (or without B for one trajectory)
+        S : ndarray, shape (B, N + 1, nx, np) (or without B)
+            dX/dtheta, units of the state per unit of each parameter.
+        """
+        X0, C, TH, single = self._schedule(x0, inputs, h, disturbances, theta)
+        B, Np = X0.shape[0], C.shape[1]
+        N = np.shape(inputs)[-2]
+        f = self._mapped("jac", B)
+        K, nx, npar = self.chunk, self.nx, self.np
+        X = np.empty((B, Np + 1, nx))
+        S = np.zeros((B, Np + 1, nx, npar))
+        X[:, 0] = X0
+        xk = X0.T.copy()
+        thT = TH.T.copy()
+        for j in range(Np // K):
+            Cj = C[:, j * K:(j + 1) * K, :].transpose(2, 0, 1).reshape(self.nc, B * K)
+            Xj, Jx, Jp = f(xk, Cj, thT)
+            Xj = np.asarray(Xj).reshape(nx, B, K)
+            # mapped Jacobians are concatenated horizontally per trajectory
+            Jx = np.asarray(Jx).reshape(nx * K, B, nx).transpose(1, 0, 2)
+            Jp = np.asarray(Jp).reshape(nx * K, B, npar).transpose(1, 0, 2)
+            S0 = S[:, j * K]  # (B, nx, np)
+            Sj = np.einsum("bij,bjk->bik", Jx, S0) + Jp  # (B, nx*K, np); vec is column-major
+            S[:, 1 + j * K: 1 + (j + 1) * K] = Sj.reshape(B, K, nx, npar)
+            X[:, 1 + j * K: 1 + (j + 1) * K] = Xj.transpose(1, 2, 0)
+            xk = np.ascontiguousarray(Xj[:, :, -1])
+        X, S = X[:, : N + 1], S[:, : N + 1]
+        return (X[0], S[0]) if single else (X, S)
+
+    def steps(self, duration: float, h: float) -> int:
+        """Number of steps of ``h`` s that cover ``duration`` s (rounded), >= 1."""
+        if not (math.isfinite(h) and h > 0):
+            raise InputError(f"h = {h!r} s: expected a finite number > 0")
+        return max(1, int(round(duration / h)))

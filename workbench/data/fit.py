@@ -74,6 +74,8 @@ __all__ = [
     "make_windows",
     "noise_levels",
     "read_records",
+    "synthetic_record",
+    "write_record",
     "window_errors",
     "write_ship_file",
 ]
@@ -736,6 +738,8 @@ def _cmaes(problem: FitProblem, z0: Array, sigma0: float, popsize: int, generati
             "bounds": [lo.tolist(), hi.tolist()], "popsize": popsize, "seed": seed,
             "verbose": -9, "maxiter": generations})
         state["generation"] = 0
+    else:
+        es.opts.set({"maxiter": generations})  # a resumed run may ask for more
     best_z = np.asarray(state.get("best_z", z0), dtype=float)
     best_f = float(state.get("best_f", problem.cost(problem.theta(best_z)[None])[0]))
     bar = tqdm(total=generations, initial=state["generation"], desc="CMA-ES",
@@ -945,8 +949,10 @@ def fit(
         "substeps": problem.substeps, "cost": "mean squared noise-weighted residual "
         "(x, y, psi, u, v, r) over windows and samples + prior |(theta - base)/s|^2",
     }
+    resumable = {k: v for k, v in settings.items()
+                 if k not in ("generations", "gauss_newton_iterations")}
     key = hashlib.sha256(json.dumps(
-        {**settings, "ship": plant.name, "free": free, "base": problem.theta0.tolist(),
+        {**resumable, "ship": plant.name, "free": free, "base": problem.theta0.tolist(),
          "lower": lower.tolist(), "upper": upper.tolist(),
          "starts": [[w.record, w.start_s] for w in wins]},
         sort_keys=True, default=str).encode()).hexdigest()[:16]
@@ -1107,4 +1113,110 @@ def write_ship_file(
     tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
     tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
     os.replace(tmp, out)
+    return out
+
+
+# --------------------------------------------------------------------------- synthetic
+def synthetic_record(
+    plant: Plant,
+    t: Array,
+    delta: Array,
+    n: Array | None = None,
+    wind_speed: Array | None = None,
+    wind_dir: Array | None = None,
+    x0: Array | None = None,
+    noise: Mapping[str, float] | None = None,
+    seed: int = 0,
+    name: str = "synthetic",
+) -> Record:
+    """A record of what ``plant`` does under given inputs, with white measurement noise.
+
+    For identifiability studies: fit a record of a known parameter set and see
+    whether the fit gives the parameters back.
+
+    Parameters
+    ----------
+    plant : Plant
+        The "true" ship (states x, y, psi, r; u, v where present; a rudder).
+    t : ndarray, shape (m,)
+        Sample times, s (increasing).
+    delta : ndarray, shape (m,)
+        Rudder angle held from each sample to the next, rad.
+    n : ndarray, optional
+        Propeller revolutions, rps (plants with an input ``n``; default: the
+        straight-run value at the service speed).
+    wind_speed, wind_dir : ndarray, optional
+        True wind speed [m/s] and direction it blows from [rad] (default calm).
+    x0 : ndarray, optional
+        Initial state (default: the straight run at the service speed).
+    noise : mapping, optional
+        Channel (x, y, psi, u, v, r) -> standard deviation of the added noise.
+    seed : int
+        Noise seed.
+    name : str
+        Record name.
+
+    Returns
+    -------
+    Record
+    """
+    from workbench.data.records import Record
+
+    _check_plant(plant)
+    t = np.asarray(t, dtype=float)
+    m = t.size
+    if t.ndim != 1 or m < 2 or not np.all(np.diff(t) > 0):
+        raise InputError("t: expected an increasing 1-D array of at least two sample times")
+    delta = np.asarray(delta, dtype=float)
+    if delta.shape != (m,):
+        raise InputError(f"delta: expected shape ({m},), got {delta.shape}")
+    xs, us = plant.straight_run(plant.service_speed)
+    x0 = xs if x0 is None else np.asarray(x0, dtype=float)
+    U = np.tile(us, (m, 1))
+    U[:, plant.input_index("delta")] = delta
+    if "n" in plant.input_names:
+        U[:, plant.input_index("n")] = us[plant.input_index("n")] if n is None else n
+    W = np.zeros((m, plant.nw))
+    ws = np.zeros(m) if wind_speed is None else np.asarray(wind_speed, dtype=float)
+    wd = np.zeros(m) if wind_dir is None else np.asarray(wind_dir, dtype=float)
+    if {"wind_speed", "wind_dir"} <= set(plant.disturbance_names):
+        W[:, plant.disturbance_names.index("wind_speed")] = ws
+        W[:, plant.disturbance_names.index("wind_dir")] = wd
+    h, _ = auto_step(plant)
+    sub = max(1, math.ceil(float(np.max(np.diff(t))) / h - 1e-9))
+    k = TrajectoryKernel(plant, substeps=sub, chunk=100)
+    X = k.simulate(x0, U[:-1], np.diff(t), W[:-1])
+    idx = plant.nav_indices()
+    rng = np.random.default_rng(seed)
+    cols: dict[str, Any] = {}
+    for c in CHANNELS:
+        y = X[:, idx[c]].copy() if c in idx else (np.full(m, plant.service_speed) if c == "u"
+                                                   else np.zeros(m))
+        s = float((noise or {}).get(c, 0.0))
+        cols[c] = y + s * rng.standard_normal(m) if s > 0 else y
+    cols["psi"] = (cols["psi"] + math.pi) % (2 * math.pi) - math.pi
+    nn = U[:, plant.input_index("n")] if "n" in plant.input_names else np.zeros(m)
+    return Record(Path(f"{name}.csv"), t=t, n=nn, delta=delta, wind_speed=ws, wind_dir=wd,
+                  wind_speed_rel=ws, wind_dir_rel=wd, **cols)
+
+
+def write_record(record: Record, path: str | os.PathLike[str]) -> Path:
+    """Write a record in the FRT-DS-ESSO CSV format (readable by :func:`read_record`).
+
+    Parameters
+    ----------
+    record : Record
+    path : path
+
+    Returns
+    -------
+    Path
+    """
+    from workbench.data.records import COLUMNS
+
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    header = list(COLUMNS)
+    data = np.column_stack([getattr(record, COLUMNS[h]) for h in header])
+    np.savetxt(out, data, delimiter=",", header=",".join(header), comments="", fmt="%.12g")
     return out

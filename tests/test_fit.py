@@ -1,0 +1,191 @@
+"""System identification from records: kernel, identifiability, CLI, committed set.
+
+References: the kernel is checked against the project's own RK4 stepper
+(:class:`workbench.sim.integrate.Stepper`, same tableau) and its sensitivities
+against central finite differences; the identifiability tests fit records
+simulated from a known parameter set with white noise back to that set; the
+committed identified set is checked by the independent replay tool.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from plants.errors import InputError
+from plants.registry import DATA_DIR, available_ships, load_ship
+from workbench.cli import main
+from workbench.data.fit import (
+    fit,
+    free_parameters,
+    read_records,
+    synthetic_record,
+    write_record,
+)
+from workbench.data.records import read_record, shared_data_dir
+from workbench.data.replay import replay
+from workbench.sim.integrate import Stepper
+from workbench.sim.kernel import TrajectoryKernel
+
+NOISE_NOMOTO = {"x": 0.5, "y": 0.5, "psi": math.radians(0.2), "r": math.radians(0.01)}
+
+
+def _nomoto_records(true, seeds=(1, 2), duration=1200.0):
+    t = np.arange(0.0, duration + 0.01, 1.0)
+    out = []
+    for s in seeds:
+        rng = np.random.default_rng(10 + s)
+        delta = np.repeat(rng.uniform(-0.35, 0.35, t.size // 60 + 1), 60)[: t.size]
+        out.append(synthetic_record(true, t, delta, noise=NOISE_NOMOTO, seed=s, name=f"syn{s}"))
+    return out
+
+
+def test_kernel_matches_stepper_and_finite_differences(monkeypatch):
+    """Batched kernel = the RK4 stepper to rounding; sensitivities = central differences.
+
+    CasADi's virtual machine evaluates the kernel here (no C compile in CI); the
+    generated C code evaluates the same expression graph.
+    """
+    monkeypatch.setenv("WORKBENCH_NO_COMPILE", "1")
+    plant = load_ship("esso-osaka-3m")
+    x0, u0 = plant.straight_run(0.3)
+    N = 120
+    U = np.tile(u0, (N, 1))
+    U[:, 0] = 0.3 * np.sin(0.05 * np.arange(N))
+    W = np.tile([0.8, 1.0], (N, 1))
+    k = TrajectoryKernel(plant, free=("Nr",), substeps=2, chunk=40)
+    X = k.simulate(np.tile(x0, (3, 1)), U, 0.1, W)
+    s = Stepper(plant)
+    x = x0.copy()
+    for i in range(N):
+        for _ in range(2):
+            x = s.step(x, U[i], W[i], 0.05)
+    np.testing.assert_allclose(X[:, -1], np.tile(x, (3, 1)), rtol=0, atol=1e-11)
+    Xs, S = k.sensitivities(x0, U, 0.1, W)
+    d = 1e-5
+    Xp = k.simulate(x0, U, 0.1, W, k.theta0 + d)
+    Xm = k.simulate(x0, U, 0.1, W, k.theta0 - d)
+    fd = (Xp - Xm) / (2 * d)
+    assert np.max(np.abs(S[:, :, 0] - fd)) < 1e-5 * max(1.0, np.max(np.abs(fd)))
+
+
+def test_fit_recovers_nomoto_parameters_from_noisy_records():
+    """K', T' of a first-order Nomoto ship, from 0.8 K' and 1.25 T', back to within 2 %.
+
+    Noise: 0.5 m position, 0.2 deg heading (Froude-scaled FRT-DS-ESSO levels at
+    L = 161 m); windows start from the noisy recorded state, so the estimate
+    carries an errors-in-variables bias, of well under the 2 % tolerance here.
+    """
+    true = load_ship("cargo-nomoto1")
+    base = type(true)(true.params.replace(K_prime=3.86 * 0.8, T_prime=5.15 * 1.25))
+    recs = _nomoto_records(true)
+    res = fit(base, ["K_prime", "T_prime"], recs[:1], recs[1:], method="both", duration=120,
+              popsize=8, generations=8, iterations=6, seed=3)
+    assert res.parameters["K_prime"] == pytest.approx(3.86, rel=0.02)
+    assert res.parameters["T_prime"] == pytest.approx(5.15, rel=0.02)
+    assert res.cost_after < 0.01 * res.cost_before
+    assert np.all(np.isfinite(res.standard_errors)) and res.poorly_determined() == {}
+    # validation windows were not fitted, yet improve
+    v = res.summary("validation")
+    assert v["final_position_error_sum_m_after"] < 0.2 * v["final_position_error_sum_m_before"]
+
+
+def test_fit_reports_undetermined_parameter_and_recovers_mmg(monkeypatch):
+    """Low-speed MMG: Y'_v and N'_r come back within 3 %; C3 (reverse thrust, acting
+    only when the propeller turns astern) is undetermined by ahead-only records and
+    reported as such (infinite standard error), not silently kept."""
+    monkeypatch.setenv("WORKBENCH_NO_COMPILE", "1")  # VM: no C compile of the Jacobian in CI
+    true0 = load_ship("esso-osaka-3m")
+    true = type(true0)(true0.params.replace(Yv=-0.3728 * 0.8, Nr=-0.04849 * 1.3))
+    t = np.arange(0.0, 240.0 + 1e-9, 0.1)
+    rng = np.random.default_rng(5)
+    delta = np.repeat(rng.uniform(-0.6, 0.6, t.size // 100 + 1), 100)[: t.size]
+    noise = {"x": 0.005, "y": 0.005, "psi": math.radians(0.1), "u": 0.002, "v": 0.002,
+             "r": math.radians(0.05)}
+    rec = synthetic_record(true, t, delta, n=np.full(t.size, 10.0),
+                           wind_speed=np.full(t.size, 0.5), wind_dir=np.full(t.size, 1.0),
+                           noise=noise, seed=7, name="syn-mmg")
+    res = fit(true0, ["Yv", "Nr", "C3"], [rec], method="gauss-newton", duration=30,
+              iterations=8)
+    assert res.parameters["Yv"] == pytest.approx(-0.3728 * 0.8, rel=0.03)
+    assert res.parameters["Nr"] == pytest.approx(-0.04849 * 1.3, rel=0.03)
+    assert math.isinf(res.standard_errors[2])
+    assert "C3" in res.poorly_determined() and "Yv" not in res.poorly_determined()
+
+
+def test_cli_fit_writes_loadable_ship_and_resumes(tmp_path, capsys):
+    """``workbench fit --json``: the contract keys, a loadable TOML, resume, disjointness."""
+    true = load_ship("cargo-nomoto1")
+    recs = _nomoto_records(true, seeds=(1, 2), duration=600.0)
+    files = [write_record(r, tmp_path / f"{r.name}.csv") for r in recs]
+    assert np.allclose(read_record(files[0]).x, recs[0].x, atol=1e-6)
+    out = tmp_path / "nomoto-si.toml"
+    argv = ["fit", str(files[0]), "--ship", "cargo-nomoto1", "--free", "K_*", "T_*",
+            "--validate", str(files[1]), "--out", str(out), "--method", "cmaes",
+            "--window", "120", "--popsize", "6", "--generations", "3", "--json"]
+    assert main(argv) == 0
+    doc = json.loads(capsys.readouterr().out)
+    for key in ("parameters", "standard_errors", "train", "validation", "cost_before",
+                "cost_after"):
+        assert key in doc
+    assert set(doc["train"][0]) >= {"record", "start_s", "duration_s",
+                                    "final_position_error_m", "heading_error_rms_deg"}
+    assert len(doc["validation"]) == 5 and doc["validation"][0]["record"] == "syn2"
+    ship = load_ship(out)
+    assert ship.p["K_prime"] == pytest.approx(doc["parameters"]["K_prime"])
+    # resume: more generations continue the checkpointed run (3 generations kept)
+    argv[argv.index("3")] = "5"
+    assert main(argv) == 0
+    doc2 = json.loads(capsys.readouterr().out)
+    assert [h["cost"] for h in doc2["history"][:3]] == [h["cost"] for h in doc["history"]]
+    assert len(doc2["history"]) == 5
+    # the fit must never see a validation record
+    bad = argv[:]
+    bad[bad.index("--validate") + 1] = str(files[0])
+    assert main(bad) == 2
+    with pytest.raises(InputError, match="matches no parameter"):
+        free_parameters(true, ["nothing*"])
+
+
+SI = DATA_DIR / "esso-osaka-3m-si.toml"
+
+
+def test_committed_set_is_registered_with_disjoint_split():
+    doc = tomllib.loads(SI.read_text())
+    assert "esso-osaka-3m-si" in available_ships()
+    tr = {r.replace("_cut_", "_") for r in doc["fit"]["train_records"]}
+    va = {r.replace("_cut_", "_") for r in doc["fit"]["validation_records"]}
+    assert tr and va and not (tr & va)
+
+
+@pytest.mark.skipif(shared_data_dir() is None, reason="FRT-DS-ESSO records not available")
+def test_committed_set_halves_validation_error_by_replay():
+    """On every 60 s validation window (listed in the file), replayed independently:
+    the identified set's summed final position error is at most half the published
+    set's, and the replayed figures equal the ones written into the file."""
+    doc = tomllib.loads(SI.read_text())
+    root = shared_data_dir()
+    files = {p.stem: p for p in root.glob("*/*.csv")}
+    si, base = load_ship(SI), load_ship("esso-osaka-3m")
+    cache: dict[str, object] = {}
+    tot_si = tot_base = 0.0
+    for w in doc["fit"]["validation_windows"]:
+        rec = cache.setdefault(w["record"], read_record(files[w["record"]]))
+        e_si = replay(si, rec, w["start_s"], w["duration_s"]).metrics["final_position_error_m"]
+        e_b = replay(base, rec, w["start_s"], w["duration_s"]).metrics["final_position_error_m"]
+        assert e_si == pytest.approx(w["final_position_error_m"], rel=1e-6, abs=1e-9)
+        assert e_b == pytest.approx(w["final_position_error_m_base"], rel=1e-6, abs=1e-9)
+        tot_si += e_si
+        tot_base += e_b
+    assert len(doc["fit"]["validation_windows"]) >= 30
+    assert tot_si <= 0.5 * tot_base
+
+
+def test_read_records_rejects_missing(tmp_path):
+    with pytest.raises(InputError, match="no such file"):
+        read_records([tmp_path / "none.csv"])

@@ -82,6 +82,13 @@ def turning_case(ship: str, rudder_deg: float, duration: float, label: str) -> d
     }
 
 
+def _kernel_case(name: str) -> dict[str, Any]:
+    """A case of :mod:`workbench.bench.kernel_cases` (imported when run)."""
+    from workbench.bench import kernel_cases
+
+    return getattr(kernel_cases, name)()
+
+
 #: name -> zero-argument callable
 def bench_closed_loop(scenario: str = "kvlcc2-heading-autopilot", repeat: int = 3,
                       name: str = "closed-loop-kvlcc2-10hz") -> dict[str, Any]:
@@ -144,6 +151,8 @@ CASES: dict[str, Callable[[], dict[str, Any]]] = {
     "rhs-mmg-kvlcc2": lambda: rhs_case("kvlcc2", "mmg-kvlcc2"),
     "rhs-mmg-lowspeed": lambda: rhs_case("esso-osaka-3m", "mmg-lowspeed"),
     "turning-kvlcc2-1500s": lambda: turning_kvlcc2_peer_case(),
+    "turning-kvlcc2-kernel-1500s": lambda: _kernel_case("turning_kvlcc2_kernel_case"),
+    "cmaes-generation-lowspeed": lambda: _kernel_case("cmaes_generation_case"),
     "closed-loop-kvlcc2-10hz": lambda: bench_closed_loop(),
     "closed-loop-kvlcc2-los-gnss-ekf": lambda: bench_closed_loop("kvlcc2-los-gnss-ekf", 1,
                                                                  "closed-loop-kvlcc2-los-gnss-ekf"),

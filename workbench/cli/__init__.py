@@ -29,7 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("workbench.cli.demo", "the main job: run the headline case, write plots and metrics"),
     "bench": ("workbench.cli.bench", "benchmarks (RHS cost, manoeuvre wall time, peers)"),
     "replay": ("workbench.cli.replay", "replay a free-running record: prediction vs record"),
-    "fit": ("workbench.cli.fit", "fit ship parameters to free-running records (CMA-ES, Gauss-Newton)"),
+    "fit": ("workbench.cli.fit", "fit ship parameters to free-running records"),
     "estimate": ("workbench.cli.estimate", "run an observer on a real record, compare SOG/COG"),
     "requirements": ("workbench.cli.requirements", "the seed paper's functional requirements"),
     "campaign": ("workbench.cli.campaign", "Monte Carlo campaigns over a scenario grid"),

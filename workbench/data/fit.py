@@ -1069,7 +1069,8 @@ def write_ship_file(
     lines = [f"# {name}: identified by the workbench's fit (base {base.name}).", "[ship]",
              f"name = {_toml_value(name)}", f"model = {_toml_value(base.model)}",
              f"family = {_toml_value(base.family)}",
-             f"description = {_toml_value(base.description + ', identified from free-running records')}",
+             "description = "
+             f"{_toml_value(base.description + ', identified from free-running records')}",
              "", "[provenance]"]
     lines += [f"{k} = {_toml_value(v)}" for k, v in prov.items()]
     lines += ["", "[parameters]"]

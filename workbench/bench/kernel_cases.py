@@ -1,0 +1,192 @@
+"""Benchmark cases of the compiled trajectory kernel (:mod:`workbench.sim.kernel`).
+
+- ``turning-kvlcc2-kernel-1500s``: the KVLCC2 35 deg turning test of
+  ``turning-kvlcc2-1500s`` run as one kernel call (the rudder schedule of
+  :func:`workbench.design.maneuvers.turning_circle` is known in advance), against
+  ``shipmmg`` with rtol 1e-6, in the same process. Accuracy: each is run again
+  at half the step (kernel) or a tenfold tighter tolerance (shipmmg) and the
+  advance and tactical diameter must agree to 0.1 % ("converged").
+- ``cmaes-generation-lowspeed``: one CMA-ES generation of the fit, 16 candidates
+  x 10 windows x 600 RK4 steps of the low-speed MMG (Esso Osaka) in one batched
+  call, against the reference of the same 96,000 steps by the per-step stepper.
+
+Both report the machine load (``os.getloadavg``) next to the timings, since the
+absolute figures depend on what else runs.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from typing import Any
+
+import numpy as np
+
+__all__ = ["turning_kvlcc2_kernel_case", "cmaes_generation_case"]
+
+
+def _best(fn: Any, repeat: int) -> float:
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _load() -> list[float]:
+    try:
+        return [round(v, 2) for v in os.getloadavg()]
+    except OSError:
+        return []
+
+
+def _turn_schedule(plant: Any, rudder: float, duration: float, h: float) -> tuple[Any, Any]:
+    x0, u0 = plant.straight_run(plant.service_speed)
+    n = int(round(duration / h))
+    U = np.tile(u0, (n, 1))
+    k = np.arange(1, n + 1)
+    # RateLimitedRudder: the angle after k moves of rate*h, held over step k-1
+    U[:, plant.input_index("delta")] = np.minimum(plant.rudder_rate * h * k, rudder)
+    return x0, U
+
+
+def turning_kvlcc2_kernel_case(duration: float = 1500.0, repeat: int = 3) -> dict[str, Any]:
+    """KVLCC2 35 deg turning over ``duration`` s: kernel vs shipmmg (rtol 1e-6).
+
+    Returns
+    -------
+    dict
+        ``project_s`` (kernel call), ``peer_s`` (shipmmg rtol 1e-6), ``ratio``,
+        results and convergence of both, ``reference_s`` (the stepper-loop
+        ``turning_circle`` of the same case) and ``load_avg``.
+    """
+    from shipmmg.mmg_3dof import simulate_mmg_3dof
+
+    from plants.registry import load_ship
+    from workbench.bench.peers import shipmmg_kvlcc2_params, turning_metrics
+    from workbench.design.maneuvers import turning_circle
+    from workbench.sim.integrate import auto_step
+    from workbench.sim.kernel import TrajectoryKernel
+
+    plant = load_ship("kvlcc2")
+    rudder = math.radians(35.0)
+    h, _ = auto_step(plant)
+    L = plant.length
+    ix, iy, ip = (plant.state_index(s) for s in ("x", "y", "psi"))
+
+    def metrics(X: Any, hh: float) -> dict[str, float]:
+        t = np.arange(X.shape[0]) * hh
+        return turning_metrics(t, X[:, ix], X[:, iy], X[:, ip], L)
+
+    runs = {}
+    for hh in (h, h / 2):
+        k = TrajectoryKernel(plant, chunk=250)
+        x0, U = _turn_schedule(plant, rudder, duration, hh)
+        X = k.simulate(x0, U, hh)
+        runs[hh] = (k, x0, U, X)
+    k, x0, U, X = runs[h]
+    wall = _best(lambda: k.simulate(x0, U, h), repeat)
+    res = metrics(X, h)
+    res_half = metrics(runs[h / 2][3], h / 2)
+    ref = turning_circle(plant, rudder, max_heading_change=1e9, max_time=duration)
+    ref_s = _best(lambda: turning_circle(plant, rudder, max_heading_change=1e9,
+                                         max_time=duration), 1)
+    basic, man, n_sp = shipmmg_kvlcc2_params("kvlcc2")
+    n = int(round(duration / h))
+    t = np.arange(n + 1) * h
+    delta = np.minimum(plant.rudder_rate * t, rudder)
+    nps = np.full(t.size, n_sp)
+
+    def peer(rtol: float) -> dict[str, float]:
+        sol = simulate_mmg_3dof(basic, man, t, delta, nps, u0=plant.service_speed, rtol=rtol,
+                                atol=rtol * 1e-3)
+        Y = sol.sol(t)
+        return turning_metrics(t, Y[3], Y[4], Y[5], L)
+
+    peer_res = peer(1e-6)
+    peer_s = _best(lambda: peer(1e-6), repeat)
+    peer_tight = peer(1e-7)
+
+    def conv(a: dict[str, float], b: dict[str, float]) -> dict[str, float]:
+        return {key: abs(a[key] - b[key]) / abs(b[key]) for key in a}
+
+    return {
+        "name": "turning-kvlcc2-kernel-1500s",
+        "ship": "kvlcc2",
+        "duration_s": duration,
+        "project_s": wall,
+        "peer": "shipmmg (solve_ivp RK45, rtol 1e-6, atol 1e-9)",
+        "peer_s": peer_s,
+        "ratio": peer_s / wall,
+        "project_results": res,
+        "project_vs_turning_circle": {key: ref.metrics[key] for key in res},
+        "project_convergence_h_vs_h2": conv(res, res_half),
+        "peer_results": peer_res,
+        "peer_convergence_rtol_1e-6_vs_1e-7": conv(peer_res, peer_tight),
+        "project_settings": {"method": "rk4 fixed step, one kernel call", "h_s": h,
+                             "steps": n},
+        "reference": "turning_circle (per-step compiled RK4 from Python)",
+        "reference_s": ref_s,
+        "ratio_reference_over_project": ref_s / wall,
+        "load_avg": _load(),
+    }
+
+
+def cmaes_generation_case(candidates: int = 16, windows: int = 10, steps: int = 600,
+                          repeat: int = 5) -> dict[str, Any]:
+    """One CMA-ES generation of the low-speed MMG fit: candidates x windows x steps.
+
+    Returns
+    -------
+    dict
+        ``project_s`` (one batched kernel call), ``reference_s`` (the same steps
+        by :class:`workbench.sim.integrate.Stepper` from Python), their ratio,
+        the threads used and ``load_avg``.
+    """
+    from plants.registry import load_ship
+    from workbench.sim.integrate import Stepper
+    from workbench.sim.kernel import TrajectoryKernel
+
+    plant = load_ship("esso-osaka-3m")
+    free = ("Yv", "Yr", "Nv", "Nr", "C_D", "C_rY", "C_rN", "mx_nd", "my_nd", "IJz_nd")
+    rng = np.random.default_rng(0)
+    x0, u0 = plant.straight_run(0.3)
+    B = candidates * windows
+    U = np.tile(u0, (windows, steps, 1))
+    for w in range(windows):
+        U[w, :, 0] = np.repeat(rng.uniform(-0.6, 0.6, steps // 100 + 1), 100)[:steps]
+    W = np.tile([0.6, 1.0], (windows, steps, 1))
+    k = TrajectoryKernel(plant, free, substeps=1, chunk=200)
+    TH = np.repeat(k.theta0 * (1 + 0.1 * rng.standard_normal((candidates, len(free)))),
+                   windows, axis=0)
+    X0 = np.tile(x0, (B, 1))
+    UB, WB = np.tile(U, (candidates, 1, 1)), np.tile(W, (candidates, 1, 1))
+    X = k.simulate(X0, UB, 0.1, WB, TH)
+    wall = _best(lambda: k.simulate(X0, UB, 0.1, WB, TH), repeat)
+    s = Stepper(plant)
+    xn = np.empty(plant.nx)
+
+    def reference() -> None:  # one window per candidate set is timed, scaled to all
+        x = x0.copy()
+        for i in range(steps):
+            s.step_into(x, U[0, i], W[0, i], 0.1, xn)
+            x[:] = xn
+
+    ref1 = _best(reference, 3)
+    return {
+        "name": "cmaes-generation-lowspeed",
+        "ship": "esso-osaka-3m",
+        "project_s": wall,
+        "trajectories": B,
+        "steps": steps,
+        "rk4_steps_total": B * steps,
+        "finite": bool(np.all(np.isfinite(X))),
+        "threads": k.threads,
+        "reference": "Stepper.step_into loop from Python (one window timed x trajectories)",
+        "reference_s": ref1 * B,
+        "ratio_reference_over_project": ref1 * B / wall,
+        "target_s": 0.05,
+        "load_avg": _load(),
+    }

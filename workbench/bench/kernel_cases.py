@@ -43,17 +43,34 @@ def _load() -> list[float]:
 
 
 def _turn_schedule(plant: Any, rudder: float, duration: float, h: float) -> tuple[Any, Any]:
+    """Straight-run start and the rudder ramp min(rate t, rudder) as step means.
+
+    Each step holds the exact mean of the ramp over the step (a zero-order hold
+    of the mean is second-order accurate in h; holding the end value, as
+    :func:`workbench.design.maneuvers.turning_circle` does, is first order and
+    needs a step four times shorter for the same 0.1 % in the advance).
+    """
     x0, u0 = plant.straight_run(plant.service_speed)
     n = int(round(duration / h))
     U = np.tile(u0, (n, 1))
-    k = np.arange(1, n + 1)
-    # RateLimitedRudder: the angle after k moves of rate*h, held over step k-1
-    U[:, plant.input_index("delta")] = np.minimum(plant.rudder_rate * h * k, rudder)
+    R = plant.rudder_rate
+    T = rudder / R
+
+    def ramp_integral(t: Any) -> Any:
+        return np.where(t < T, 0.5 * R * t**2, 0.5 * R * T**2 + rudder * (t - T))
+
+    k = np.arange(n)
+    U[:, plant.input_index("delta")] = (ramp_integral((k + 1) * h) - ramp_integral(k * h)) / h
     return x0, U
 
 
-def turning_kvlcc2_kernel_case(duration: float = 1500.0, repeat: int = 3) -> dict[str, Any]:
+def turning_kvlcc2_kernel_case(duration: float = 1500.0, repeat: int = 5,
+                               h: float = 2.0) -> dict[str, Any]:
     """KVLCC2 35 deg turning over ``duration`` s: kernel vs shipmmg (rtol 1e-6).
+
+    The kernel runs at ``h`` s with the ramp's step means; converged means that
+    advance and tactical diameter change by less than 0.1 % at h/2 (and against a
+    fine reference at 0.05 s).
 
     Returns
     -------
@@ -72,7 +89,7 @@ def turning_kvlcc2_kernel_case(duration: float = 1500.0, repeat: int = 3) -> dic
 
     plant = load_ship("kvlcc2")
     rudder = math.radians(35.0)
-    h, _ = auto_step(plant)
+    h_auto, _ = auto_step(plant)
     L = plant.length
     ix, iy, ip = (plant.state_index(s) for s in ("x", "y", "psi"))
 
@@ -81,7 +98,7 @@ def turning_kvlcc2_kernel_case(duration: float = 1500.0, repeat: int = 3) -> dic
         return turning_metrics(t, X[:, ix], X[:, iy], X[:, ip], L)
 
     runs = {}
-    for hh in (h, h / 2):
+    for hh in (h, h / 2, 0.05):
         k = TrajectoryKernel(plant, chunk=250)
         x0, U = _turn_schedule(plant, rudder, duration, hh)
         X = k.simulate(x0, U, hh)
@@ -90,12 +107,13 @@ def turning_kvlcc2_kernel_case(duration: float = 1500.0, repeat: int = 3) -> dic
     wall = _best(lambda: k.simulate(x0, U, h), repeat)
     res = metrics(X, h)
     res_half = metrics(runs[h / 2][3], h / 2)
+    res_fine = metrics(runs[0.05][3], 0.05)
     ref = turning_circle(plant, rudder, max_heading_change=1e9, max_time=duration)
     ref_s = _best(lambda: turning_circle(plant, rudder, max_heading_change=1e9,
                                          max_time=duration), 1)
     basic, man, n_sp = shipmmg_kvlcc2_params("kvlcc2")
-    n = int(round(duration / h))
-    t = np.arange(n + 1) * h
+    n_peer = int(round(duration / h_auto))
+    t = np.arange(n_peer + 1) * h_auto
     delta = np.minimum(plant.rudder_rate * t, rudder)
     nps = np.full(t.size, n_sp)
 
@@ -123,11 +141,13 @@ def turning_kvlcc2_kernel_case(duration: float = 1500.0, repeat: int = 3) -> dic
         "project_results": res,
         "project_vs_turning_circle": {key: ref.metrics[key] for key in res},
         "project_convergence_h_vs_h2": conv(res, res_half),
+        "project_error_vs_h_0_05": conv(res, res_fine),
         "peer_results": peer_res,
         "peer_convergence_rtol_1e-6_vs_1e-7": conv(peer_res, peer_tight),
-        "project_settings": {"method": "rk4 fixed step, one kernel call", "h_s": h,
-                             "steps": n},
-        "reference": "turning_circle (per-step compiled RK4 from Python)",
+        "project_settings": {"method": "rk4 fixed step, one kernel call, rudder ramp as "
+                             "step means", "h_s": h, "steps": int(round(duration / h))},
+        "peer_settings": {"output_grid_s": h_auto},
+        "reference": f"turning_circle (per-step compiled RK4 from Python, h = {h_auto} s)",
         "reference_s": ref_s,
         "ratio_reference_over_project": ref_s / wall,
         "load_avg": _load(),

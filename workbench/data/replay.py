@@ -4,7 +4,9 @@ The recorded state at the start time is the initial state; the recorded
 propeller revolutions, rudder angle and true wind are fed to the plant, each
 held over its sample interval (zero-order hold at the record's 0.1 s); the plant
 is integrated with fixed RK4 sub-steps that divide each sample interval, so no
-step crosses an input change. The prediction is compared with the record at the
+step crosses an input change. Uniformly sampled windows run as one call of the
+compiled trajectory kernel (:class:`workbench.sim.kernel.TrajectoryKernel`), others
+sample by sample; both take the same RK4 steps. The prediction is compared with the record at the
 record's own sample times.
 
 Records: FRT-DS-ESSO format (:mod:`workbench.data.records`).
@@ -14,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +28,7 @@ from plants.core import Plant
 from plants.errors import InputError
 from workbench.data.records import Record
 from workbench.sim.integrate import Stepper, auto_step
+from workbench.sim.kernel import TrajectoryKernel
 
 __all__ = ["ReplayResult", "replay", "plot_replay", "HORIZONS_S"]
 
@@ -142,7 +146,6 @@ def replay(
     dts = np.diff(win.t)
     x = _plant_state(plant, win, 0)
     uvec = np.zeros(plant.nu)
-    wvec = np.zeros(plant.nw)
     i_d = plant.input_index("delta")
     i_n = plant.input_names.index("n") if "n" in plant.input_names else None
     has_wind = {"wind_speed", "wind_dir"} <= set(plant.disturbance_names)
@@ -152,27 +155,24 @@ def replay(
         uvec[:] = u_trim
     iws = plant.disturbance_names.index("wind_speed") if has_wind else 0
     iwd = plant.disturbance_names.index("wind_dir") if has_wind else 0
-    stepper = Stepper(plant)
-    X = np.empty((n, plant.nx))
-    X[0] = x
-    xn = np.empty(plant.nx)
-    max_sub = 1
-    for k in range(n - 1):
-        uvec[i_d] = win.delta[k]
-        if i_n is not None:
-            uvec[i_n] = win.n[k]
-        if has_wind:
-            wvec[iws] = win.wind_speed[k]
-            wvec[iwd] = win.wind_dir[k]
-        m = max(1, math.ceil(dts[k] / h - 1e-9))
-        max_sub = max(max_sub, m)
-        hk = dts[k] / m
-        for _ in range(m):
-            stepper.step_into(x, uvec, wvec, hk, xn)
-            x, xn = xn, x
-        if not np.all(np.isfinite(x)):
-            raise RuntimeError(f"replay of {record.name} diverged at t = {win.t[k + 1]:.1f} s")
-        X[k + 1] = x
+    subs = np.maximum(1, np.ceil(dts / h - 1e-9)).astype(int)
+    U = np.tile(uvec, (n - 1, 1))
+    U[:, i_d] = win.delta[:-1]
+    if i_n is not None:
+        U[:, i_n] = win.n[:-1]
+    W = np.zeros((n - 1, plant.nw))
+    if has_wind:
+        W[:, iws] = win.wind_speed[:-1]
+        W[:, iwd] = win.wind_dir[:-1]
+    max_sub = int(subs.max())
+    if np.all(subs == max_sub):
+        # uniform sampling: the whole window in one compiled kernel call (same RK4 steps)
+        X = _kernel(plant, max_sub).simulate(x, U, dts, W)
+        bad = np.nonzero(~np.all(np.isfinite(X), axis=1))[0]
+        if bad.size:
+            raise RuntimeError(f"replay of {record.name} diverged at t = {win.t[bad[0]]:.1f} s")
+    else:
+        X = _step_loop(plant, x, U, W, dts, subs, win.t, record.name)
     idx = plant.nav_indices()
     pred = np.zeros((n, 6))
     for j, name in enumerate(_NAV):
@@ -186,6 +186,30 @@ def replay(
                         _metrics(win.t, pred, rec),
                         {"start_s": float(win.t[0]), "duration_s": float(win.t[-1] - win.t[0]),
                          "h_s": float(dts.max() / max_sub), "substeps": max_sub})
+
+
+@lru_cache(maxsize=32)
+def _kernel(plant: Plant, substeps: int) -> TrajectoryKernel:
+    return TrajectoryKernel(plant, substeps=substeps, chunk=100)
+
+
+def _step_loop(plant: Plant, x: Array, U: Array, W: Array, dts: Array, subs: NDArray[np.int_],
+               t: Array, name: str) -> Array:
+    """Per-sample loop of the stepper (non-uniform sampling: sub-steps vary per sample)."""
+    stepper = Stepper(plant)
+    X = np.empty((dts.size + 1, plant.nx))
+    X[0] = x
+    x = x.copy()
+    xn = np.empty(plant.nx)
+    for k in range(dts.size):
+        hk = dts[k] / subs[k]
+        for _ in range(int(subs[k])):
+            stepper.step_into(x, U[k], W[k], hk, xn)
+            x, xn = xn, x
+        if not np.all(np.isfinite(x)):
+            raise RuntimeError(f"replay of {name} diverged at t = {t[k + 1]:.1f} s")
+        X[k + 1] = x
+    return X
 
 
 def _metrics(t: Array, pred: Array, rec: Array) -> dict[str, Any]:

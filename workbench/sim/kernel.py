@@ -156,7 +156,8 @@ class TrajectoryKernel:
             k3 = rhs(xn + 0.5 * h * k2, c, th)
             k4 = rhs(xn + h * k3, c, th)
             xn = xn + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        return ca.Function(self._name("kstep"), [x, c, th], [xn], ["x", "c", "theta"], ["xn"])
+        return ca.Function(self._name("kstep"), [x, c, th], [xn], ["x", "c", "theta"],
+                           ["xn"])
 
     @cached_property
     def chunk_function(self) -> ca.Function:

@@ -13,6 +13,7 @@ keep their straight-run (trimmed) values unless the manoeuvre changes them.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -123,6 +124,52 @@ def _speed(plant: Plant, X: Array) -> Array:
     return np.full(X.shape[0], plant.service_speed)
 
 
+def _turning_run(plant: Plant, x0: Array, u0: Array, rudder: float, T: float, h: float,
+                 psi0: float, max_change: float, ipsi: int, ir: int, tl: float) -> Trajectory:
+    """The turning run as one compiled kernel call (the rudder schedule is known ahead).
+
+    The rudder moves toward ``rudder`` at the rudder rate (each step holds the angle
+    reached after that step's move, as :class:`RateLimitedRudder`); the run stops at
+    the first state past the heading change whose yaw rate has settled,
+    |r_k - r_{k-1}| / h * L/U < 2e-4 |r_k|.
+    """
+    n = int(round(T / h))
+    if n < 1:
+        raise InputError(f"duration = {T} s is shorter than one step h = {h} s")
+    i_d = plant.input_index("delta")
+    U = np.tile(u0, (n, 1))
+    ramp = np.minimum(plant.rudder_rate * h * np.arange(1, n + 1), abs(rudder))
+    U[:, i_d] = np.sign(rudder) * ramp
+    side = 1.0 if rudder > 0 else -1.0
+
+    def until(X: Array) -> int | None:
+        r = X[:, ir]
+        r_prev = np.concatenate([[0.0], r[:-1]])
+        ok = (side * (X[:, ipsi] - psi0) >= max_change) & (
+            np.abs(r - r_prev) / h * tl < 2e-4 * np.abs(r))
+        ok[0] = False
+        hit = np.nonzero(ok)[0]
+        return int(hit[0]) if hit.size else None
+
+    X = _turning_kernel(plant).simulate(x0, U, h, until=until)
+    last = X.shape[0] - 1
+    Uo = np.vstack([U[:last], U[last - 1: last]])
+    return Trajectory(np.arange(last + 1) * h, X, Uo, plant.state_names, plant.input_names,
+                      {"method": "rk4", "h": h, "kernel": True})
+
+
+_KERNELS: weakref.WeakKeyDictionary[Plant, Any] = weakref.WeakKeyDictionary()
+
+
+def _turning_kernel(plant: Plant) -> Any:
+    """The plant's trajectory kernel, built once per plant object."""
+    from workbench.sim.kernel import TrajectoryKernel
+
+    if plant not in _KERNELS:
+        _KERNELS[plant] = TrajectoryKernel(plant, chunk=200)
+    return _KERNELS[plant]
+
+
 def turning_circle(
     plant: Plant,
     rudder: float,
@@ -161,31 +208,12 @@ def turning_circle(
         raise InputError("rudder = 0 deg: a turning circle needs a non-zero rudder angle")
     x0, u0, U, h = _prepare(plant, speed, h)
     side = 1.0 if rudder > 0 else -1.0
-    i_d = plant.input_index("delta")
     ipsi = plant.state_index("psi")
-    act = RateLimitedRudder(plant.rudder_rate, h)
-    ucur = u0.copy()
-
-    def inputs(k: int, t: float, x: Array) -> Array:
-        if act.delta != rudder:  # once the rudder is over, the input no longer changes
-            ucur[i_d] = act.move(rudder)
-        return ucur
-
     T = max_time if max_time is not None else 60.0 * plant.time_scale(U)
     psi0 = float(x0[ipsi])
     ir = plant.state_index("r")
     tl = plant.time_scale(U)
-    last_r = [0.0]
-
-    def stop(k: int, t: float, x: Array) -> bool:
-        # past the requested heading change and the yaw rate settled: |r'| L/U < 2e-4 |r|
-        r_now, r_prev = float(x[ir]), last_r[0]
-        last_r[0] = r_now
-        if side * (float(x[ipsi]) - psi0) < max_heading_change:
-            return False
-        return abs(r_now - r_prev) / h * tl < 2e-4 * abs(r_now)
-
-    traj = simulate(plant, x0, inputs, T, h, stop=stop)
+    traj = _turning_run(plant, x0, u0, rudder, T, h, psi0, max_heading_change, ipsi, ir, tl)
     t, X = traj.t, traj.x
     L = plant.length
     dpsi = side * (X[:, ipsi] - psi0)

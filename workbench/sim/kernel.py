@@ -32,7 +32,7 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import cached_property
 from typing import Any
 
@@ -260,6 +260,7 @@ class TrajectoryKernel:
         h: ArrayLike,
         disturbances: ArrayLike | None = None,
         theta: ArrayLike | None = None,
+        until: Callable[[Array], int | None] | None = None,
     ) -> Array:
         """States along a held-input schedule, for one trajectory or a batch.
 
@@ -275,6 +276,10 @@ class TrajectoryKernel:
             Disturbances held over each step (default zero).
         theta : array_like, shape (np,) or (B, np), optional
             Values of the free parameters (default: the plant's).
+        until : callable, optional
+            One trajectory only: ``until(X) -> k or None`` is called after each
+            chunk with the states so far, shape (m + 1, nx); a returned index k
+            ends the run there (the result is X[: k + 1]).
 
         Returns
         -------
@@ -295,6 +300,12 @@ class TrajectoryKernel:
             Xj = np.asarray(f(xk, Cj, thT)).reshape(self.nx, B, K)
             out[:, 1 + j * K: 1 + (j + 1) * K] = Xj.transpose(1, 2, 0)
             xk = np.ascontiguousarray(Xj[:, :, -1])
+            if until is not None:
+                if not single:
+                    raise InputError("until: only for one trajectory (x0 of shape (nx,))")
+                stop = until(out[0, : min(N, (j + 1) * K) + 1])
+                if stop is not None:
+                    return out[0, : int(stop) + 1]
         out = out[:, : N + 1]
         return out[0] if single else out
 

@@ -26,12 +26,22 @@ import numpy as np
 __all__ = ["turning_kvlcc2_kernel_case", "cmaes_generation_case"]
 
 
-def _best(fn: Any, repeat: int) -> float:
+def _best(fn: Any, repeat: int, block_s: float = 0.2) -> float:
+    """Best-of-``repeat`` time of one call, each timed block lasting at least ``block_s``.
+
+    On a shared machine a short call can fall into a quiet slice that a long one
+    cannot; timing blocks of similar length keeps fast and slow cases comparable.
+    """
+    t0 = time.perf_counter()
+    fn()
+    once = max(time.perf_counter() - t0, 1e-9)
+    number = max(1, math.ceil(block_s / once))
     best = math.inf
     for _ in range(repeat):
         t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
+        for _ in range(number):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / number)
     return best
 
 
@@ -65,7 +75,7 @@ def _turn_schedule(plant: Any, rudder: float, duration: float, h: float) -> tupl
 
 
 def turning_kvlcc2_kernel_case(duration: float = 1500.0, repeat: int = 5,
-                               h: float = 2.0) -> dict[str, Any]:
+                               h: float = 3.0) -> dict[str, Any]:
     """KVLCC2 35 deg turning over ``duration`` s: kernel vs shipmmg (rtol 1e-6).
 
     The kernel runs at ``h`` s with the ramp's step means; converged means that
@@ -110,7 +120,7 @@ def turning_kvlcc2_kernel_case(duration: float = 1500.0, repeat: int = 5,
     res_fine = metrics(runs[0.05][3], 0.05)
     ref = turning_circle(plant, rudder, max_heading_change=1e9, max_time=duration)
     ref_s = _best(lambda: turning_circle(plant, rudder, max_heading_change=1e9,
-                                         max_time=duration), 1)
+                                         max_time=duration), repeat)
     basic, man, n_sp = shipmmg_kvlcc2_params("kvlcc2")
     n_peer = int(round(duration / h_auto))
     t = np.arange(n_peer + 1) * h_auto
@@ -141,6 +151,9 @@ def turning_kvlcc2_kernel_case(duration: float = 1500.0, repeat: int = 5,
         "project_results": res,
         "project_vs_turning_circle": {key: ref.metrics[key] for key in res},
         "project_convergence_h_vs_h2": conv(res, res_half),
+        "converged_0_1_percent": bool(
+            max(conv(res, res_half).values()) < 1e-3
+            and max(conv(peer_res, peer_tight).values()) < 1e-3),
         "project_error_vs_h_0_05": conv(res, res_fine),
         "peer_results": peer_res,
         "peer_convergence_rtol_1e-6_vs_1e-7": conv(peer_res, peer_tight),
@@ -188,13 +201,15 @@ def cmaes_generation_case(candidates: int = 16, windows: int = 10, steps: int = 
     s = Stepper(plant)
     xn = np.empty(plant.nx)
 
-    def reference() -> None:  # one window per candidate set is timed, scaled to all
-        x = x0.copy()
-        for i in range(steps):
-            s.step_into(x, U[0, i], W[0, i], 0.1, xn)
-            x[:] = xn
+    def reference() -> None:  # the same windows (base parameters), one step at a time
+        for _ in range(candidates):
+            for w in range(windows):
+                x = x0.copy()
+                for i in range(steps):
+                    s.step_into(x, U[w, i], W[w, i], 0.1, xn)
+                    x[:] = xn
 
-    ref1 = _best(reference, 3)
+    ref_s = _best(reference, 3)
     return {
         "name": "cmaes-generation-lowspeed",
         "ship": "esso-osaka-3m",
@@ -204,9 +219,9 @@ def cmaes_generation_case(candidates: int = 16, windows: int = 10, steps: int = 
         "rk4_steps_total": B * steps,
         "finite": bool(np.all(np.isfinite(X))),
         "threads": k.threads,
-        "reference": "Stepper.step_into loop from Python (one window timed x trajectories)",
-        "reference_s": ref1 * B,
-        "ratio_reference_over_project": ref1 * B / wall,
+        "reference": "Stepper.step_into loop from Python over the same trajectories",
+        "reference_s": ref_s,
+        "ratio_reference_over_project": ref_s / wall,
         "target_s": 0.05,
         "load_avg": _load(),
     }

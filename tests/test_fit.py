@@ -89,6 +89,7 @@ def test_fit_recovers_nomoto_parameters_from_noisy_records():
     assert res.parameters["T_prime"] == pytest.approx(5.15, rel=0.02)
     assert res.cost_after < 0.01 * res.cost_before
     assert np.all(np.isfinite(res.standard_errors)) and res.poorly_determined() == {}
+    assert res.at_bounds() == []
     # validation windows were not fitted, yet improve
     v = res.summary("validation")
     assert v["final_position_error_sum_m_after"] < 0.2 * v["final_position_error_sum_m_before"]

@@ -131,4 +131,6 @@ def run(args: argparse.Namespace) -> int:
                   f"{s['final_position_error_sum_m_after']:.4g} m")
     for n, why in res.poorly_determined().items():
         print(f"poorly determined: {n}: {why}")
+    if res.at_bounds():
+        print("at a bound (widen with --bound or --spread): " + ", ".join(res.at_bounds()))
     return 0

@@ -663,6 +663,14 @@ class FitResult:
                 out[n] = f"correlation {cmax[0]:.3f} with {cmax[1]} > {HIGH_CORRELATION}"
         return out
 
+    def at_bounds(self, rel: float = 1e-6) -> list[str]:
+        """Free parameters that ended on a bound (the bound, not the data, limits them;
+        their standard errors then describe a constrained estimate)."""
+        width = self.upper - self.lower
+        return [n for n, v, a, b, w in zip(self.free, self.theta, self.lower, self.upper, width,
+                                           strict=True)
+                if v - a <= rel * w or b - v <= rel * w]
+
     def summary(self, split: str) -> dict[str, float]:
         """Sums over the windows of ``split`` ("train" or "validation"), before and after."""
         rows = self.train if split == "train" else self.validation
@@ -686,6 +694,7 @@ class FitResult:
                                                                   self.upper, strict=True)},
             "correlations": {"names": self.free, "matrix": self.correlations},
             "poorly_determined": self.poorly_determined(),
+            "at_bounds": self.at_bounds(),
             "train": self.train,
             "validation": self.validation,
             "train_summary": self.summary("train"),

@@ -65,6 +65,11 @@ def test_kernel_matches_stepper_and_finite_differences(monkeypatch):
         for _ in range(2):
             x = s.step(x, U[i], W[i], 0.05)
     np.testing.assert_allclose(X[:, -1], np.tile(x, (3, 1)), rtol=0, atol=1e-11)
+    # lanes (trajectories stepped together) give the same results, padding included
+    th = k.theta0 * np.array([[1.0], [1.1], [0.9]])
+    X1 = k.simulate(np.tile(x0, (3, 1)), U, 0.1, W, th)
+    kl = TrajectoryKernel(plant, free=("Nr",), substeps=2, chunk=40, lanes=2)
+    np.testing.assert_array_equal(kl.simulate(np.tile(x0, (3, 1)), U, 0.1, W, th), X1)
     Xs, S = k.sensitivities(x0, U, 0.1, W)
     d = 1e-5
     Xp = k.simulate(x0, U, 0.1, W, k.theta0 + d)
@@ -175,7 +180,9 @@ def test_committed_set_halves_validation_error_by_replay():
     cache: dict[str, object] = {}
     tot_si = tot_base = 0.0
     for w in doc["fit"]["validation_windows"]:
-        rec = cache.setdefault(w["record"], read_record(files[w["record"]]))
+        if w["record"] not in cache:
+            cache[w["record"]] = read_record(files[w["record"]])
+        rec = cache[w["record"]]
         e_si = replay(si, rec, w["start_s"], w["duration_s"]).metrics["final_position_error_m"]
         e_b = replay(base, rec, w["start_s"], w["duration_s"]).metrics["final_position_error_m"]
         assert e_si == pytest.approx(w["final_position_error_m"], rel=1e-6, abs=1e-9)
@@ -189,3 +196,22 @@ def test_committed_set_halves_validation_error_by_replay():
 def test_read_records_rejects_missing(tmp_path):
     with pytest.raises(InputError, match="no such file"):
         read_records([tmp_path / "none.csv"])
+
+
+def test_bad_inputs_name_the_argument():
+    """Hostile inputs: each error names the argument, the value and what was expected."""
+    plant = load_ship("cargo-nomoto1")
+    with pytest.raises(InputError, match="not parameters of"):
+        TrajectoryKernel(plant, free=("nope",), compiled=False)
+    with pytest.raises(InputError, match="substeps"):
+        TrajectoryKernel(plant, substeps=0, compiled=False)
+    k = TrajectoryKernel(plant, compiled=False, chunk=5)
+    with pytest.raises(InputError, match="h: expected finite"):
+        k.simulate([0, 0, 0, 0], [[0.1]] * 10, np.full(9, 1.0))
+    rec = _nomoto_records(plant, seeds=(1,), duration=100.0)[0]
+    with pytest.raises(InputError, match="shorter than one window"):
+        fit(plant, ["K_prime"], [rec], duration=200.0)
+    with pytest.raises(InputError, match="method"):
+        fit(plant, ["K_prime"], [rec], method="newton")
+    with pytest.raises(InputError, match="bound of K_prime"):
+        fit(plant, ["K_prime"], [rec], bounds={"K_prime": (5.0, 6.0)})

@@ -69,6 +69,8 @@ __all__ = [
     "FitResult",
     "FitProblem",
     "Window",
+    "check_disjoint",
+    "default_bounds",
     "fit",
     "free_parameters",
     "make_windows",

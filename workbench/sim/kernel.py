@@ -79,6 +79,9 @@ class TrajectoryKernel:
         Generate and compile C code (default); otherwise CasADi's virtual machine.
     threads : int, optional
         Threads for a batch (default :func:`default_threads`).
+    lanes : int
+        Trajectories stepped together in one compiled function for batches of at
+        least this many (1: one at a time); the results are the same.
 
     Raises
     ------
@@ -104,6 +107,7 @@ class TrajectoryKernel:
         chunk: int = 200,
         compiled: bool = True,
         threads: int | None = None,
+        lanes: int = 1,
     ) -> None:
         self.plant = plant
         self.free = tuple(str(f) for f in free)
@@ -119,6 +123,9 @@ class TrajectoryKernel:
             raise InputError(f"substeps = {substeps!r}: expected an integer >= 1")
         if int(chunk) != chunk or chunk < 1:
             raise InputError(f"chunk = {chunk!r}: expected an integer >= 1")
+        if int(lanes) != lanes or lanes < 1:
+            raise InputError(f"lanes = {lanes!r}: expected an integer >= 1")
+        self.lanes = int(lanes)
         self.substeps = int(substeps)
         self.chunk = int(chunk)
         self.compiled = bool(compiled)
@@ -171,6 +178,30 @@ class TrajectoryKernel:
         return compile_function(f) if self.compiled else f
 
     @cached_property
+    def lane_function(self) -> ca.Function:
+        """``chunk`` steps of ``lanes`` independent trajectories in one function, compiled.
+
+        ``(x0 (nx, L), C (nc, L*chunk), theta (np, L)) -> X (nx, L*chunk)``, step k of
+        lane l in column k L + l. The lanes' independent instruction chains let the
+        processor overlap them (the step of one trajectory is a long dependent chain).
+        """
+        L, K = self.lanes, self.chunk
+        x = ca.SX.sym("x", self.nx, L)
+        c = ca.SX.sym("c", self.nc, L)
+        th = ca.SX.sym("theta", self.np, L)
+        step = self.step_function
+        xn = ca.horzcat(*[step(x[:, i], c[:, i], th[:, i]) for i in range(L)])
+        lanes = ca.Function(self._name(f"lanes{L}"), [x, c, th], [xn])
+        acc = lanes.mapaccum("acc", K)
+        x0 = ca.MX.sym("x0", self.nx, L)
+        C = ca.MX.sym("C", self.nc, L * K)
+        thm = ca.MX.sym("theta", self.np, L)
+        X = acc(x0, C, ca.repmat(thm, 1, K))
+        f = ca.Function(self._name(f"lchunk{L}"), [x0, C, thm], [X], ["x0", "C", "theta"],
+                        ["X"])
+        return compile_function(f) if self.compiled else f
+
+    @cached_property
     def chunk_jacobian(self) -> ca.Function:
         """``(x0, C, theta) -> (X, dvec(X)/dx0, dvec(X)/dtheta)``, compiled."""
         acc = self.step_function.mapaccum("acc", self.chunk)
@@ -191,7 +222,8 @@ class TrajectoryKernel:
     def _mapped(self, kind: str, batch: int) -> ca.Function:
         key = (kind, batch)
         if key not in self._maps:
-            base = self.chunk_function if kind == "chunk" else self.chunk_jacobian
+            base = {"chunk": self.chunk_function, "jac": self.chunk_jacobian,
+                    "lanes": self.lane_function}[kind]
             if batch == 1:
                 self._maps[key] = base
             else:
@@ -227,10 +259,10 @@ class TrajectoryKernel:
             if W.shape != (B, N, self.nw):
                 raise ShapeError(f"disturbances must have shape ({N}, {self.nw}) or "
                                  f"({B}, {N}, {self.nw}); got {np.shape(disturbances)}")
-        H = np.broadcast_to(np.asarray(h, dtype=float), (B, N)) if np.ndim(h) < 2 else \
-            np.asarray(h, dtype=float)
-        if np.ndim(h) == 1:
-            H = np.broadcast_to(np.asarray(h, dtype=float)[None, :], (B, N))
+        try:
+            H = np.broadcast_to(np.asarray(h, dtype=float), (B, N))
+        except ValueError:
+            H = np.empty(0)
         if H.shape != (B, N) or not np.all(np.isfinite(H)) or np.any(H < 0):
             raise InputError(f"h: expected finite step lengths >= 0 s, a scalar, (N,) or "
                              f"(B, N) with N = {N}; got shape {np.shape(h)}")
@@ -289,8 +321,10 @@ class TrajectoryKernel:
         X0, C, TH, single = self._schedule(x0, inputs, h, disturbances, theta)
         B, Np = X0.shape[0], C.shape[1]
         N = np.shape(inputs)[-2]
-        f = self._mapped("chunk", B)
         K = self.chunk
+        if self.lanes > 1 and B >= self.lanes and until is None:
+            return self._simulate_lanes(X0, C, TH, N)
+        f = self._mapped("chunk", B)
         out = np.empty((B, Np + 1, self.nx))
         out[:, 0] = X0
         xk = X0.T.copy()
@@ -308,6 +342,29 @@ class TrajectoryKernel:
                     return out[0, : int(stop) + 1]
         out = out[:, : N + 1]
         return out[0] if single else out
+
+    def _simulate_lanes(self, X0: Array, C: Array, TH: Array, N: int) -> Array:
+        """Batch in groups of ``lanes`` trajectories (padded with copies of the last)."""
+        L, K, nx, nc = self.lanes, self.chunk, self.nx, self.nc
+        B, Np = X0.shape[0], C.shape[1]
+        pad = (-B) % L
+        if pad:
+            X0 = np.concatenate([X0, np.repeat(X0[-1:], pad, axis=0)])
+            C = np.concatenate([C, np.repeat(C[-1:], pad, axis=0)])
+            TH = np.concatenate([TH, np.repeat(TH[-1:], pad, axis=0)])
+        Bp = B + pad
+        M = Bp // L
+        f = self._mapped("lanes", M)
+        out = np.empty((Bp, Np + 1, nx))
+        out[:, 0] = X0
+        xk = X0.T.copy()
+        thT = np.ascontiguousarray(TH.T)
+        for j in range(Np // K):
+            Cj = C[:, j * K:(j + 1) * K, :].reshape(M, L, K, nc).transpose(3, 0, 2, 1)
+            Xj = np.asarray(f(xk, Cj.reshape(nc, M * K * L), thT)).reshape(nx, M, K, L)
+            out[:, 1 + j * K: 1 + (j + 1) * K] = Xj.transpose(1, 3, 2, 0).reshape(Bp, K, nx)
+            xk = np.ascontiguousarray(Xj[:, :, -1, :].reshape(nx, Bp))
+        return out[:B, : N + 1]
 
     def sensitivities(
         self,

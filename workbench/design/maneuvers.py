@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -133,7 +134,7 @@ def _turning_run(plant: Plant, x0: Array, u0: Array, rudder: float, T: float, h:
     the first state past the heading change whose yaw rate has settled,
     |r_k - r_{k-1}| / h * L/U < 2e-4 |r_k|.
     """
-    n = int(round(T / h))
+    n = int(round(check_positive("duration", T) / h))
     if n < 1:
         raise InputError(f"duration = {T} s is shorter than one step h = {h} s")
     i_d = plant.input_index("delta")
@@ -151,6 +152,13 @@ def _turning_run(plant: Plant, x0: Array, u0: Array, rudder: float, T: float, h:
         hit = np.nonzero(ok)[0]
         return int(hit[0]) if hit.size else None
 
+    return _scheduled_run(plant, x0, U, h, until)
+
+
+def _scheduled_run(plant: Plant, x0: Array, U: Array, h: float,
+                   until: Callable[[Array], int | None]) -> Trajectory:
+    """A run whose inputs are known ahead, as one compiled kernel call (early stop by
+    ``until``); the trajectory is that of :func:`simulate` with the same stop."""
     X = _turning_kernel(plant).simulate(x0, U, h, until=until)
     last = X.shape[0] - 1
     Uo = np.vstack([U[:last], U[last - 1: last]])
@@ -158,7 +166,7 @@ def _turning_run(plant: Plant, x0: Array, u0: Array, rudder: float, T: float, h:
                       {"method": "rk4", "h": h, "kernel": True})
 
 
-_KERNELS: weakref.WeakKeyDictionary[Plant, Any] = weakref.WeakKeyDictionary()
+_KERNELS: weakref.WeakKeyDictionary[Plant, Any] = weakref.WeakKeyDictionary()  # per plant
 
 
 def _turning_kernel(plant: Plant) -> Any:
@@ -405,15 +413,19 @@ def crash_stop(
         raise InputError(f"astern_rps = {n_ast!r} rps: expected a negative (astern) value")
     rate = rpm_rate if rpm_rate is not None else (n0 - n_ast) / (0.5 * plant.time_scale(U))
     rate = check_positive("rpm_rate", rate, "rps/s")
-    ucur = u0.copy()
     iu = plant.state_index("u")
-
-    def inputs(k: int, t: float, x: Array) -> Array:
-        ucur[i_n] = max(n_ast, n0 - rate * t)
-        return ucur
-
     T = max_time if max_time is not None else 100.0 * plant.time_scale(U)
-    traj = simulate(plant, x0, inputs, T, h, stop=lambda k, t, x: x[iu] <= stop_speed)
+    n_steps = int(round(check_positive("duration", T) / h))
+    if n_steps < 1:
+        raise InputError(f"duration = {T} s is shorter than one step h = {h} s")
+    sched = np.tile(u0, (n_steps, 1))
+    sched[:, i_n] = np.maximum(n_ast, n0 - rate * (np.arange(n_steps) * h))
+
+    def until(X: Array) -> int | None:
+        hit = np.nonzero(X[1:, iu] <= stop_speed)[0]
+        return int(hit[0]) + 1 if hit.size else None
+
+    traj = _scheduled_run(plant, x0, sched, h, until)
     X, t = traj.x, traj.t
     L = plant.length
     xs, ys = X[:, plant.state_index("x")], X[:, plant.state_index("y")]

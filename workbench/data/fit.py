@@ -654,8 +654,9 @@ class FitResult:
         """Parameters the data do not determine, with the reason."""
         out = {}
         for i, n in enumerate(self.free):
-            se, v = self.standard_errors[i], self.theta[i]
-            rel = se / abs(v) if v != 0 else math.inf
+            se = self.standard_errors[i]
+            ref = max(abs(self.theta[i]), abs(self.base[i]))  # a fit may end at 0
+            rel = se / ref if ref > 0 else math.inf
             others = [(abs(self.correlations[i, j]), self.free[j])
                       for j in range(len(self.free)) if j != i]
             cmax = max(others, default=(0.0, ""))

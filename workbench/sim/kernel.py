@@ -137,8 +137,8 @@ class TrajectoryKernel:
 
     # ------------------------------------------------------------ building
     @cached_property
-    def step_function(self) -> ca.Function:
-        """One schedule step ``(x, c, theta) -> x+`` in SX (``substeps`` RK4 sub-steps)."""
+    def substep_function(self) -> ca.Function:
+        """One RK4 sub-step ``(x, c, theta) -> x+`` of ``h / substeps`` in SX."""
         plant = self.plant
         x = ca.SX.sym("x", self.nx)
         c = ca.SX.sym("c", self.nc)
@@ -156,15 +156,30 @@ class TrajectoryKernel:
                 f"the dynamics of {plant.name} cannot take parameters {list(self.free)} as "
                 f"symbols ({exc}); free only coefficients of the equations of motion"
             ) from exc
+        k1 = rhs(x, c, th)
+        k2 = rhs(x + 0.5 * h * k1, c, th)
+        k3 = rhs(x + 0.5 * h * k2, c, th)
+        k4 = rhs(x + h * k3, c, th)
+        xn = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        return ca.Function(self._name("ksub"), [x, c, th], [xn], ["x", "c", "theta"], ["xn"])
+
+    @cached_property
+    def step_function(self) -> ca.Function:
+        """One schedule step ``(x, c, theta) -> x+``: ``substeps`` calls of the sub-step.
+
+        The sub-step is called, not unrolled, so the generated code does not grow
+        with the number of sub-steps.
+        """
+        sub = self.substep_function
+        if self.substeps == 1:
+            return sub
+        x = ca.MX.sym("x", self.nx)
+        c = ca.MX.sym("c", self.nc)
+        th = ca.MX.sym("theta", self.np)
         xn = x
         for _ in range(self.substeps):
-            k1 = rhs(xn, c, th)
-            k2 = rhs(xn + 0.5 * h * k1, c, th)
-            k3 = rhs(xn + 0.5 * h * k2, c, th)
-            k4 = rhs(xn + h * k3, c, th)
-            xn = xn + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        return ca.Function(self._name("kstep"), [x, c, th], [xn], ["x", "c", "theta"],
-                           ["xn"])
+            xn = sub(xn, c, th)
+        return ca.Function(self._name("kstep"), [x, c, th], [xn], ["x", "c", "theta"], ["xn"])
 
     @cached_property
     def chunk_function(self) -> ca.Function:
@@ -189,8 +204,14 @@ class TrajectoryKernel:
         x = ca.SX.sym("x", self.nx, L)
         c = ca.SX.sym("c", self.nc, L)
         th = ca.SX.sym("theta", self.np, L)
-        step = self.step_function
-        xn = ca.horzcat(*[step(x[:, i], c[:, i], th[:, i]) for i in range(L)])
+        sub = self.substep_function
+        cols = []
+        for i in range(L):
+            xi = x[:, i]
+            for _ in range(self.substeps):
+                xi = sub(xi, c[:, i], th[:, i])
+            cols.append(xi)
+        xn = ca.horzcat(*cols)
         lanes = ca.Function(self._name(f"lanes{L}"), [x, c, th], [xn])
         acc = lanes.mapaccum("acc", K)
         x0 = ca.MX.sym("x0", self.nx, L)

@@ -25,6 +25,23 @@ radius ``radius`` around the next waypoint. After the last waypoint the ship
 keeps following the extension of the last segment (its straight line, beyond
 the final waypoint) and :attr:`WaypointManager.finished` is True.
 
+Turns planned from the ship's turning behaviour (:class:`FilletWaypointManager`):
+each course change ``theta_k`` at waypoint ``k`` is replaced by a circular arc of
+radius ``R`` (the ship's turning radius at the rudder the guidance may use, a
+datum of the ship passed in by the caller) tangent to both legs. The arc starts
+``R tan(|theta_k|/2)`` before the waypoint; the wheel-over point lies a further
+``lead`` m before it (the distance the ship runs while its yaw rate builds up).
+The cross-track error is always that to the nearest part of the path: on the
+arc, the circle's (curved-path LOS, Fossen 2021, Sec. 12.4.3): with centre
+``c``, ``rho = |p - c|`` and the polar angle ``phi = atan2(E - E_c, N - N_c)``,
+``y_e = sigma (R - rho)`` (``sigma = +1`` for a turn to starboard, -1 to port).
+The path angle previews the path ``lead`` m ahead: it is the tangent of the arc
+at the arc angle ``a + lead/R`` (clipped to ``[0, |theta_k|]``), with ``a`` the
+arc angle run (``sigma wrap(phi - phi_0)`` from the arc's start ``phi_0``; on the
+wheel-over run before the arc, minus the distance still to go over ``R``), so
+the commanded course turns continuously from the wheel-over point on and the
+turn is begun and ended ``lead`` m early.
+
 The LOS observer (:class:`LOSObserver`) smooths the commanded angle and gives
 its rate: ``chi_hat+ = chi_hat + h (rate_hat + K_f wrap(chi_cmd - chi_hat))``,
 with ``rate_hat`` from the dirty derivative ``s / (T_f s + 1)`` of ``chi_hat``
@@ -49,6 +66,7 @@ from plants.errors import InputError, ShapeError
 __all__ = [
     "los_geometry",
     "WaypointManager",
+    "FilletWaypointManager",
     "LOSGuidance",
     "ILOSGuidance",
     "ALOSGuidance",
@@ -203,6 +221,151 @@ class WaypointManager:
             else:
                 self.finished = True
                 self.switches.append(float(t))
+
+
+class FilletWaypointManager(WaypointManager):
+    """Waypoints joined by circular arcs of the ship's turning radius (curved-path LOS).
+
+    The path is the polyline with each corner replaced by the arc of radius
+    ``turn_radius`` tangent to both legs. The arc of corner ``k`` (at waypoint
+    ``k + 1``) becomes active at the wheel-over point, ``lead`` m of along-track
+    distance before the arc's start, and stays active until the ship passes the
+    normal to the next leg through the arc's end; :attr:`k` is then already the
+    next leg (the leg the turn leads onto). The last waypoint is reached, as in
+    :class:`WaypointManager`, ``radius`` m of along-track distance before it.
+
+    Parameters
+    ----------
+    waypoints : array_like, shape (n, 2)
+        Waypoints (north, east), m.
+    radius : float
+        Along-track distance before the final waypoint at which it counts as
+        reached, m (> 0).
+    turn_radius : float
+        Arc radius, m (> 0): the turning radius the ship achieves with the rudder
+        the guidance may use.
+    lead : float
+        Wheel-over distance before each arc, m (>= 0).
+
+    Attributes
+    ----------
+    on_arc : bool
+        True while an arc is active.
+    turn_sign : float
+        +1 (starboard) or -1 (port) on an arc, 0 on a leg.
+
+    Raises
+    ------
+    InputError
+        Non-positive radius, negative lead, or arcs (with their lead) that do not
+        fit on a leg.
+
+    Examples
+    --------
+    >>> m = FilletWaypointManager([(0, 0), (1000, 0), (1000, 1000)], radius=50.0,
+    ...                           turn_radius=200.0, lead=0.0)
+    >>> _ = m.update(700.0, 0.0)
+    >>> m.on_arc, m.k
+    (False, 0)
+    >>> pi_p, s, ye = m.update(850.0, 0.0)  # 50 m past the arc's start (800, 0)
+    >>> m.on_arc, m.k, round(ye, 3)        # centre (800, 200): rho = 206.155 m, outside
+    (True, 1, -6.155)
+    >>> round(math.degrees(pi_p), 3)       # tangent at the polar angle atan(50/200) on
+    14.036
+    """
+
+    def __init__(self, waypoints: ArrayLike, radius: float, turn_radius: float,
+                 lead: float = 0.0) -> None:
+        super().__init__(waypoints, radius, "along-track")
+        self.turn_radius = _positive("turn_radius", turn_radius)
+        lead = float(lead)
+        if not (math.isfinite(lead) and lead >= 0.0):
+            raise InputError(f"lead = {lead!r}: expected a finite distance >= 0 m")
+        self.lead = lead
+        wp = self.waypoints
+        n_seg = self.n_segments
+        # per corner: (N_c, E_c, sigma, tangent distance, phi_0, sweep) or None
+        self._arcs: list[tuple[float, float, float, float, float, float] | None] = []
+        tang = np.zeros(n_seg + 1)
+        for j in range(1, n_seg):
+            a, b, c = wp[j - 1], wp[j], wp[j + 1]
+            u1 = (b - a) / self.lengths[j - 1]
+            u2 = (c - b) / self.lengths[j]
+            theta = math.atan2(u1[0] * u2[1] - u1[1] * u2[0], float(u1 @ u2))
+            if abs(theta) < 1e-9:
+                self._arcs.append(None)
+                continue
+            sigma = 1.0 if theta > 0 else -1.0
+            tdist = self.turn_radius * math.tan(abs(theta) / 2.0)
+            tang[j] = tdist
+            start = b - u1 * tdist
+            normal = sigma * np.array([-u1[1], u1[0]])  # towards the inside of the turn
+            centre = start + normal * self.turn_radius
+            phi0 = math.atan2(start[1] - centre[1], start[0] - centre[0])
+            self._arcs.append((float(centre[0]), float(centre[1]), sigma, float(tdist), phi0,
+                               abs(theta)))
+        for j in range(n_seg):
+            need = tang[j] + tang[j + 1] + (self.lead if j + 1 < n_seg else 0.0)
+            if need > self.lengths[j]:
+                raise InputError(
+                    f"turn_radius = {self.turn_radius:g} m, lead = {self.lead:g} m: the arcs "
+                    f"need {need:.1f} m of leg {j} ({self.lengths[j]:.1f} m long); expected a "
+                    "smaller turn radius or longer legs")
+        self._tang = tang
+
+    def reset(self) -> None:
+        """Back to the first leg."""
+        super().reset()
+        self.on_arc = False
+        self.turn_sign = 0.0
+
+    def update(self, x: float, y: float, t: float = math.nan) -> tuple[float, float, float]:
+        """Switch if due, then return ``(pi_p, s, y_e)`` of the active leg or arc.
+
+        On an arc ``s`` is the along-track distance on the leg the arc leads onto
+        (negative until the arc ends).
+        """
+        while True:
+            if self.on_arc:
+                arc = self._arcs[self.k - 1]
+                assert arc is not None
+                nc, ec, sigma, tdist, phi0, sweep = arc
+                _, s_next, _ = self._segments[self.k].geometry(x, y)
+                if s_next < tdist:
+                    R = self.turn_radius
+                    _, s_prev, ye_prev = self._segments[self.k - 1].geometry(x, y)
+                    to_start = self._lengths[self.k - 1] - tdist - s_prev
+                    if to_start > 0.0:  # wheel-over run: still on the leg, previewing the arc
+                        a, ye = max(0.0, self.lead - to_start) / R, ye_prev
+                    else:
+                        rho = math.hypot(x - nc, y - ec)
+                        a = sigma * float(wrap_to_pi(math.atan2(y - ec, x - nc) - phi0))
+                        a, ye = a + self.lead / R, sigma * (R - rho)
+                    a = max(0.0, min(a, sweep))
+                    pi_p = float(wrap_to_pi(phi0 + sigma * (a + math.pi / 2.0)))
+                    return pi_p, s_next - tdist, ye
+                self.on_arc = False
+                self.turn_sign = 0.0
+                continue
+            pi_p, s, ye = self._segments[self.k].geometry(x, y)
+            if self.finished:
+                return pi_p, s, ye
+            last = self.k + 1 >= self.n_segments
+            if last:
+                if s < self._lengths[self.k] - self.radius:
+                    return pi_p, s, ye
+                self.finished = True
+                self.switches.append(float(t))
+                return pi_p, s, ye
+            arc = self._arcs[self.k]
+            end = self._lengths[self.k] - (0.0 if arc is None else arc[3] + self.lead)
+            if s < end:
+                return pi_p, s, ye
+            self.k += 1
+            self.switches.append(float(t))
+            if arc is not None:
+                self.on_arc = True
+                self.turn_sign = arc[2]
 
 
 class LOSGuidance:
@@ -453,6 +616,7 @@ class PathFollower(Controller):
             "segment": float(self.wpm.k),
             "switched": float(self.wpm.k != k_before),
             "finished": float(self.wpm.finished),
+            "turn": float(getattr(self.wpm, "turn_sign", 0.0)),
             f"{key}_los": cmd,
             key: ref[key],
             rate_key: ref[rate_key],
@@ -492,7 +656,7 @@ def waypoints_from(seq: Sequence[Sequence[float]]) -> NDArray[np.float64]:
 
 
 _LOS_KEYS = {"guidance", "lookahead", "kappa", "gamma", "radius", "switching", "K_f", "T_f",
-             "los_rate_max", "observer"}
+             "los_rate_max", "observer", "turn_radius", "wheel_over_lead"}
 
 
 def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any) -> PathFollower:
@@ -504,7 +668,10 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any) ->
     ``gamma`` (ALOS, default 0.001), ``radius`` (m, default 2.5 L),
     ``switching`` ("along-track" or "circle"), ``observer`` (bool, default
     True: the LOS observer), ``K_f`` (1/s, default 0.2), ``T_f`` (s),
-    ``los_rate_max`` (deg/s, default 1), and the autopilot keys of
+    ``los_rate_max`` (deg/s, default 1), ``turn_radius`` (m: with it the corners
+    become arcs of that radius, :class:`FilletWaypointManager`, and ``radius``
+    only marks the final waypoint as reached), ``wheel_over_lead`` (m, default 0,
+    with ``turn_radius``), and the autopilot keys of
     :func:`controllers.autopilot.autopilot_kwargs`. The waypoints are
     ``[reference] waypoints`` (m, [north, east]).
     """
@@ -519,8 +686,20 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any) ->
         raise InputError("controller (los): the scenario needs [reference] waypoints "
                          "([[north, east], ...] in m)")
     L = float(plant.length)
-    wpm = WaypointManager(ref["waypoints"], float(section.get("radius", 2.5 * L)),
-                          str(section.get("switching", "along-track")))
+    wpm: WaypointManager
+    if "turn_radius" in section:
+        if section.get("switching", "along-track") != "along-track":
+            raise InputError(f"controller (los): switching = {section['switching']!r} with "
+                             "turn_radius: expected 'along-track' (arcs are entered at the "
+                             "wheel-over point)")
+        wpm = FilletWaypointManager(ref["waypoints"], float(section.get("radius", 2.5 * L)),
+                                    float(section["turn_radius"]),
+                                    float(section.get("wheel_over_lead", 0.0)))
+    elif "wheel_over_lead" in section:
+        raise InputError("controller (los): wheel_over_lead needs turn_radius (m)")
+    else:
+        wpm = WaypointManager(ref["waypoints"], float(section.get("radius", 2.5 * L)),
+                              str(section.get("switching", "along-track")))
     kind = str(section.get("guidance", "los"))
     guidance = make_guidance(kind, float(section.get("lookahead", 3.1 * L)),
                              None if "kappa" not in section else float(section["kappa"]),

@@ -2,8 +2,10 @@
 
 Bounds come from the design requirement, not from a recorded run:
 
-- cross-track RMS over the steady legs <= 0.05 L (issue 6 target; KVLCC2
-  L = 320 m: 16 m), maximum <= 3 x that;
+- deviation of the true track from the waypoint polyline as given, over the
+  whole path (turns and corner cutting included), RMS <= 0.1 L (KVLCC2
+  L = 320 m: 32 m);
+- cross-track RMS over the steady legs <= 0.05 L (16 m), maximum <= 3 x that;
 - SOG error <= 2 % of the service speed: the accuracy of a speed log, IMO
   MSC.96(72) (2 % of speed or 0.2 kn, whichever is greater);
 - COG error: a steady course error eps moves the LOS equilibrium to
@@ -37,8 +39,9 @@ def _check_kvlcc2(res) -> None:
     lookahead = float(sc.data["controller"]["lookahead"])
     assert res.status == "ok", res.message
     assert m["path_finished"] is True
-    assert m["cross_track_rms_m"] <= 0.05 * KVLCC2_L
-    assert m["cross_track_max_m"] <= 3 * 0.05 * KVLCC2_L
+    assert m["path_deviation_rms_m"] <= 0.1 * KVLCC2_L
+    assert m["cross_track_steady_rms_m"] <= 0.05 * KVLCC2_L
+    assert m["cross_track_steady_max_m"] <= 3 * 0.05 * KVLCC2_L
     assert m["steady_fraction"] > 0.3  # the steady parts are a real share of the run
     assert m["sog_rms_error_mps"] <= 0.02 * 7.97
     assert m["cog_rms_error_deg"] <= math.degrees(math.atan(0.05 * KVLCC2_L / lookahead))
@@ -51,12 +54,13 @@ def test_kvlcc2_los_gnss_ekf_meets_the_cross_track_target(kvlcc2_seed1) -> None:
 
 
 def test_kvlcc2_metrics_keys_are_the_contract(kvlcc2_seed1) -> None:
-    keys = {"cross_track_rms_m", "cross_track_max_m", "sog_rms_error_mps", "cog_rms_error_deg",
+    keys = {"path_deviation_rms_m", "path_deviation_max_m", "rudder_saturated_fraction",
+            "cross_track_rms_m", "cross_track_max_m", "cross_track_steady_rms_m",
+            "cross_track_steady_max_m", "sog_rms_error_mps", "cog_rms_error_deg",
             "rudder_rate_rms_deg_s"}
     assert keys <= set(kvlcc2_seed1.metrics)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("seed", [2, 3])
 def test_kvlcc2_los_gnss_ekf_other_seeds(seed) -> None:
     """The same bounds for other noise and gust realisations."""
@@ -72,6 +76,6 @@ def test_mariner_fossen2022_case_follows_all_legs() -> None:
     m = res.metrics
     assert res.status == "ok", res.message
     assert m["path_finished"] is True
-    assert m["cross_track_rms_m"] <= 0.25 * 160.93
+    assert m["cross_track_steady_rms_m"] <= 0.25 * 160.93
     assert m["sog_rms_error_mps"] <= 0.02 * 7.7175
     assert m["max_abs_rudder_deg"] <= 40.0 + 1e-9

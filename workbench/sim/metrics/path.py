@@ -5,14 +5,29 @@ Definitions (true state of the plant, not the estimate):
 - The active leg at each tick is the one the path follower was on
   (``diag.segment``); the cross-track error is the signed distance of the true
   position (plant origin, midship) to that leg's line (Fossen 2021, Sec. 12.4).
-- **Steady parts of the legs**: ticks whose true along-track distance from the
-  start of the active leg is at least ``settle_distance`` m (``[metrics]``
-  option; default 5 L) and before the last waypoint has been reached. The first
-  ``settle_distance`` of each leg (the turn onto it and the transient) and the
-  run-out beyond the final waypoint are excluded.
-- ``cross_track_rms_m``, ``cross_track_max_m``: RMS and maximum |y_e| on the
-  steady parts; ``cross_track_rms_L``: the RMS over the ship length;
-  ``steady_fraction``: share of ticks counted.
+- **Path deviation** (whole path): the distance from the true position to the
+  nearest point of the waypoint polyline exactly as given (straight legs meeting
+  at the waypoints, no rounding of the corners), at every tick from the start
+  until the tick the last waypoint is reached (the true position passes the
+  normal to the last leg through its end while that leg is active; the whole run
+  if it never does: the path follower's own switching radius plays no part).
+  A ship that cuts a corner is scored by how far it is from the legs.
+  ``path_deviation_rms_m``, ``path_deviation_max_m``: its RMS and
+  maximum; ``path_deviation_rms_L``: the RMS over the ship length.
+- ``cross_track_rms_m``, ``cross_track_max_m``: RMS and maximum |y_e| to the
+  active leg over every tick of the run (including the turns and the run-out
+  beyond the final waypoint, where the last leg's line is followed);
+  ``cross_track_rms_L``: that RMS over the ship length.
+- **Steady parts of the legs** (a subset, named ``steady`` in the keys): ticks
+  whose true along-track distance from the start of the active leg is at least
+  ``settle_distance`` m (``[metrics]`` option; default 5 L) and before the last
+  waypoint has been reached. ``cross_track_steady_rms_m``,
+  ``cross_track_steady_max_m``: RMS and maximum |y_e| on them;
+  ``cross_track_steady_rms_L``: that RMS over the ship length;
+  ``steady_fraction``: share of the run's ticks counted.
+- ``rudder_saturated_fraction``: share of the run's ticks at which the actual
+  rudder angle is at its limit (within 1e-6 rad; the limit is
+  ``[actuators.rudder] limit`` or the ship's ``rudder_limit``).
 - ``sog_rms_error_mps``, ``cog_rms_error_deg``: RMS of the observer's SOG and
   COG (``est.sog``, ``est.cog``) against the true ``hypot(u, v)`` and
   ``psi + atan2(v, u)``, after ``estimation_warmup`` s (default 60).
@@ -31,7 +46,7 @@ import numpy as np
 
 from plants.angles import wrap_to_pi
 
-__all__ = ["path_following", "cross_track_series"]
+__all__ = ["path_following", "cross_track_series", "polyline_distance", "saturated_fraction"]
 
 
 def _opt(scenario: Any, key: str, default: float) -> float:
@@ -71,6 +86,60 @@ def cross_track_series(x: np.ndarray, y: np.ndarray, segment: np.ndarray,
     return s, ye
 
 
+def polyline_distance(x: np.ndarray, y: np.ndarray, waypoints: np.ndarray) -> np.ndarray:
+    """Distance of each point to the nearest point of a polyline, m.
+
+    Parameters
+    ----------
+    x, y : ndarray, shape (n,)
+        Positions north and east, m.
+    waypoints : ndarray, shape (m, 2)
+        Polyline vertices (north, east), m; m >= 2.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``min_k`` of the distance to the closed segment ``k`` (projection clipped
+        to the segment ends), m.
+
+    Examples
+    --------
+    >>> wp = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
+    >>> polyline_distance(np.array([5.0, 12.0, 8.0]), np.array([-3.0, 5.0, 2.0]), wp).tolist()
+    [3.0, 2.0, 2.0]
+    """
+    wp = np.asarray(waypoints, dtype=float)
+    px, py = np.asarray(x, dtype=float)[:, None], np.asarray(y, dtype=float)[:, None]
+    a, b = wp[:-1], wp[1:]
+    d = b - a
+    ll = np.sum(d * d, axis=1)
+    ll = np.where(ll > 0.0, ll, 1.0)
+    tt = ((px - a[:, 0]) * d[:, 0] + (py - a[:, 1]) * d[:, 1]) / ll
+    tt = np.clip(tt, 0.0, 1.0)
+    qx, qy = a[:, 0] + tt * d[:, 0], a[:, 1] + tt * d[:, 1]
+    return np.asarray(np.min(np.hypot(px - qx, py - qy), axis=1), dtype=float)
+
+
+def saturated_fraction(log: Any, scenario: Any) -> float:
+    """Share of ticks with the actual rudder at its limit (NaN without a rudder).
+
+    The limit is ``[actuators.rudder] limit`` (deg) or the ship's ``rudder_limit``;
+    a tick counts when ``|act.delta| >= limit - 1e-6`` rad.
+    """
+    if "delta" not in log.input_names:
+        return math.nan
+    tab = scenario.data.get("actuators", {}).get("rudder", {})
+    if "limit" in tab:
+        lim = math.radians(float(tab["limit"]))
+    else:
+        from plants.registry import load_ship
+
+        lim = float(load_ship(scenario.data["ship"]["name"]).rudder_limit)
+    d = np.abs(log.series("act.delta"))
+    d = d[np.isfinite(d)]
+    return float(np.mean(d >= lim - 1e-6)) if d.size else math.nan
+
+
 def _rms(a: np.ndarray) -> float:
     a = a[np.isfinite(a)]
     return float(np.sqrt(np.mean(a * a))) if a.size else math.nan
@@ -105,15 +174,27 @@ def path_following(log: Any, scenario: Any) -> dict[str, float | bool]:
     s, ye = cross_track_series(x, y, seg, wp)
     settle = _opt(scenario, "settle_distance", 5.0 * L)
     steady = np.isfinite(ye) & (s >= settle) & (fin < 0.5)
+    last_leg = len(wp) - 2
+    done = np.flatnonzero((seg == last_leg) & (s >= float(np.hypot(*(wp[-1] - wp[-2])))))
+    n_path = int(done[0]) + 1 if done.size else x.size
+    dev = polyline_distance(x[:n_path], y[:n_path], wp)
+    ok = np.isfinite(ye)
     out: dict[str, float | bool] = {
-        "cross_track_rms_m": _rms(ye[steady]),
-        "cross_track_max_m": float(np.max(np.abs(ye[steady]))) if steady.any() else math.nan,
+        "path_deviation_rms_m": _rms(dev),
+        "path_deviation_max_m": float(np.max(dev)) if dev.size else math.nan,
+        "cross_track_rms_m": _rms(ye),
+        "cross_track_max_m": float(np.max(np.abs(ye[ok]))) if ok.any() else math.nan,
+        "cross_track_steady_rms_m": _rms(ye[steady]),
+        "cross_track_steady_max_m": float(np.max(np.abs(ye[steady]))) if steady.any()
+        else math.nan,
         "steady_fraction": float(steady.mean()) if steady.size else 0.0,
         "legs_completed": float(np.nanmax(seg) + (1 if fin[-1] > 0.5 else 0)) if seg.size
         else 0.0,
         "path_finished": bool(fin[-1] > 0.5) if fin.size else False,
     }
+    out["path_deviation_rms_L"] = out["path_deviation_rms_m"] / L  # type: ignore[operator]
     out["cross_track_rms_L"] = out["cross_track_rms_m"] / L  # type: ignore[operator]
+    out["cross_track_steady_rms_L"] = out["cross_track_steady_rms_m"] / L  # type: ignore[operator]
     warm = _opt(scenario, "estimation_warmup", 60.0)
     u, v, psi = log.state("u"), log.state("v"), log.state("psi")
     after = t >= warm
@@ -126,4 +207,5 @@ def path_following(log: Any, scenario: Any) -> dict[str, float | bool]:
     if "delta" in log.input_names:
         d = log.series("act.delta")
         out["rudder_rate_rms_deg_s"] = math.degrees(_rms(np.diff(d) / np.diff(t)))
+        out["rudder_saturated_fraction"] = saturated_fraction(log, scenario)
     return out

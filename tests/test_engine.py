@@ -180,8 +180,8 @@ def test_results_round_trip_and_plots(tmp_path: Path) -> None:
                           equal_nan=True)
     assert json.dumps(back.metrics, sort_keys=True) == json.dumps(res.metrics, sort_keys=True)
     summary = json.loads((tmp_path / "result.json").read_text())  # NaN metrics listed by name
-    assert "heading_error_rms_deg" in summary["undefined_metrics"]
-    assert "heading_error_rms_deg" not in summary["metrics"]
+    assert "heading_error_steady_rms_deg" in summary["undefined_metrics"]
+    assert "heading_error_steady_rms_deg" not in summary["metrics"]
     assert back.plant_model == "mmg"
     doc = json.loads((tmp_path / "scenario.json").read_text())
     assert doc["overrides"] == {"scenario.duration": 200.0}
@@ -198,7 +198,7 @@ def test_truth_feedback_pid_has_no_steady_heading_error() -> None:
         "metrics.settle": 1500.0, "scenario.duration": 1800.0,
     })
     res = run(sc)
-    assert res.metrics["heading_error_max_deg"] < 0.05
+    assert res.metrics["heading_error_steady_max_deg"] < 0.05
 
 
 def test_cli_run_and_scenarios_json(capsys: pytest.CaptureFixture[str]) -> None:

@@ -33,6 +33,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "requirements": ("workbench.cli.requirements", "the seed paper's functional requirements"),
     "campaign": ("workbench.cli.campaign", "Monte Carlo campaigns over a scenario grid"),
     "baseline": ("workbench.cli.baseline", "save/check campaign summaries as regression baselines"),
+    "metrics": ("workbench.cli.metrics", "the run metrics: unit, definition and sense of each"),
 }
 
 

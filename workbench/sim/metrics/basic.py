@@ -55,11 +55,14 @@ def basic(log: Any, scenario: Any) -> dict[str, float | bool]:
 
 
 def heading(log: Any, scenario: Any) -> dict[str, float | bool]:
-    """Heading tracking: steady error RMS, max overshoot, rudder rate RMS.
+    """Heading tracking: error RMS and maximum (whole run and steady), overshoot, rudder.
 
-    - ``heading_error_rms_deg``: RMS of wrap(psi - psi_d) (true heading) over the
-      ticks at least ``settle`` s after the latest reference change;
-    - ``heading_error_max_deg``: its maximum absolute value on the same ticks;
+    - ``heading_error_rms_deg``, ``heading_error_max_deg``: RMS and maximum
+      absolute value of wrap(psi - psi_d) (true heading against the logged
+      reference) over every tick of the run;
+    - ``heading_error_steady_rms_deg``, ``heading_error_steady_max_deg``: the
+      same over the steady subset, the ticks at least ``settle`` s after the
+      latest reference change (NaN when there are none);
     - ``overshoot_deg``: the largest excursion past a new set-point after a
       step, measured in the direction of the step;
     - ``rudder_rate_rms_deg_s``: RMS of the actual rudder rate (finite differences);
@@ -77,9 +80,14 @@ def heading(log: Any, scenario: Any) -> dict[str, float | bool]:
     for c in change:
         last_change[c:] = t[c]
     steady = t - last_change >= settle
+    fin = np.isfinite(e)
     out: dict[str, float | bool] = {
-        "heading_error_rms_deg": math.degrees(rms(e[steady])) if steady.any() else math.nan,
-        "heading_error_max_deg": float(np.degrees(np.max(np.abs(e[steady]))))
+        "heading_error_rms_deg": math.degrees(rms(e)),
+        "heading_error_max_deg": float(np.degrees(np.max(np.abs(e[fin])))) if fin.any()
+        else math.nan,
+        "heading_error_steady_rms_deg": math.degrees(rms(e[steady])) if steady.any()
+        else math.nan,
+        "heading_error_steady_max_deg": float(np.degrees(np.max(np.abs(e[steady]))))
         if steady.any() else math.nan,
     }
     over = 0.0
@@ -97,33 +105,56 @@ def heading(log: Any, scenario: Any) -> dict[str, float | bool]:
     return out
 
 
-def estimation(log: Any, scenario: Any) -> dict[str, float | bool]:
-    """RMS of estimate minus truth for every estimated state (``est_<name>_rms``).
+def _units(scenario: Any, kind: str) -> dict[str, str]:
+    """SI unit of each state (``kind="STATES"``) or input of the scenario's ship."""
+    from plants.registry import load_ship
 
-    Angles (psi) in deg, rates (r) in deg/s, positions in m, speeds in m/s.
+    ship = load_ship(scenario.data["ship"]["name"])
+    return {sig.name: sig.unit for sig in getattr(ship, kind)}
+
+
+def estimation(log: Any, scenario: Any) -> dict[str, float | bool]:
+    """RMS of estimate minus truth over the whole run for every estimated state.
+
+    Key ``est_<name>_rms_<unit>`` with the state's unit suffix
+    (:func:`workbench.sim.metrics.registry.unit_suffix`): angles in deg
+    (``est_psi_rms_deg``, wrapped), angular rates in deg/s (``est_r_rms_deg_s``),
+    positions in m, speeds in m/s (``_mps``).
     """
+    from workbench.sim.metrics.registry import unit_suffix
+
+    units = _units(scenario, "STATES")
     out: dict[str, float | bool] = {}
     for name in log.state_names:
         key = f"est.{name}"
         if not log.has(key):
             continue
         err = log.series(key) - log.state(name)
-        if name == "psi":
-            out["est_psi_rms_deg"] = math.degrees(rms(np.asarray(wrap_to_pi(err))))
-        elif name == "r":
-            out["est_r_rms_deg_s"] = math.degrees(rms(err))
-        else:
-            out[f"est_{name}_rms"] = rms(err)
+        unit = units.get(name, "")
+        if unit == "rad":
+            err = np.asarray(wrap_to_pi(err))
+        suffix, factor = unit_suffix(unit)
+        out[f"est_{name}_rms_{suffix}"] = factor * rms(err)
     return out
 
 
 def actuators(log: Any, scenario: Any) -> dict[str, float | bool]:
-    """Per input: RMS of (actual - commanded) and the maximum actual rate per second."""
+    """Per input over the whole run: RMS of (actual - commanded), maximum actual rate.
+
+    Keys ``<input>_tracking_rms_<unit>`` and ``<input>_max_rate_<rate unit>`` with
+    the input's unit suffixes (rad shown in deg: ``delta_tracking_rms_deg``,
+    ``delta_max_rate_deg_s``; rps: ``n_tracking_rms_rps``, ``n_max_rate_rps_s``).
+    """
+    from workbench.sim.metrics.registry import rate_suffix, unit_suffix
+
+    units = _units(scenario, "INPUTS")
     out: dict[str, float | bool] = {}
     t = log.time
     for name in log.input_names:
+        unit = units.get(name, "")
+        suffix, factor = unit_suffix(unit)
         c, a = log.series(f"cmd.{name}"), log.series(f"act.{name}")
-        out[f"{name}_tracking_rms"] = rms(a - c)
-        out[f"{name}_max_rate"] = float(np.max(np.abs(np.diff(a) / np.diff(t)))) \
-            if t.size > 1 else 0.0
+        out[f"{name}_tracking_rms_{suffix}"] = factor * rms(a - c)
+        out[f"{name}_max_rate_{rate_suffix(unit)}"] = factor * float(
+            np.max(np.abs(np.diff(a) / np.diff(t)))) if t.size > 1 else 0.0
     return out

@@ -1,0 +1,240 @@
+"""Registry of the run metrics: unit, definition and sense of every metric key.
+
+One entry per metric key that a metric set of :data:`workbench.sim.components.METRICS`
+can produce. Keys built from a state or input name (``est_<state>_rms_<unit>``,
+``<input>_tracking_rms_<unit>``, ``<input>_max_rate_<unit>``) are entries with a
+``{state}``/``{input}`` placeholder; :func:`describe` resolves a concrete key.
+
+Each entry has
+
+- ``unit``: the unit of the value (``"m"``, ``"deg"``, ``"deg/s"``, ``"m/s"``,
+  ``"s"``, ``"ms"``, ``"L"`` (ship lengths), ``"1"`` (a fraction or a count),
+  ``"bool"``); angles are always in degrees, never radians;
+- ``definition``: what is measured, over which ticks (a subset says so in the
+  key, e.g. ``steady``);
+- ``sense``: ``"lower"`` (smaller is better), ``"higher"`` (larger is better),
+  ``"true"``/``"false"`` (the good value of a flag) or ``"none"`` (a
+  descriptive figure with no better direction).
+
+``workbench metrics --json`` lists the table.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from typing import Any
+
+from plants.errors import InputError
+
+__all__ = ["REGISTRY", "describe", "unit_suffix", "rate_suffix", "metric_table"]
+
+#: SI unit of a plant signal -> (key suffix, factor to the reported unit, reported unit)
+_SUFFIX: dict[str, tuple[str, float, str]] = {
+    "m": ("m", 1.0, "m"),
+    "m/s": ("mps", 1.0, "m/s"),
+    "rad": ("deg", math.degrees(1.0), "deg"),
+    "rad/s": ("deg_s", math.degrees(1.0), "deg/s"),
+    "rad/s^2": ("deg_s2", math.degrees(1.0), "deg/s^2"),
+    "rps": ("rps", 1.0, "rps"),
+    "N": ("N", 1.0, "N"),
+}
+
+#: SI unit of a plant signal -> (suffix of its rate per second, reported unit)
+_RATE: dict[str, tuple[str, str]] = {
+    "m": ("mps", "m/s"),
+    "m/s": ("mps2", "m/s^2"),
+    "rad": ("deg_s", "deg/s"),
+    "rad/s": ("deg_s2", "deg/s^2"),
+    "rps": ("rps_s", "rps/s"),
+    "N": ("N_s", "N/s"),
+}
+
+
+def unit_suffix(unit: str) -> tuple[str, float]:
+    """Key suffix and conversion factor of a signal's SI unit (rad becomes deg).
+
+    Parameters
+    ----------
+    unit : str
+        SI unit of a plant state or input (``"m"``, ``"m/s"``, ``"rad"``,
+        ``"rad/s"``, ``"rad/s^2"``, ``"rps"``, ``"N"``).
+
+    Returns
+    -------
+    suffix : str
+        E.g. ``"deg"`` for ``"rad"``, ``"mps"`` for ``"m/s"``.
+    factor : float
+        Multiply the SI value by it to get the reported unit.
+
+    Raises
+    ------
+    InputError
+        A unit without a registered suffix.
+
+    Examples
+    --------
+    >>> unit_suffix("rad")[0], round(unit_suffix("rad")[1], 4)
+    ('deg', 57.2958)
+    """
+    try:
+        suffix, factor, _ = _SUFFIX[unit]
+    except KeyError:
+        raise InputError(f"unit = {unit!r}: no metric key suffix; expected one of "
+                         f"{', '.join(_SUFFIX)}") from None
+    return suffix, factor
+
+
+def rate_suffix(unit: str) -> str:
+    """Key suffix of the rate per second of a signal of SI unit ``unit`` (``rad`` -> ``deg_s``)."""
+    try:
+        return _RATE[unit][0]
+    except KeyError:
+        raise InputError(f"unit = {unit!r}: no rate suffix; expected one of "
+                         f"{', '.join(_RATE)}") from None
+
+
+def _e(unit: str, sense: str, definition: str) -> dict[str, str]:
+    return {"unit": unit, "sense": sense, "definition": definition}
+
+
+_WHOLE = "over every tick of the run"
+_STEADY = ("over the steady parts of the legs (along-track distance from the active "
+           "leg's start >= settle_distance, before the last waypoint)")
+
+#: metric key -> {"unit", "definition", "sense"}
+REGISTRY: dict[str, dict[str, str]] = {
+    # basic
+    "completed": _e("bool", "true", "the run reached the scenario's duration"),
+    "sim_time_s": _e("s", "none", "simulated time at the last logged tick"),
+    "final_x_m": _e("m", "none", "true north position of the plant origin at the end"),
+    "final_y_m": _e("m", "none", "true east position of the plant origin at the end"),
+    "distance_m": _e("m", "none", "length of the true track over the run"),
+    "max_abs_r_deg_s": _e("deg/s", "lower", f"maximum |yaw rate| {_WHOLE}"),
+    "max_abs_rudder_deg": _e("deg", "lower", f"maximum |actual rudder angle| {_WHOLE}"),
+    # heading
+    "heading_error_rms_deg": _e("deg", "lower",
+                                f"RMS of wrap(psi - psi_d), true heading, {_WHOLE}"),
+    "heading_error_max_deg": _e("deg", "lower",
+                                f"maximum |wrap(psi - psi_d)|, true heading, {_WHOLE}"),
+    "heading_error_steady_rms_deg": _e(
+        "deg", "lower", "RMS of wrap(psi - psi_d) over the ticks at least [metrics] settle s "
+        "after the latest reference change"),
+    "heading_error_steady_max_deg": _e(
+        "deg", "lower", "maximum |wrap(psi - psi_d)| over the ticks at least [metrics] settle "
+        "s after the latest reference change"),
+    "overshoot_deg": _e("deg", "lower", "largest excursion past a new heading set-point, in "
+                        "the direction of the step, over all steps"),
+    "rudder_rate_rms_deg_s": _e("deg/s", "lower",
+                                f"RMS of the actual rudder rate (finite differences) {_WHOLE}"),
+    "rudder_rms_deg": _e("deg", "lower", f"RMS of the actual rudder angle {_WHOLE}"),
+    # estimation and actuators (templated)
+    "est_{state}_rms_{unit}": _e("{unit}", "lower", "RMS of estimate minus truth of the state "
+                                 f"(angles wrapped) {_WHOLE}"),
+    "{input}_tracking_rms_{unit}": _e("{unit}", "lower",
+                                      f"RMS of actual minus commanded input {_WHOLE}"),
+    "{input}_max_rate_{rate}": _e("{rate}", "none",
+                                  f"maximum |rate| of the actual input {_WHOLE}"),
+    # path following
+    "path_deviation_rms_m": _e(
+        "m", "lower", "RMS distance of the true position to the nearest point of the waypoint "
+        "polyline as given (corners not rounded), every tick from the start until the last "
+        "waypoint is reached"),
+    "path_deviation_max_m": _e("m", "lower", "maximum of the same distance on the same ticks"),
+    "path_deviation_rms_L": _e("L", "lower", "path_deviation_rms_m over the ship length"),
+    "cross_track_rms_m": _e("m", "lower", "RMS of the cross-track error to the path follower's "
+                            f"active leg {_WHOLE}"),
+    "cross_track_max_m": _e("m", "lower", "maximum |cross-track error| to the active leg "
+                            f"{_WHOLE}"),
+    "cross_track_rms_L": _e("L", "lower", "cross_track_rms_m over the ship length"),
+    "cross_track_steady_rms_m": _e("m", "lower", f"RMS of the cross-track error {_STEADY}"),
+    "cross_track_steady_max_m": _e("m", "lower", f"maximum |cross-track error| {_STEADY}"),
+    "cross_track_steady_rms_L": _e("L", "lower",
+                                   "cross_track_steady_rms_m over the ship length"),
+    "steady_fraction": _e("1", "none", "share of the run's ticks in the steady parts of the "
+                          "legs"),
+    "legs_completed": _e("1", "higher", "legs switched past (the last counts once the final "
+                         "waypoint is reached)"),
+    "path_finished": _e("bool", "true", "the path follower reached the final waypoint"),
+    "sog_rms_error_mps": _e("m/s", "lower", "RMS of the observer's SOG minus hypot(u, v), "
+                            "after [metrics] estimation_warmup s"),
+    "cog_rms_error_deg": _e("deg", "lower", "RMS of the observer's COG minus psi + atan2(v, u), "
+                            "after [metrics] estimation_warmup s"),
+    "rudder_saturated_fraction": _e("1", "lower", "share of the run's ticks with the actual "
+                                    "rudder at its limit (within 1e-6 rad)"),
+    # berthing
+    "final_position_error_m": _e("m", "lower", "midship to berth point at the end of the run"),
+    "final_heading_error_deg": _e("deg", "lower", "|wrap(psi - psi_berth)| at the end"),
+    "final_speed_mps": _e("m/s", "lower", "hypot(u, v) at the end"),
+    "time_to_berth_s": _e("s", "lower", "first time from which position, heading and speed "
+                          "stay within the berthing tolerances to the end (NaN if never)"),
+    "min_quay_clearance_m": _e("m", "higher", f"smallest hull-outline clearance from the quay "
+                               f"{_WHOLE}"),
+    "contact": _e("bool", "false", "clearance <= 0 at any tick"),
+    "solve_time_ms": _e("ms", "lower", "controller solve time: median, p95 and max over the "
+                        "controller samples (machine-dependent)"),
+    "solver_failures": _e("1", "lower", "failed or late solves over the run"),
+    "fallback_shifted": _e("1", "lower", "samples that applied the shifted previous plan"),
+    "fallback_stop": _e("1", "lower", "samples that applied the stop command"),
+}
+
+_UNITS_OF_SUFFIX = {s: u for s, _, u in _SUFFIX.values()}
+_UNITS_OF_RATE = {s: u for s, u in _RATE.values()}
+
+
+def _patterns() -> list[tuple[re.Pattern[str], str]]:
+    units = "|".join(sorted(_UNITS_OF_SUFFIX, key=len, reverse=True))
+    rates = "|".join(sorted(_UNITS_OF_RATE, key=len, reverse=True))
+    return [
+        (re.compile(rf"^est_(?P<state>\w+?)_rms_(?P<unit>{units})$"), "est_{state}_rms_{unit}"),
+        (re.compile(rf"^(?P<input>\w+?)_tracking_rms_(?P<unit>{units})$"),
+         "{input}_tracking_rms_{unit}"),
+        (re.compile(rf"^(?P<input>\w+?)_max_rate_(?P<rate>{rates})$"), "{input}_max_rate_{rate}"),
+    ]
+
+
+def describe(key: str) -> dict[str, str]:
+    """Unit, definition and sense of a concrete metric key.
+
+    Parameters
+    ----------
+    key : str
+        A metric key, e.g. ``"cross_track_steady_rms_m"`` or ``"est_x_rms_m"``.
+
+    Returns
+    -------
+    dict
+        ``{"key", "unit", "definition", "sense"}`` (templated entries filled in).
+
+    Raises
+    ------
+    InputError
+        The key is not registered.
+
+    Examples
+    --------
+    >>> describe("delta_tracking_rms_deg")["unit"]
+    'deg'
+    """
+    if key in REGISTRY and "{" not in key:
+        return {"key": key, **REGISTRY[key]}
+    for pat, template in _patterns():
+        m = pat.match(key)
+        if m is None:
+            continue
+        info = dict(REGISTRY[template])
+        g = m.groupdict()
+        if "unit" in g:
+            info["unit"] = _UNITS_OF_SUFFIX[g["unit"]]
+        if "rate" in g:
+            info["unit"] = _UNITS_OF_RATE[g["rate"]]
+        name = g.get("state") or g.get("input")
+        info["definition"] = f"{info['definition']} ({name})"
+        return {"key": key, **info}
+    raise InputError(f"metric {key!r} is not in the metric registry "
+                     "(workbench.sim.metrics.registry.REGISTRY)")
+
+
+def metric_table() -> list[dict[str, Any]]:
+    """Every registry entry as ``{"key", "unit", "definition", "sense"}``, by key."""
+    return [{"key": k, **v} for k, v in sorted(REGISTRY.items())]

@@ -21,7 +21,9 @@ from workbench.data.identify import (
     fit_arx,
     fit_kt,
     fit_norrbin,
+    from_plant,
     identify,
+    validate,
     yaw_data,
 )
 from workbench.data.records import COLUMNS, read_record, shared_data_dir
@@ -205,6 +207,39 @@ def test_stored_esso_norrbin_set_is_reproduced_by_identify():
                           ("U0", "U")):
         assert plant.p[k_file] == pytest.approx(res.parameters[k_fit], rel=1e-4)
     assert plant.p["n1"] == res.parameters["n1"]
+
+
+@needs_data
+def test_stored_esso_norrbin_set_explains_the_records_it_was_not_fitted_on():
+    """The stored Norrbin set, every fitted value (rudder offset included) unchanged,
+    on each zig-zag its file names under ``validated_on`` (none is the ``fitted_on``
+    record): the simulated yaw rate beats the record's own mean on every one (RMS
+    error below the yaw-rate standard deviation, R^2 > 0) and halves it on average."""
+    plant = load_ship("esso-osaka-3m-norrbin")
+    prov = plant.params.provenance
+    fitted = prov["fitted_on"]
+    held_out = [s.strip() for s in prov["validated_on"].split(",")]
+    assert len(held_out) >= 3 and fitted not in held_out
+    model = from_plant(plant, float(prov["rudder_offset"].split()[0]))
+    ratios = []
+    for name in held_out:
+        d = yaw_data(read_record(DATA / name))
+        v = validate(model, d)
+        assert v["offset"] == model.parameters["delta0"]  # nothing refitted
+        ratios.append(v["rmse_r"] / float(np.std(d.r)))
+    assert max(ratios) < 1.0, ratios
+    assert float(np.mean(ratios)) < 0.5, ratios
+
+
+@needs_data
+def test_validate_never_refits_the_rudder_offset(capsys):
+    """--validate reports the error of the fitted model as fitted: the reported
+    offset is the identification offset and fit_rmse equals the fixed-offset error."""
+    assert main(["identify", str(DATA / IDENT), "--model", "norrbin", "--validate",
+                 str(DATA / VALID), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["validation_offset"] == doc["parameters"]["delta0"]
+    assert doc["fit_rmse"] == doc["fit_rmse_fixed_offset"]
 
 
 def test_arx_of_a_sampled_nomoto_model_converts_back_to_it():

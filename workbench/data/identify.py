@@ -56,6 +56,7 @@ __all__ = [
     "IdentifiedModel",
     "identify",
     "validate",
+    "from_plant",
 ]
 
 Array = NDArray[np.float64]
@@ -581,40 +582,62 @@ def _simulate(model: IdentifiedModel, d: YawData, offset: float) -> tuple[Array,
     return r, psi, d.r, d.psi
 
 
-def validate(model: IdentifiedModel, d: YawData, refit_offset: bool = True) -> dict[str, float]:
+def validate(model: IdentifiedModel, d: YawData) -> dict[str, float]:
     """Simulate an identified model on another record's rudder and compare.
 
+    Every fitted parameter is used unchanged, the rudder offset delta0 (ARX: the
+    constant c) included: nothing is estimated on the validation record.
     Response models are carried over in the prime system (K', T', n3' at the
-    record's mean speed); the initial yaw rate is the record's first sample.
-    The rudder offset delta0 (ARX: the constant c) depends on the wind and the
-    propeller of each run, not on the ship: with ``refit_offset`` it alone is
-    re-estimated on the record (one parameter; the ship's parameters stay fixed).
+    record's mean speed); the initial yaw rate and heading are the record's first
+    samples.
 
     Parameters
     ----------
     model : IdentifiedModel
     d : YawData
-    refit_offset : bool
-        Re-estimate the offset (default) or keep the identification value.
 
     Returns
     -------
     dict
-        ``rmse_r`` [rad/s], ``rmse_psi`` [rad] and ``offset`` (rad, or rad/s for ARX).
+        ``rmse_r`` [rad/s], ``rmse_psi`` [rad] and ``offset`` (the fitted one: rad,
+        or rad/s for ARX).
     """
-    off0 = model.arx.c if model.arx is not None else model.parameters["delta0"]
-    off = off0
-    if refit_offset:
-        sp, sr = _weights(d)
-
-        def res(th: Array) -> Array:
-            r, psi, rm, pm = _simulate(model, d, float(th[0]))
-            return np.concatenate([(psi - pm) / sp, (r - rm) / sr])
-
-        off = float(least_squares(res, [off0], x_scale="jac").x[0])
+    off = model.arx.c if model.arx is not None else model.parameters["delta0"]
     r, psi, rm, pm = _simulate(model, d, off)
     return {"rmse_r": float(np.sqrt(np.mean((r - rm) ** 2))),
             "rmse_psi": float(np.sqrt(np.mean((psi - pm) ** 2))), "offset": off}
+
+
+def from_plant(plant: Any, delta0: float) -> IdentifiedModel:
+    """A stored identified response model (a ``nomoto1`` or ``norrbin`` ship) for :func:`validate`.
+
+    Parameters
+    ----------
+    plant : Nomoto1 or Norrbin
+        The ship, e.g. ``load_ship("esso-osaka-3m-norrbin")``.
+    delta0 : float
+        The rudder offset fitted with it, rad (its file's provenance names it).
+
+    Returns
+    -------
+    IdentifiedModel
+        ``kt`` or ``norrbin`` with the plant's prime parameters.
+
+    Raises
+    ------
+    InputError
+        A plant that is not a first-order response model.
+    """
+    p = plant.p
+    kind = {"nomoto1": "kt", "norrbin": "norrbin"}.get(plant.params.model)
+    if kind is None:
+        raise InputError(f"plant {plant.name!r} (model {plant.params.model!r}): expected a "
+                         "'nomoto1' or 'norrbin' response model")
+    params = {"K_prime": float(p["K_prime"]), "T_prime": float(p["T_prime"]),
+              "L": float(p["L"]), "U": float(p["U0"]), "delta0": float(delta0)}
+    if kind == "norrbin":
+        params.update({"n1": float(p["n1"]), "n3_prime": float(p["n3"])})
+    return IdentifiedModel(kind, params, plant=plant)
 
 
 def _plant_parameters(name: str, model: str, values: dict[str, float], source: str
@@ -643,8 +666,9 @@ def identify(
     model : str
         ``kt``, ``norrbin`` or ``arx``.
     validation : Record or YawData, optional
-        Second record for ``fit_rmse`` (rudder offset re-estimated there, see
-        :func:`validate`); without it the identification record.
+        Second record for ``fit_rmse``, simulated with every fitted parameter
+        (rudder offset included) unchanged, see :func:`validate`; without it the
+        identification record.
     ship : str, optional
         Ship whose L, B and rudder limits make the prime system and the plant.
     facts : dict, optional
@@ -690,17 +714,18 @@ def identify(
                   "K": arx.dc_gain(), "K_prime": arx.dc_gain() * L / U, "L": L, "U": U}
         res = IdentifiedModel("arx", params, arx=arx)
         info["aic"] = arx.aic
-    own = validate(res, d, refit_offset=False)
+    own = validate(res, d)
     info["fit_rmse_identification"] = own["rmse_r"]
     info["fit_rmse_psi_identification"] = own["rmse_psi"]
     if validation is not None:
         dv = validation if isinstance(validation, YawData) else yaw_data(validation)
         val = validate(res, dv)
-        fixed = validate(res, dv, refit_offset=False)
+        # validation_offset and fit_rmse_fixed_offset are kept for the JSON contract: the
+        # offset is the fitted one, so the latter equals fit_rmse
         info.update({"validation_record": dv.name, "validation_window_s": list(dv.window),
                      "validation_speed": dv.speed, "fit_rmse_psi": val["rmse_psi"],
                      "validation_offset": val["offset"],
-                     "fit_rmse_fixed_offset": fixed["rmse_r"]})
+                     "fit_rmse_fixed_offset": val["rmse_r"]})
         res.fit_rmse = val["rmse_r"]
     else:
         info.update({"validation_record": None, "fit_rmse_psi": own["rmse_psi"]})

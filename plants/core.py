@@ -159,11 +159,11 @@ def _cache_dir() -> Path:
 def compile_function(function: ca.Function) -> ca.Function:
     """The same CasADi Function as generated C, compiled and loaded (cached on disk).
 
-    CasADi's virtual machine evaluates an SX function in a few microseconds; the
-    generated C code compiled with ``-O2`` runs 3-5 times faster. The shared
-    library is keyed by a hash of the serialised function and kept in
+    The generated C code compiled with ``-O2`` replaces CasADi's virtual machine
+    (``workbench bench`` measures both; figures in ``docs/benchmarks.md``). The
+    shared library is keyed by a hash of the serialised function and kept in
     ``$WORKBENCH_CACHE`` (default ``~/.cache/ship-workbench``), so each distinct
-    function compiles once per machine (about 0.5 s). Without a C compiler, or
+    function compiles once per machine. Without a C compiler, or
     with ``WORKBENCH_NO_COMPILE=1``, the function is returned unchanged.
 
     Parameters

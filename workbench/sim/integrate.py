@@ -132,7 +132,8 @@ class Stepper:
         Method (default :data:`RK4`).
     compiled : bool
         Evaluate generated C code (:func:`plants.core.compile_function`, cached on
-        disk) instead of CasADi's virtual machine; same results, 3-5x faster.
+        disk) instead of CasADi's virtual machine; same results, faster
+        (``workbench bench``).
 
     Examples
     --------

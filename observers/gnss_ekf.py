@@ -49,7 +49,8 @@ from plants.core import compile_function
 from plants.errors import InputError
 
 __all__ = ["GNSSEKF", "GNSSHeadingObserver", "joseph_update", "check_channel", "CHANNELS",
-           "make_gnss_ekf", "make_gnss_heading_ekf"]
+           "make_gnss_ekf", "make_gnss_heading_ekf", "froude_scaled_q", "TUNED_Q_ACC_3M",
+           "TUNED_Q_RATE_3M"]
 
 Array = NDArray[np.float64]
 
@@ -269,6 +270,11 @@ class GNSSHeadingObserver(Observer):
         return {"gnss": self.gnss.nis_log, **self.heading.nis_log}  # type: ignore[attr-defined]
 
 
+def _length(plant: object) -> float | None:
+    L = getattr(plant, "length", None)
+    return float(L) if isinstance(L, (int, float)) and math.isfinite(L) and L > 0 else None
+
+
 def _keys(section: Mapping[str, object], known: set[str], what: str) -> None:
     unknown = set(section) - known - {"type", "rate_hz"}
     if unknown:
@@ -276,18 +282,67 @@ def _keys(section: Mapping[str, object], known: set[str], what: str) -> None:
                          f"known: {', '.join(sorted(known | {'type', 'rate_hz'}))}")
 
 
-def _gnss_from_section(section: Mapping[str, object], scenario: object) -> GNSSEKF:
+#: process-noise stds of the GNSS EKF tuned on the 3 m Esso Osaka model records
+#: (FRT-DS-ESSO, Wakita et al. 2022): along-track acceleration (m/s^2) and course
+#: acceleration (rad/s^2). Tuned on the records of
+#: ``workbench.data.ekf_tuning.TUNING_RECORDS`` (one turning, zig-zag, random and
+#: berthing run), scored on the disjoint ``SCORING_RECORDS``; the same values are
+#: the defaults of ``workbench estimate`` (a test keeps them equal).
+TUNED_Q_ACC_3M = 0.003
+TUNED_Q_RATE_3M = 0.01
+#: length of the model the values were tuned on, m
+TUNED_LENGTH_M = 3.0
+
+
+def froude_scaled_q(length: float, h: float) -> tuple[float, float]:
+    """Default ``Q_d`` per Euler step of a ship ``length`` m long: tuned 3 m values, Froude-scaled.
+
+    With length ratio ``lam = length / 3 m`` Froude similarity scales time by
+    ``sqrt(lam)``, speed by ``sqrt(lam)`` and angular rate by ``1/sqrt(lam)``, so the
+    density of a speed random walk scales by ``sqrt(lam)`` and that of a
+    course-rate random walk by ``lam^-1.5``. ``Q_d = density / h`` (Fossen's
+    discrete form ``P += (h E) Q_d (h E)^T``).
+
+    Parameters
+    ----------
+    length : float
+        Ship length, m (> 0).
+    h : float
+        Euler step, s (> 0).
+
+    Returns
+    -------
+    tuple of float
+        ``(Q_U, Q_omega)`` per Euler step, (m/s^2)^2 and (rad/s^2)^2.
+
+    Examples
+    --------
+    >>> q = froude_scaled_q(3.0, 0.1)        # the model itself: q^2 / h
+    >>> round(q[0], 9), round(q[1], 9)
+    (9e-05, 0.001)
+    """
+    if not (math.isfinite(length) and length > 0 and math.isfinite(h) and h > 0):
+        raise InputError(f"length = {length!r} m, h = {h!r} s: expected finite numbers > 0")
+    lam = length / TUNED_LENGTH_M
+    return (TUNED_Q_ACC_3M**2 * math.sqrt(lam) / h, TUNED_Q_RATE_3M**2 * lam**-1.5 / h)
+
+
+def _gnss_from_section(section: Mapping[str, object], scenario: object,
+                       length: float | None = None) -> GNSSEKF:
     h = 1.0 / float(section.get("rate_hz", 10.0))  # type: ignore[arg-type]
     sensors = getattr(scenario, "data", {}).get("sensors", {})
     noise = float(sensors.get("gnss", {}).get("noise", 2.0))
     drift = float(sensors.get("gnss", {}).get("drift", 0.0))
     r_default = noise**2 + drift**2
+    h_euler = float(section.get("h", min(h, 0.1)))  # type: ignore[arg-type]
+    q_default = (froude_scaled_q(length, h_euler) if length is not None
+                 else (1e-3 / h, 1e-6 / h))
     return GNSSEKF(
-        Q=section.get("Q", (1e-3 / h, 1e-6 / h)),  # type: ignore[arg-type]
+        Q=section.get("Q", q_default),  # type: ignore[arg-type]
         R=section.get("R", (r_default, r_default)),  # type: ignore[arg-type]
         alpha1=float(section.get("alpha1", 1e-5)),  # type: ignore[arg-type]
         alpha2=float(section.get("alpha2", 1e-5)),  # type: ignore[arg-type]
-        h=float(section.get("h", min(h, 0.1))),  # type: ignore[arg-type]
+        h=h_euler,
         P0=section.get("P0", (r_default, r_default, 1.0, 0.1, 1e-4)),  # type: ignore[arg-type]
     )
 
@@ -296,14 +351,15 @@ def make_gnss_ekf(plant: object, section: Mapping[str, object], scenario: object
     """Factory of ``gnss-ekf`` from the ``[observer]`` table.
 
     Keys: ``Q`` (2 values, Fossen's ``Q_d`` per Euler step; default
-    ``(1e-3, 1e-6) / h``, i.e. SOG and course-rate random walks of
-    1e-3 (m/s^2)^2 s and 1e-6 (rad/s^2)^2 s), ``R`` (m^2; default the scenario's
+    :func:`froude_scaled_q` of the ship's length: the values tuned on named
+    FRT-DS-ESSO records, Froude-scaled; ``(1e-3, 1e-6) / h`` for a plant without a
+    length), ``R`` (m^2; default the scenario's
     GNSS ``noise^2 + drift^2``), ``alpha1``, ``alpha2`` (1/s, default 1e-5),
     ``h`` (s, largest Euler step, default the observer period capped at 0.1 s),
     ``P0`` (5 values).
     """
     _keys(section, {"Q", "R", "alpha1", "alpha2", "h", "P0"}, "gnss-ekf")
-    return _gnss_from_section(section, scenario)
+    return _gnss_from_section(section, scenario, _length(plant))
 
 
 def make_gnss_heading_ekf(plant: object, section: Mapping[str, object],
@@ -316,7 +372,8 @@ def make_gnss_heading_ekf(plant: object, section: Mapping[str, object],
 
     hk = {"K", "T", "q_r", "q_b", "R_heading", "R_rot"}
     _keys(section, {"Q", "R", "alpha1", "alpha2", "h", "P0"} | hk, "gnss-heading-ekf")
-    g = _gnss_from_section({k: v for k, v in section.items() if k not in hk}, scenario)
+    g = _gnss_from_section({k: v for k, v in section.items() if k not in hk}, scenario,
+                           _length(plant))
     sensors = getattr(scenario, "data", {}).get("sensors", {})
     hn = math.radians(float(sensors.get("heading", {}).get("noise", 0.1)))
     rn = math.radians(float(sensors.get("rot", {}).get("noise", 0.5 / 60.0)))

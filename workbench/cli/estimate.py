@@ -26,10 +26,10 @@ def register(p: argparse.ArgumentParser) -> None:
                    "(default 0.01)")
     p.add_argument("--q-acc", type=float, default=0.003, metavar="M/S2",
                    help="process noise std of surge/sway acceleration, m/s^2 (default 0.003, "
-                   "tuned in notebooks/ekf_tuning.ipynb)")
-    p.add_argument("--q-rate", type=float, default=0.005, metavar="RAD/S2",
+                   "tuned on the records of workbench.data.ekf_tuning.TUNING_RECORDS)")
+    p.add_argument("--q-rate", type=float, default=0.01, metavar="RAD/S2",
                    help="process noise std of the course/yaw acceleration, rad/s^2 "
-                   "(default 0.005)")
+                   "(default 0.01, tuned on the same records)")
     p.add_argument("--min-speed", type=float, default=0.1, metavar="M/S",
                    help="compare only where the record speed exceeds this, m/s (default 0.1)")
     p.add_argument("--warmup", type=float, default=20.0, metavar="S",

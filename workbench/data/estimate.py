@@ -114,7 +114,7 @@ def make_observer(name: str, rec: Record, r_pos: float, q_acc: float, q_rate: fl
 
 
 def estimate_record(rec: Record, observer: str = "gnss-ekf", gnss_rate_hz: float | None = None,
-                    r_pos: float = 0.01, q_acc: float = 0.003, q_rate: float = 0.005,
+                    r_pos: float = 0.01, q_acc: float = 0.003, q_rate: float = 0.01,
                     min_speed: float = 0.1, warmup: float = 20.0,
                     ship: str | None = None) -> dict[str, Any]:
     """Run an observer over a record and compare with the record's own motion.
@@ -130,7 +130,11 @@ def estimate_record(rec: Record, observer: str = "gnss-ekf", gnss_rate_hz: float
     r_pos : float
         Position noise std per axis assumed by the filter, m.
     q_acc, q_rate : float
-        Process-noise std of the accelerations, m/s^2 and rad/s^2.
+        Process-noise std of the accelerations, m/s^2 and rad/s^2. The defaults
+        are the GNSS EKF's best grid point on the tuning records
+        :data:`workbench.data.ekf_tuning.TUNING_RECORDS`; they are scored on the
+        disjoint :data:`workbench.data.ekf_tuning.SCORING_RECORDS`
+        (:func:`workbench.data.ekf_tuning.score_gnss_ekf`).
     min_speed : float
         Samples with record speed below this (m/s) are not compared (COG is
         undefined at rest).

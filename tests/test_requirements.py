@@ -118,11 +118,37 @@ def test_unstable_capability_is_na_on_stable_ship_and_pass_on_unstable():
     assert v == "pass", ev
 
 
-def test_delay_and_limit_checks_measure_the_actuator_definitions():
+def _ship_copy(tmp_path, name: str, edit=None, append: str = "") -> Plant:
+    """A built-in ship's parameter file, edited (``edit(text) -> text``) and extended."""
+    from plants.registry import ship_file
+
+    text = ship_file(name).read_text()
+    if edit is not None:
+        text = edit(text)
+    path = tmp_path / f"{name}-modified.toml"
+    path.write_text(text + append)
+    return load_ship(path)
+
+
+DEAD_TIME = """
+[actuators]
+steering_dead_time_s = 2.0
+
+[actuators.provenance]
+steering_dead_time_s = "test figure"
+"""
+
+
+def test_delay_and_limit_checks_measure_the_actuator_definitions(tmp_path):
     plant = load_ship("cargo-nomoto2")
+    # its data give no steering dead time: the check does not pick one, it fails
     v, ev = verdict(plant, "CA-8", "collision-avoidance")
-    # dead time of 20 ticks: the first motion is exactly 20 h later (actuators.py definition)
-    assert v == "pass" and ev["first_motion_s"] == pytest.approx(ev["dead_time_s"])
+    assert v == "fail" and "steering_dead_time_s" in ev["reason"]
+    # with the ship's own dead time, the actuator built from its data moves exactly
+    # 2 s after the step (actuators.py definition)
+    v, ev = verdict(_ship_copy(tmp_path, "cargo-nomoto2", append=DEAD_TIME), "CA-8",
+                    "collision-avoidance")
+    assert v == "pass" and ev["first_motion_s"] == pytest.approx(2.0) == ev["dead_time_s"]
     v, ev = verdict(plant, "CA-9", "collision-avoidance")
     assert v == "pass" and ev["max_angle_deg"] == pytest.approx(35.0)
     assert ev["max_rate_deg_s"] == pytest.approx(2.32, rel=1e-6)
@@ -131,11 +157,12 @@ def test_delay_and_limit_checks_measure_the_actuator_definitions():
 def test_response_model_lacks_what_berthing_needs():
     items = {i["id"]: i["verdict"] for i in check_requirements(load_ship("cargo-nomoto2"),
                                                                "berthing")}
-    # no sway, no propeller, no thrusters, no wind: these berthing items fail
-    for k in ("B-1", "B-2", "B-6", "B-8", "B-9", "B-10"):
+    # no sway, no propeller, no thrusters, no wind: these berthing items fail; and its
+    # data give no steering dead time (B-11 names the missing figure)
+    for k in ("B-1", "B-2", "B-6", "B-8", "B-9", "B-10", "B-11"):
         assert items[k] == "fail", k
-    # rudder turning, actuator delay/limits, step choice and real time are satisfied
-    for k in ("B-5", "B-11", "B-12", "B-13", "B-14"):
+    # rudder turning, actuator limits from its data, step choice and real time are satisfied
+    for k in ("B-5", "B-12", "B-13", "B-14"):
         assert items[k] == "pass", k
 
 
@@ -155,3 +182,73 @@ def test_item_counts_match_the_paper():
     # Section 6.2: 11 collision-avoidance items, 14 berthing items
     assert len(ITEMS["collision-avoidance"]) == 11
     assert len(ITEMS["berthing"]) == 14
+
+
+def test_limit_check_needs_the_ships_actuator_figures(tmp_path):
+    """Without a rudder the limit check needs the thrusters' rate or lag from the ship's
+    data: the Otter's file gives a 1 s shaft lag (pass; the actuator reaches 1 - 1/e of a
+    step after 1 s), the same file without it fails, and so does supply-dp (no figure)."""
+    v, ev = verdict(load_ship("otter"), "CA-9", "collision-avoidance")
+    assert v == "pass" and ev["lag_s"] == 1.0
+    assert ev["value_after_lag"] == pytest.approx(ev["expected"], rel=0.02)
+    bare = _ship_copy(tmp_path, "otter", edit=lambda t: t[:t.index("[actuators]")])
+    v, ev = verdict(bare, "CA-9", "collision-avoidance")
+    assert v == "fail" and "thruster_lag_s" in ev["reason"]
+    v, ev = verdict(load_ship("supply-dp"), "CA-9", "collision-avoidance")
+    assert v == "fail" and "thruster_rate" in ev["reason"]
+
+
+def test_propulsion_check_reads_the_ships_propeller_rate(tmp_path):
+    """IEC-1a uses the ship's propeller rate: absent (kvlcc2 as published) fail; with a
+    rate of 0.05 rps/s the actuator reaches the service rpm n0 in n0 / 0.05 s and the
+    ship gains speed; a rate of 0 never moves the propeller (fail)."""
+    v, ev = verdict(load_ship("kvlcc2"), "IEC-1a", "iec62065")
+    assert v == "fail" and "propeller_rate_rps_s" in ev["reason"]
+    rate = """
+[actuators]
+propeller_rate_rps_s = 0.05
+
+[actuators.provenance]
+propeller_rate_rps_s = "test figure"
+"""
+    v, ev = verdict(_ship_copy(tmp_path, "kvlcc2", append=rate), "IEC-1a", "iec62065")
+    assert v == "pass", ev
+    assert ev["time_to_n0_s"] == pytest.approx(ev["n0_rps"] / 0.05, rel=0.05)
+    assert ev["surge_speed_after_mps"] > 0
+    v, ev = verdict(_ship_copy(tmp_path, "kvlcc2", append=rate.replace("0.05", "0.0")),
+                    "IEC-1a", "iec62065")
+    assert v == "fail"
+
+
+def test_unambiguity_check_needs_a_locatable_source(tmp_path):
+    """IEC-4 fails when the file names its source but not where in it the figures are,
+    and for an in-memory parameter set; the published file passes."""
+    assert verdict(load_ship("mariner"), "IEC-4", "iec62065")[0] == "pass"
+
+    def strip(text: str) -> str:
+        return "\n".join(line for line in text.splitlines()
+                         if not line.startswith(("table =", "page =")))
+
+    v, ev = verdict(_ship_copy(tmp_path, "mariner", edit=strip), "IEC-4", "iec62065")
+    assert v == "fail" and "table or page" in ev["reason"]
+    v, ev = verdict(toy(), "IEC-4", "iec62065")
+    assert v == "fail" and "not in a data file" in ev["reason"]
+
+
+def test_actuator_figures_need_a_source(tmp_path):
+    from plants.errors import ParameterError
+    from workbench.design.ship_actuators import ship_actuator_data
+
+    plant = _ship_copy(tmp_path, "cargo-nomoto2", append="\n[actuators]\nsteering_dead_time_s = 1.0\n")
+    with pytest.raises(ParameterError, match="no source"):
+        ship_actuator_data(plant)
+
+
+def test_simulator_properties_are_marked_in_the_json(capsys):
+    import json
+
+    assert main(["requirements", "--ship", "cargo-nomoto1", "--task", "collision-avoidance",
+                 "--json"]) == 0
+    scopes = {i["id"]: i["scope"] for i in json.loads(capsys.readouterr().out)["items"]}
+    assert scopes["CA-10"] == scopes["CA-11"] == "simulator"
+    assert {k for k, v in scopes.items() if v == "simulator"} == {"CA-10", "CA-11"}

@@ -50,12 +50,12 @@ def run(args: argparse.Namespace) -> int:
 
             rows = "".join(
                 f"<tr><td>{html.escape(i['id'])}</td><td>{html.escape(i['text'])}</td>"
-                f"<td><b>{i['verdict']}</b></td><td>{html.escape(str(i['evidence']))}</td></tr>"
+                f"<td>{i['scope']}</td><td><b>{i['verdict']}</b></td><td>{html.escape(str(i['evidence']))}</td></tr>"
                 for i in items)
             path.write_text(
                 f"<html><head><meta charset='utf-8'><title>{args.task} on {plant.name}</title>"
                 f"</head><body><h1>Functional requirements: {args.task} on {plant.name}</h1>"
-                f"<table border='1'><tr><th>id</th><th>requirement</th><th>verdict</th>"
+                f"<table border='1'><tr><th>id</th><th>requirement</th><th>scope</th><th>verdict</th>"
                 f"<th>evidence</th></tr>{rows}</table></body></html>\n")
         elif path.suffix.lower() == ".md":
             path.write_text(md)
@@ -64,6 +64,6 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         emit_json({"ship": plant.name, "task": args.task, "items": items})
     else:
-        print_table([[i["id"], i["verdict"], i["text"][:70]] for i in items],
-                    ["id", "verdict", "requirement"])
+        print_table([[i["id"], i["scope"], i["verdict"], i["text"][:70]] for i in items],
+                    ["id", "scope", "verdict", "requirement"])
     return 0

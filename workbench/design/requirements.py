@@ -33,7 +33,7 @@ from workbench.design.maneuvers import crash_stop, turning_circle
 from workbench.sim.integrate import Stepper, auto_step, simulate
 
 __all__ = ["Item", "ITEMS", "TASKS", "check_requirements", "Context", "report_markdown",
-           "comparison_table"]
+           "comparison_table", "SIMULATOR_CHECKS"]
 
 Array = NDArray[np.float64]
 
@@ -91,11 +91,16 @@ class Item:
         The paper's wording.
     check : callable
         ``check(ctx) -> (verdict, evidence)``.
+    scope : str
+        ``"model"``: a property of the ship model and its data; ``"simulator"``: a
+        property of the simulator running it (step choice, computing time), checked
+        on this ship but not a verdict on the model.
     """
 
     id: str
     text: str
     check: Callable[[Context], Verdict]
+    scope: str = "model"
 
 
 # ----------------------------------------------------------------- helpers
@@ -292,81 +297,167 @@ def check_wind_drift(ctx: Context) -> Verdict:
         "heading_change_vs_calm_deg": dpsi, "duration_s": T}
 
 
-def _single_actuator(name: str, tick: float, dead_ticks: int = 0, lower: float = -math.inf,
-                     upper: float = math.inf, rate: float = math.inf, initial: float = 0.0):
-    from workbench.sim.actuators import Actuators, ActuatorSpec
+def _ship_actuators(p: Plant, tables: dict[str, Any], tick: float):
+    """The workbench's actuator model of ``p`` built from the ship's own figures."""
+    from workbench.sim.actuators import build_actuators
 
-    return Actuators([ActuatorSpec(name, dead_ticks, lower, upper, rate)], tick, [initial])
+    return build_actuators(p, tables, tick, np.zeros(p.nu))
 
 
-def _actuated_input(p: Plant) -> tuple[str, float, float]:
-    """(input, limit, rate): the rudder when there is one, else the first bounded input.
-
-    Inputs other than the rudder have no rate limit in their parameter sets, so the
-    rate is ``inf`` there (the scenario's actuator table sets one).
-    """
+def _main_actuator(p: Plant) -> tuple[str, str]:
+    """(input, kind): the rudder when there is one, else the first thruster/propeller."""
     if p.has_rudder:
-        return "delta", p.rudder_limit, p.rudder_rate
-    lo, hi = p.input_bounds()
-    for i, name in enumerate(p.input_names):
-        if np.isfinite(hi[i]):
-            return name, float(min(abs(lo[i]), abs(hi[i]))), math.inf
-    return p.input_names[0], 1.0, math.inf
+        return "delta", "steering"
+    th = [n for n in p.input_names if n != "n"]
+    return (th[0] if th else p.input_names[0]), "thruster"
 
 
-def _actuator_response(p: Plant, tick: float, cmd: Array, dead_ticks: int = 0) -> Array:
-    """Actual value per tick of the ship's main actuator (limit, rate) for ``cmd``."""
-    name, limit, rate = _actuated_input(p)
-    act = _single_actuator(name, tick, dead_ticks, -limit, limit, rate)
-    return act.respond(np.asarray(cmd, dtype=float)[:, None])[:, 0]
+def _tick_for(d: float, fallback: float) -> float:
+    """A tick that divides the dead time ``d`` exactly (20 ticks), else ``fallback``."""
+    return d / 20.0 if d > 0 else fallback
 
 
 def check_delay(ctx: Context) -> Verdict:
-    """The actuator command path has a dead time: a step moves the actuator after exactly d s."""
+    """The ship's actuator dead time (from its data) is applied: a step moves after exactly d s.
+
+    The dead time is the ship's figure (``steering_dead_time_s``, or
+    ``thruster_dead_time_s`` without a rudder, in the file's ``[actuators]`` table);
+    a ship whose data give none fails with that reason.
+    """
+    from workbench.design.ship_actuators import missing_reason, ship_actuator_data
+
     p = ctx.plant
-    name, limit, _ = _actuated_input(p)
-    h = ctx.h()
-    ticks = 20
-    out = _actuator_response(p, h, np.full(60, limit), ticks)
+    name, kind = _main_actuator(p)
+    key = f"{kind}_dead_time_s"
+    data = ship_actuator_data(p)
+    if key not in data:
+        return "fail", {"reason": missing_reason(p, key), "actuator": name}
+    d = data[key]["value"]
+    tick = _tick_for(d, ctx.h())
+    table = {"rudder": {"dead_time": d}} if kind == "steering" else {
+        "thrusters": {"inputs": [name], "dead_time": d}}
+    act = _ship_actuators(p, table, tick)
+    i = p.input_index(name)
+    lo, hi = p.input_bounds()
+    step = float(hi[i]) if np.isfinite(hi[i]) else 1.0
+    cmd = np.zeros((60, p.nu))
+    cmd[:, i] = step
+    out = act.respond(cmd)[:, i]
     moving = np.nonzero(np.abs(out) > 0)[0]
     first = int(moving[0]) if moving.size else None
-    d = ticks * h
-    ok = first is not None and abs(first * h - d) <= 1e-9 * max(1.0, d)
+    ok = first is not None and abs(first * tick - d) <= 1e-9 * max(1.0, d)
     return ("pass" if ok else "fail"), {"actuator": name, "dead_time_s": d,
-                                        "first_motion_s": None if first is None else first * h,
-                                        "tick_s": h}
+                                        "source": data[key]["source"],
+                                        "first_motion_s": None if first is None else first * tick,
+                                        "tick_s": tick}
 
 
 def check_limits(ctx: Context) -> Verdict:
-    """Commanding twice the limit: the actuator never exceeds its limit nor its rate."""
+    """The ship's actuator limit and rate (from its data) bound the actual actuator.
+
+    Rudder: ``delta_max`` and ``delta_rate`` with their sources; without a rudder the
+    first thruster's input bound and its ``thruster_rate`` or ``thruster_lag_s``.
+    Commanding twice the limit, the actuator built from these figures never exceeds
+    the limit and moves at no more than the rate (or, with a lag, reaches 1 - 1/e of a
+    step after one time constant). Missing figures fail with that reason.
+    """
+    from workbench.design.ship_actuators import missing_reason, ship_actuator_data
+
     p = ctx.plant
-    name, limit, rate_lim = _actuated_input(p)
+    name, kind = _main_actuator(p)
+    data = ship_actuator_data(p)
     h = ctx.h()
-    n = int(3 * limit / rate_lim / h) + 5 if math.isfinite(rate_lim) else 20
-    out = _actuator_response(p, h, np.where(np.arange(n) < n // 2, 2 * limit, -2 * limit))
-    rate = float(np.max(np.abs(np.diff(out))) / h)
-    ok = np.max(np.abs(out)) <= limit + 1e-12 and rate <= rate_lim * (1 + 1e-9)
-    if name == "delta":
+    i = p.input_index(name)
+    if kind == "steering":
+        need = [k for k in ("rudder_limit_rad", "rudder_rate_rad_s") if k not in data]
+        if need:
+            return "fail", {"reason": missing_reason(p, *need)}
+        limit, rate_lim = data["rudder_limit_rad"]["value"], data["rudder_rate_rad_s"]["value"]
+        act = _ship_actuators(p, {}, h)
+        n = int(3 * limit / rate_lim / h) + 5
+        cmd = np.zeros((n, p.nu))
+        cmd[:, i] = np.where(np.arange(n) < n // 2, 2 * limit, -2 * limit)
+        out = act.respond(cmd)[:, i]
+        rate = float(np.max(np.abs(np.diff(out))) / h)
+        ok = (np.max(np.abs(out)) <= limit + 1e-12 and rate <= rate_lim * (1 + 1e-9)
+              and abs(np.max(np.abs(out)) - limit) <= 1e-9 * limit)
         return ("pass" if ok else "fail"), {
             "limit_deg": math.degrees(limit), "max_angle_deg": math.degrees(np.abs(out).max()),
-            "rate_limit_deg_s": math.degrees(rate_lim), "max_rate_deg_s": math.degrees(rate)}
-    return ("pass" if ok else "fail"), {"actuator": name, "limit": limit,
-                                        "max_value": float(np.abs(out).max()),
-                                        "rate_limit": "none in the parameter set (scenario's)"}
+            "rate_limit_deg_s": math.degrees(rate_lim), "max_rate_deg_s": math.degrees(rate),
+            "sources": [data["rudder_limit_rad"]["source"], data["rudder_rate_rad_s"]["source"]]}
+    lo, hi = p.input_bounds()
+    if not np.isfinite(hi[i]):
+        return "fail", {"reason": f"the ship's data give no limit of {name}"}
+    limit = float(hi[i])  # commanded beyond the upper bound
+    if "thruster_rate" in data:
+        rate_lim = data["thruster_rate"]["value"]
+        act = _ship_actuators(p, {"thrusters": {"inputs": [name], "rate": rate_lim}}, h)
+        n = int(3 * limit / rate_lim / h) + 5
+        cmd = np.zeros((n, p.nu))
+        cmd[:, i] = np.where(np.arange(n) < n // 2, 2 * limit, -2 * limit)
+        out = act.respond(cmd)[:, i]
+        rate = float(np.max(np.abs(np.diff(out))) / h)
+        ok = np.max(np.abs(out)) <= limit * (1 + 1e-12) and rate <= rate_lim * (1 + 1e-9)
+        return ("pass" if ok else "fail"), {"actuator": name, "limit": limit,
+                                            "max_value": float(np.abs(out).max()),
+                                            "rate_limit": rate_lim, "max_rate": rate,
+                                            "source": data["thruster_rate"]["source"]}
+    if "thruster_lag_s" in data:
+        T = data["thruster_lag_s"]["value"]
+        tick = T / 50.0
+        act = _ship_actuators(p, {"thrusters": {"inputs": [name], "lag": T}}, tick)
+        cmd = np.zeros((400, p.nu))
+        cmd[:, i] = 2 * limit
+        out = act.respond(cmd)[:, i]
+        at_T = float(out[49])  # the value held over the 50th tick: one time constant in
+        expect = limit * (1.0 - math.exp(-1.0))
+        ok = (np.max(np.abs(out)) <= limit * (1 + 1e-12)
+              and abs(at_T - expect) <= 0.02 * limit)
+        return ("pass" if ok else "fail"), {"actuator": name, "limit": limit,
+                                            "max_value": float(np.abs(out).max()), "lag_s": T,
+                                            "value_after_lag": at_T, "expected": expect,
+                                            "source": data["thruster_lag_s"]["source"]}
+    return "fail", {"reason": missing_reason(p, "thruster_rate", "thruster_lag_s"),
+                    "actuator": name}
 
 
 def check_auto_step(ctx: Context) -> Verdict:
-    """The automatic step resolves a 20 deg turn: h and h/4 agree within 0.5 % (diameter)."""
+    """The automatic step resolves the ship's response: h and h/4 agree within 0.5 %.
+
+    With a rudder: the tactical diameter of a 20 deg turn. Without one: the
+    position change after 2 L/U of a step of the first bounded input to half its
+    limit from rest (a thruster-driven response).
+    """
     p = ctx.plant
     h, limits = auto_step(p)
-    if not p.has_rudder:
-        return "pass", {"h_s": h, "limits_s": limits}
-    a = turning_circle(p, math.radians(20), h=h, max_heading_change=math.pi * 1.5)
-    b = turning_circle(p, math.radians(20), h=h / 4, max_heading_change=math.pi * 1.5)
-    da, db = a.metrics["tactical_diameter_m"], b.metrics["tactical_diameter_m"]
-    rel = abs(da - db) / abs(db)
-    return ("pass" if rel < 5e-3 else "fail"), {"h_s": h, "limits_s": limits,
-                                                "tactical_diameter_rel_diff": rel}
+    if p.has_rudder:
+        a = turning_circle(p, math.radians(20), h=h, max_heading_change=math.pi * 1.5)
+        b = turning_circle(p, math.radians(20), h=h / 4, max_heading_change=math.pi * 1.5)
+        da, db = a.metrics["tactical_diameter_m"], b.metrics["tactical_diameter_m"]
+        rel = abs(da - db) / abs(db)
+        return ("pass" if rel < 5e-3 else "fail"), {"h_s": h, "limits_s": limits,
+                                                    "response": "20 deg turn, tactical diameter",
+                                                    "rel_diff": rel}
+    lo, hi = p.input_bounds()
+    bounded = [k for k in range(p.nu) if np.isfinite(hi[k]) and hi[k] > 0]
+    if not bounded:
+        return "fail", {"reason": "no bounded input to excite the response with"}
+    u = np.zeros(p.nu)
+    u[bounded[0]] = 0.5 * hi[bounded[0]]
+    x0 = np.zeros(p.nx)
+    T = 2.0 * p.time_scale()
+    ends = []
+    for step in (h, h / 4):
+        tr = _run(p, x0, u, T, step)
+        ends.append(np.array([tr.state("x")[-1], tr.state("y")[-1]]))
+    dist = float(np.linalg.norm(ends[1]))
+    if dist <= 0:
+        return "fail", {"reason": f"input {p.input_names[bounded[0]]} moves nothing in 2 L/U"}
+    rel = float(np.linalg.norm(ends[0] - ends[1])) / dist
+    return ("pass" if rel < 5e-3 else "fail"), {
+        "h_s": h, "limits_s": limits,
+        "response": f"step of {p.input_names[bounded[0]]} to half its limit, position after 2 L/U",
+        "rel_diff": rel}
 
 
 def check_real_time(ctx: Context) -> Verdict:
@@ -471,21 +562,63 @@ def check_reversal_turn(ctx: Context) -> Verdict:
 
 
 def check_propulsion_response(ctx: Context) -> Verdict:
-    """Propulsion responds to command: the propeller actuator follows an rpm step at its rate."""
+    """Propulsion responds to command at the ship's own rate, and the ship to the propulsion.
+
+    The propeller's rate (``propeller_rate_rps_s``) or lag (``propeller_lag_s``) is
+    the ship's figure from its ``[actuators]`` table (missing: fail). The actuator
+    built from it follows a step from rest to the service rpm n0 in n0/rate (or
+    reaches 1 - 1/e of it after one lag), and the plant driven by that actuator
+    output gains speed from rest.
+    """
+    from workbench.design.ship_actuators import missing_reason, ship_actuator_data
+
     p = ctx.plant
-    if "n" not in p.input_names:
-        return _missing("propeller input", ["n"])
+    if "n" not in p.input_names or "u" not in p.state_names:
+        return _missing("propeller input and surge state", ["n", "u"])
+    data = ship_actuator_data(p)
     _, u0 = ctx.straight()
-    n0 = float(u0[p.input_index("n")])
+    i = p.input_index("n")
+    n0 = float(u0[i])
     h = ctx.h()
-    rate = abs(n0) / (0.5 * p.time_scale())
-    act = _single_actuator("n", h, 0, -2 * abs(n0), 2 * abs(n0), rate)
-    out = act.respond(np.full((int(p.time_scale() / h) + 2, 1), n0))[:, 0]
-    hit = np.nonzero(out >= 0.999 * n0)[0]
-    reached = float((hit[0] + 1) * h) if hit.size else math.nan
-    ok = math.isfinite(reached) and reached >= abs(n0) / rate - h
-    return ("pass" if ok else "fail"), {"n0_rps": n0, "rate_rps_s": rate, "time_to_n0_s": reached,
-                                        "expected_s": abs(n0) / rate}
+    if "propeller_rate_rps_s" in data:
+        rate = data["propeller_rate_rps_s"]["value"]
+        if rate <= 0:
+            return "fail", {"reason": "propeller_rate_rps_s = 0: the propeller never moves"}
+        table, src = {"propeller": {"rate": rate}}, data["propeller_rate_rps_s"]["source"]
+        expected = abs(n0) / rate
+    elif "propeller_lag_s" in data:
+        T = data["propeller_lag_s"]["value"]
+        table, src = {"propeller": {"lag": T}}, data["propeller_lag_s"]["source"]
+        expected = T * math.log(1.0 / 0.001)  # time to within 0.1 % of n0
+    else:
+        return "fail", {"reason": missing_reason(p, "propeller_rate_rps_s", "propeller_lag_s")}
+    tick = min(h, expected / 50.0) if expected > 0 else h
+    act = _ship_actuators(p, table, tick)
+    n_ticks = int(1.5 * expected / tick) + 5
+    cmd = np.zeros((n_ticks, p.nu))
+    cmd[:, i] = n0
+    out = act.respond(cmd)[:, i]
+    hit = np.nonzero(np.abs(out) >= 0.999 * abs(n0))[0]
+    reached = float((hit[0] + 1) * tick) if hit.size else math.nan
+    ok_act = math.isfinite(reached) and abs(reached - expected) <= 0.05 * expected + 2 * tick
+    x0 = np.zeros(p.nx)
+    t_run = max(expected, 0.5 * p.time_scale())
+    steps = int(t_run / tick)
+    cmd = np.zeros((steps, p.nu))
+    cmd[:, i] = n0
+    n_act = act.respond(cmd)[:, i] if steps > 0 else np.zeros(0)
+
+    def inputs(kk: int, t: float, x: Array) -> Array:
+        uu = np.zeros(p.nu)
+        uu[i] = n_act[min(kk, n_act.size - 1)] if n_act.size else 0.0
+        return uu
+
+    tr = simulate(p, x0, inputs, steps * tick, tick)
+    u_end = float(tr.state("u")[-1])
+    ok_ship = u_end > 0 if n0 > 0 else u_end < 0
+    return ("pass" if ok_act and ok_ship else "fail"), {
+        "n0_rps": n0, "time_to_n0_s": reached, "expected_s": expected, "source": src,
+        "surge_speed_after_mps": u_end, "after_s": steps * tick}
 
 
 def check_straight_resistance(ctx: Context) -> Verdict:
@@ -568,15 +701,48 @@ def check_standard_interfaces(ctx: Context) -> Verdict:
 
 
 def check_unambiguous(ctx: Context) -> Verdict:
-    """Simple and unambiguous: every parameter is in a cited data file; equations cited."""
+    """Simple and unambiguous: equations in closed form, every figure locatable in a source.
+
+    Passes when (1) the parameters come from a file on disk (not an in-memory set),
+    (2) its provenance names the source (``paper``) and where in it the figures are
+    (``table`` or ``page``), (3) every ``[assumptions]`` entry names a parameter of the
+    set (no stale notes), and (4) the equations are one closed-form expression: the
+    plant's right-hand side exports as a CasADi graph of elementary operations with
+    no free symbol beyond the states, inputs and disturbances. Each failed condition
+    is named.
+    """
+    import casadi as ca
+
     p = ctx.plant
-    prov = p.params.provenance
-    doc = (type(p).__doc__ or "") + (__import__(type(p).__module__).__doc__ or "")
-    ok = bool(prov.get("paper")) and p.params.source_file != "<memory>"
-    return ("pass" if ok else "fail"), {"parameters": len(p.params.values),
-                                        "source": p.params.citation,
-                                        "assumptions": sorted(p.params.assumptions),
-                                        "docstring_chars": len(doc)}
+    prs = p.params
+    prov = prs.provenance
+    problems = []
+    if prs.source_file in (None, "", "<memory>") or not __import__("pathlib").Path(
+            str(prs.source_file)).is_file():
+        problems.append("the parameters are not in a data file")
+    if not prov.get("paper"):
+        problems.append("provenance.paper (the source) is missing")
+    if not (prov.get("table") or prov.get("page")):
+        problems.append("provenance names no table or page where the figures are")
+    stale = sorted(k for k in prs.assumptions if k not in prs.values)
+    n_ops = 0
+    try:
+        x = ca.SX.sym("x", p.nx)
+        u = ca.SX.sym("u", p.nu)
+        w = ca.SX.sym("w", p.nw)
+        f = ca.Function("f", [x, u, w], [p.symbolic(x, u, w)])
+        n_ops = int(f.n_nodes())
+        if f.has_free():
+            problems.append("the right-hand side has free symbols")
+    except Exception as exc:  # a model that cannot be written as one expression
+        problems.append(f"no closed-form right-hand side: {type(exc).__name__}: {exc}")
+    ev = {"parameters": len(prs.values), "source": prs.citation, "file": str(prs.source_file),
+          "assumptions": sorted(prs.assumptions), "assumptions_not_parameters": stale,
+          "expression_nodes": n_ops}
+    if problems:
+        ev["reason"] = "; ".join(problems)
+        return "fail", ev
+    return "pass", ev
 
 
 # -------------------------------------------------------------------- items
@@ -631,11 +797,20 @@ _IEC = [
      "with minimum difficulty.", check_unambiguous),
 ]
 
+#: checks of properties of the simulator rather than of the ship model
+SIMULATOR_CHECKS = (check_auto_step, check_real_time)
+
+
+def _scope(check: Callable[[Context], Verdict]) -> str:
+    return "simulator" if check in SIMULATOR_CHECKS else "model"
+
+
 #: task -> list of items
 ITEMS: dict[str, list[Item]] = {
-    "collision-avoidance": [Item(f"CA-{i + 1}", t, c) for i, (t, c) in enumerate(_CA)],
-    "berthing": [Item(f"B-{i + 1}", t, c) for i, (t, c) in enumerate(_B)],
-    "iec62065": [Item(f"IEC-{k}", t, c) for k, t, c in _IEC],
+    "collision-avoidance": [Item(f"CA-{i + 1}", t, c, _scope(c))
+                            for i, (t, c) in enumerate(_CA)],
+    "berthing": [Item(f"B-{i + 1}", t, c, _scope(c)) for i, (t, c) in enumerate(_B)],
+    "iec62065": [Item(f"IEC-{k}", t, c, _scope(c)) for k, t, c in _IEC],
 }
 
 
@@ -655,8 +830,9 @@ def check_requirements(
     Returns
     -------
     list of dict
-        ``id``, ``text``, ``verdict`` (``pass``/``fail``/``n/a``), ``evidence``.
-        A check that raises is a ``fail`` whose evidence holds the error.
+        ``id``, ``text``, ``scope`` (``model`` or ``simulator``), ``verdict``
+        (``pass``/``fail``/``n/a``), ``evidence``. A check that raises is a ``fail``
+        whose evidence holds the error.
     """
     if task not in ITEMS:
         raise InputError(f"task = {task!r}: expected one of {', '.join(TASKS)}")
@@ -669,7 +845,8 @@ def check_requirements(
             verdict, evidence = item.check(ctx)
         except (WorkbenchError, ArithmeticError, np.linalg.LinAlgError) as exc:
             verdict, evidence = "fail", {"reason": f"{type(exc).__name__}: {exc}"}
-        out.append({"id": item.id, "text": item.text, "verdict": verdict, "evidence": evidence})
+        out.append({"id": item.id, "text": item.text, "scope": item.scope, "verdict": verdict,
+                    "evidence": evidence})
     return out
 
 
@@ -693,10 +870,11 @@ def report_markdown(ship: str, task: str, items: list[dict[str, Any]]) -> str:
     """A markdown report of one checker run."""
     lines = [f"# Functional requirements: {task} on {ship}", "",
              "Checks from Sawada et al., Section 6 (IEC 62065 as the paper quotes it).", "",
-             "| id | requirement | verdict | evidence |", "|---|---|---|---|"]
+             "| id | requirement | scope | verdict | evidence |", "|---|---|---|---|---|"]
     for it in items:
         ev = _evidence_text(it["evidence"]).replace("|", "/")
-        lines.append(f"| {it['id']} | {it['text']} | **{it['verdict']}** | {ev} |")
+        lines.append(f"| {it['id']} | {it['text']} | {it.get('scope', 'model')} | "
+                     f"**{it['verdict']}** | {ev} |")
     counts = {v: sum(1 for it in items if it["verdict"] == v) for v in ("pass", "fail", "n/a")}
     lines += ["", f"{counts['pass']} pass, {counts['fail']} fail, {counts['n/a']} n/a"]
     return "\n".join(lines) + "\n"
@@ -728,9 +906,10 @@ def comparison_table(ships: list[str], progress: Callable[[str], None] | None = 
             for it in check_requirements(plant, task):
                 verdicts.setdefault(it["id"], {})[name] = it["verdict"]
     mark = {"pass": "pass", "fail": "**fail**", "n/a": "n/a"}
-    lines = ["| item | " + " | ".join(ships) + " |", "|---" * (len(ships) + 1) + "|"]
+    lines = ["| item | scope | " + " | ".join(ships) + " |", "|---" * (len(ships) + 2) + "|"]
     for task in TASKS:
         for item in ITEMS[task]:
             row = verdicts[item.id]
-            lines.append(f"| {item.id} | " + " | ".join(mark[row[s]] for s in ships) + " |")
+            lines.append(f"| {item.id} | {item.scope} | "
+                         + " | ".join(mark[row[s]] for s in ships) + " |")
     return "\n".join(lines) + "\n"

@@ -191,3 +191,65 @@ def test_bad_waypoints_rejected() -> None:
         WaypointManager([(0, 0), (1, 1)], radius=-5)
     with pytest.raises(InputError, match="switching = 'nearest'"):
         WaypointManager([(0, 0), (1, 1)], radius=1.0, switching="nearest")
+
+
+# ------------------------------------------------------------------ fillet arcs
+def test_fillet_arc_is_tangent_to_both_legs_and_ends_on_the_next_leg():
+    """90 deg starboard corner at (1000, 0), R = 200 m: the arc runs from (800, 0) to
+    (1000, 200) about the centre (800, 200) (tangent distance R tan(45 deg) = R); on it
+    the cross-track error is R - rho, the path angle the circle's tangent; after it
+    the next leg is active with its own geometry."""
+    from controllers.los import FilletWaypointManager
+
+    m = FilletWaypointManager([(0, 0), (1000, 0), (1000, 1000)], radius=50.0,
+                              turn_radius=200.0)
+    assert m.update(799.0, 0.0)[2] == pytest.approx(0.0) and not m.on_arc
+    c = (800.0, 200.0)
+    for ang in (10.0, 45.0, 80.0):  # points 5 m outside the circle at polar angle -90 + ang
+        a = math.radians(-90.0 + ang)
+        x, y = c[0] + 205.0 * math.cos(a), c[1] + 205.0 * math.sin(a)
+        pi_p, _, ye = m.update(x, y)
+        assert m.on_arc and m.k == 1 and m.turn_sign == 1.0
+        assert ye == pytest.approx(-5.0, abs=1e-9)
+        assert math.degrees(pi_p) == pytest.approx(ang, abs=1e-9)
+    pi_p, s, ye = m.update(1001.0, 201.0)
+    assert not m.on_arc and m.k == 1
+    assert (math.degrees(pi_p), s, ye) == pytest.approx((90.0, 201.0, -1.0))
+
+
+def test_fillet_wheel_over_lead_previews_the_turn_without_a_jump():
+    """With a lead of 100 m the arc becomes active 100 m before its start; there the
+    cross-track error is still the leg's (continuous) and the path angle turns by
+    (lead - distance to go)/R: 0 at the wheel-over point, 100/R rad at the arc start."""
+    from controllers.los import FilletWaypointManager
+
+    m = FilletWaypointManager([(0, 0), (1000, 0), (1000, 1000)], radius=50.0,
+                              turn_radius=200.0, lead=100.0)
+    assert not m.on_arc and m.update(699.0, 3.0)[2] == pytest.approx(3.0)
+    pi_p, _, ye = m.update(700.0, 3.0)
+    assert m.on_arc and ye == pytest.approx(3.0) and pi_p == pytest.approx(0.0, abs=1e-12)
+    pi_p, _, ye = m.update(750.0, 3.0)
+    assert ye == pytest.approx(3.0) and pi_p == pytest.approx(50.0 / 200.0)
+
+
+def test_fillet_arcs_that_do_not_fit_are_refused():
+    from controllers.los import FilletWaypointManager
+
+    with pytest.raises(InputError, match="turn_radius = 900 m"):
+        FilletWaypointManager([(0, 0), (1000, 0), (1000, 1000)], radius=50.0,
+                              turn_radius=900.0, lead=200.0)
+    with pytest.raises(InputError, match="lead"):
+        FilletWaypointManager([(0, 0), (1000, 0)], radius=50.0, turn_radius=100.0, lead=-1.0)
+
+
+def test_scenario_turn_radius_is_the_ships_turning_radius_at_20_deg():
+    """kvlcc2-los-gnss-ekf plans its arcs with R = 615 m: half the steady turning
+    diameter of the MMG KVLCC2 at 20 deg rudder from the service speed (turning-circle
+    test, workbench.design.maneuvers), within 1 %."""
+    from plants.registry import load_ship
+    from workbench.design.maneuvers import turning_circle
+    from workbench.sim.scenario import load_scenario
+
+    R = float(load_scenario("kvlcc2-los-gnss-ekf").data["controller"]["turn_radius"])
+    tc = turning_circle(load_ship("kvlcc2"), math.radians(20.0))
+    assert R == pytest.approx(0.5 * tc.metrics["steady_diameter_m"], rel=0.01)

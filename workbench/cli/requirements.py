@@ -55,8 +55,8 @@ def run(args: argparse.Namespace) -> int:
             path.write_text(
                 f"<html><head><meta charset='utf-8'><title>{args.task} on {plant.name}</title>"
                 f"</head><body><h1>Functional requirements: {args.task} on {plant.name}</h1>"
-                f"<table border='1'><tr><th>id</th><th>requirement</th><th>scope</th><th>verdict</th>"
-                f"<th>evidence</th></tr>{rows}</table></body></html>\n")
+                f"<table border='1'><tr><th>id</th><th>requirement</th><th>scope</th>"
+                f"<th>verdict</th><th>evidence</th></tr>{rows}</table></body></html>\n")
         elif path.suffix.lower() == ".md":
             path.write_text(md)
         else:

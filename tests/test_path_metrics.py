@@ -1,0 +1,87 @@
+"""The path metric set on a constructed track with known answers.
+
+Waypoints (0, 0) -> (1000, 0) -> (1000, 1000) (north, east; a 90 deg turn to
+starboard). The track cuts the corner on the straight line from (500, 0) to
+(1000, 500) and then runs along the second leg to its end. Distance to the
+polyline as given: 0 on the legs; on the cut, the distance to the nearer leg,
+which grows linearly to 250 m at the cut's midpoint (750, 250) and falls back to
+0, so its RMS over the cut (uniform samples) is 250 / sqrt(3) m.
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from workbench.sim.metrics.path import path_following, polyline_distance, saturated_fraction
+
+WP = [[0.0, 0.0], [1000.0, 0.0], [1000.0, 1000.0]]
+
+
+class _Log:
+    def __init__(self, x, y, seg, delta, finished) -> None:
+        n = x.size
+        self.time = np.arange(n) * 1.0
+        self.t = self.time
+        self.n_valid = n
+        self.state_names = ["x", "y", "psi", "u", "v", "r"]
+        self.input_names = ["delta", "n"]
+        self._s = {"x": x, "y": y, "psi": np.zeros(n), "u": np.full(n, 5.0), "v": np.zeros(n),
+                   "r": np.zeros(n)}
+        self._d = {"diag.segment": seg, "diag.finished": finished, "act.delta": delta,
+                   "cmd.delta": delta}
+
+    def state(self, name):
+        return self._s[name]
+
+    def series(self, name):
+        return self._d[name]
+
+    def has(self, name):
+        return name in self._d
+
+
+def _scenario(limit_deg=35.0):
+    return SimpleNamespace(data={"reference": {"waypoints": WP}, "ship": {"name": "kvlcc2"},
+                                 "actuators": {"rudder": {"limit": limit_deg}},
+                                 "metrics": {"settle_distance": 100.0}})
+
+
+def _track():
+    """500 ticks on leg 1, 1001 on the cut, 500 on leg 2 up to its end (2001 ticks)."""
+    cut = np.linspace(0.0, 1.0, 1001)
+    x = np.concatenate([np.linspace(0.0, 500.0, 501)[:-1], 500.0 + 500.0 * cut,
+                        np.full(500, 1000.0)])
+    y = np.concatenate([np.zeros(500), 500.0 * cut, np.linspace(500.0, 1000.0, 501)[1:]])
+    seg = np.zeros(x.size)
+    seg[1000:] = 1.0  # the follower switches legs at the cut's midpoint
+    return x, y, seg
+
+
+def test_polyline_distance_counts_corner_cutting():
+    x, y, _ = _track()
+    d = polyline_distance(x, y, np.asarray(WP))
+    assert d.max() == pytest.approx(250.0, abs=0.5)
+    assert d[500:1501].max() == pytest.approx(250.0, abs=0.5)
+    assert np.all(d[:500] == 0.0) and np.allclose(d[1501:], 0.0)
+
+
+def test_path_deviation_over_the_whole_path_and_saturation():
+    x, y, seg = _track()
+    n = x.size
+    delta = np.zeros(n)
+    delta[:100] = math.radians(35.0)  # at the limit for 100 of the n ticks
+    log = _Log(x, y, seg, delta, np.zeros(n))
+    m = path_following(log, _scenario())
+    d_cut = 250.0 / math.sqrt(3.0)
+    n_path = n  # the track ends at the last waypoint (reached at the last tick)
+    expect_rms = math.sqrt(1001 * d_cut**2 / n_path)
+    assert m["path_deviation_max_m"] == pytest.approx(250.0, abs=0.5)
+    assert m["path_deviation_rms_m"] == pytest.approx(expect_rms, rel=2e-3)
+    assert m["rudder_saturated_fraction"] == pytest.approx(100 / n)
+    # the steady subset never sees the cut's worst part; the whole-run figure does
+    assert m["cross_track_max_m"] >= m["cross_track_steady_max_m"]
+    assert saturated_fraction(log, _scenario(limit_deg=40.0)) == 0.0

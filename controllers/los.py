@@ -246,6 +246,10 @@ class FilletWaypointManager(WaypointManager):
         the guidance may use.
     lead : float
         Wheel-over distance before each arc, m (>= 0).
+    ramp : float
+        Distance over which the commanded rate of turn rises from 0 to U/R at the
+        start of a turn and falls back to 0 at its end, m (0 <= ramp <= lead; 0: a
+        step).
 
     Attributes
     ----------
@@ -275,13 +279,18 @@ class FilletWaypointManager(WaypointManager):
     """
 
     def __init__(self, waypoints: ArrayLike, radius: float, turn_radius: float,
-                 lead: float = 0.0) -> None:
+                 lead: float = 0.0, ramp: float = 0.0) -> None:
         super().__init__(waypoints, radius, "along-track")
         self.turn_radius = _positive("turn_radius", turn_radius)
         lead = float(lead)
         if not (math.isfinite(lead) and lead >= 0.0):
             raise InputError(f"lead = {lead!r}: expected a finite distance >= 0 m")
         self.lead = lead
+        ramp = float(ramp)
+        if not (math.isfinite(ramp) and 0.0 <= ramp <= lead):
+            raise InputError(f"ramp = {ramp!r}: expected a finite distance in [0, lead = "
+                             f"{lead:g}] m")
+        self.ramp = ramp
         wp = self.waypoints
         n_seg = self.n_segments
         # per corner: (N_c, E_c, sigma, tangent distance, phi_0, sweep) or None
@@ -313,6 +322,28 @@ class FilletWaypointManager(WaypointManager):
                     "smaller turn radius or longer legs")
         self._tang = tang
 
+    def _preview_angle(self, run: float, sweep: float) -> float:
+        """Commanded arc angle, rad, after ``run`` m of path from the wheel-over point.
+
+        ``run / R`` clipped to ``[0, sweep]``; with a ``ramp`` ``l`` the rate of turn of
+        the command rises linearly from 0 to 1/R over the first ``l`` m and falls back
+        to 0 over the last ``l`` m (the total turn stays ``sweep``).
+        """
+        R = self.turn_radius
+        ramp = min(self.ramp, R * sweep)
+        if ramp <= 0.0:
+            return max(0.0, min(run / R, sweep))
+        end = R * sweep + ramp
+        if run <= 0.0:
+            return 0.0
+        if run < ramp:
+            return run * run / (2.0 * R * ramp)
+        if run <= end - ramp:
+            return (run - 0.5 * ramp) / R
+        if run < end:
+            return sweep - (end - run) ** 2 / (2.0 * R * ramp)
+        return sweep
+
     def reset(self) -> None:
         """Back to the first leg."""
         super().reset()
@@ -336,12 +367,12 @@ class FilletWaypointManager(WaypointManager):
                     _, s_prev, ye_prev = self._segments[self.k - 1].geometry(x, y)
                     to_start = self._lengths[self.k - 1] - tdist - s_prev
                     if to_start > 0.0:  # wheel-over run: still on the leg, previewing the arc
-                        a, ye = max(0.0, self.lead - to_start) / R, ye_prev
+                        run, ye = self.lead - to_start, ye_prev
                     else:
                         rho = math.hypot(x - nc, y - ec)
                         a = sigma * float(wrap_to_pi(math.atan2(y - ec, x - nc) - phi0))
-                        a, ye = a + self.lead / R, sigma * (R - rho)
-                    a = max(0.0, min(a, sweep))
+                        run, ye = self.lead + R * a, sigma * (R - rho)
+                    a = self._preview_angle(run, sweep)
                     pi_p = float(wrap_to_pi(phi0 + sigma * (a + math.pi / 2.0)))
                     return pi_p, s_next - tdist, ye
                 self.on_arc = False
@@ -656,7 +687,7 @@ def waypoints_from(seq: Sequence[Sequence[float]]) -> NDArray[np.float64]:
 
 
 _LOS_KEYS = {"guidance", "lookahead", "kappa", "gamma", "radius", "switching", "K_f", "T_f",
-             "los_rate_max", "observer", "turn_radius", "wheel_over_lead"}
+             "los_rate_max", "observer", "turn_radius", "wheel_over_lead", "turn_rate_ramp"}
 
 
 def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any) -> PathFollower:
@@ -671,8 +702,8 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any) ->
     ``los_rate_max`` (deg/s, default 1), ``turn_radius`` (m: with it the corners
     become arcs of that radius, :class:`FilletWaypointManager`, and ``radius``
     only marks the final waypoint as reached), ``wheel_over_lead`` (m, default 0,
-    with ``turn_radius``), and the autopilot keys of
-    :func:`controllers.autopilot.autopilot_kwargs`. The waypoints are
+    with ``turn_radius``), ``turn_rate_ramp`` (m, default 0, at most the lead), and
+    the autopilot keys of :func:`controllers.autopilot.autopilot_kwargs`. The waypoints are
     ``[reference] waypoints`` (m, [north, east]).
     """
     from controllers.autopilot import _AP_KEYS, autopilot_kwargs
@@ -694,9 +725,11 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any) ->
                              "wheel-over point)")
         wpm = FilletWaypointManager(ref["waypoints"], float(section.get("radius", 2.5 * L)),
                                     float(section["turn_radius"]),
-                                    float(section.get("wheel_over_lead", 0.0)))
-    elif "wheel_over_lead" in section:
-        raise InputError("controller (los): wheel_over_lead needs turn_radius (m)")
+                                    float(section.get("wheel_over_lead", 0.0)),
+                                    float(section.get("turn_rate_ramp", 0.0)))
+    elif "wheel_over_lead" in section or "turn_rate_ramp" in section:
+        raise InputError("controller (los): wheel_over_lead and turn_rate_ramp need "
+                         "turn_radius (m)")
     else:
         wpm = WaypointManager(ref["waypoints"], float(section.get("radius", 2.5 * L)),
                               str(section.get("switching", "along-track")))

@@ -253,3 +253,28 @@ def test_scenario_turn_radius_is_the_ships_turning_radius_at_20_deg():
     R = float(load_scenario("kvlcc2-los-gnss-ekf").data["controller"]["turn_radius"])
     tc = turning_circle(load_ship("kvlcc2"), math.radians(20.0))
     assert R == pytest.approx(0.5 * tc.metrics["steady_diameter_m"], rel=0.01)
+
+
+def test_fillet_turn_rate_ramp_keeps_the_command_continuous_and_the_total_turn():
+    """With a ramp l the commanded arc angle is run^2/(2 R l) for run < l, then
+    (run - l/2)/R, and reaches the full sweep exactly at run = R sweep + l; angle and
+    rate are continuous (no step in the commanded rate of turn)."""
+    from controllers.los import FilletWaypointManager
+
+    m = FilletWaypointManager([(0, 0), (1000, 0), (1000, 1000)], radius=50.0,
+                              turn_radius=200.0, lead=150.0, ramp=100.0)
+    sweep = math.pi / 2
+    R, l = 200.0, 100.0
+    end = R * sweep + l
+    assert m._preview_angle(50.0, sweep) == pytest.approx(50.0**2 / (2 * R * l))
+    assert m._preview_angle(200.0, sweep) == pytest.approx(150.0 / R)
+    assert m._preview_angle(end, sweep) == pytest.approx(sweep)
+    assert m._preview_angle(end + 10.0, sweep) == sweep
+    run = np.linspace(-10.0, end + 10.0, 20001)
+    a = np.array([m._preview_angle(float(s), sweep) for s in run])
+    rate = np.diff(a) / np.diff(run)
+    assert np.max(np.abs(np.diff(rate))) < 1e-3 / R  # no jump in the rate of turn
+    assert np.max(rate) == pytest.approx(1.0 / R, rel=1e-6)
+    with pytest.raises(InputError, match="ramp"):
+        FilletWaypointManager([(0, 0), (1000, 0), (1000, 1000)], radius=50.0,
+                              turn_radius=200.0, lead=50.0, ramp=100.0)

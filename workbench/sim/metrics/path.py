@@ -30,7 +30,9 @@ Definitions (true state of the plant, not the estimate):
   ``[actuators.rudder] limit`` or the ship's ``rudder_limit``).
 - ``sog_rms_error_mps``, ``cog_rms_error_deg``: RMS of the observer's SOG and
   COG (``est.sog``, ``est.cog``) against the true ``hypot(u, v)`` and
-  ``psi + atan2(v, u)``, after ``estimation_warmup`` s (default 60).
+  ``psi + atan2(v, u)`` over the whole run; with ``estimation_warmup`` s > 0
+  (default 0) also ``sog_rms_error_after_warmup_mps`` and
+  ``cog_rms_error_after_warmup_deg`` on the ticks after it.
 - ``rudder_rate_rms_deg_s``: RMS of the actual rudder rate (finite differences
   of ``act.delta``).
 - ``legs_completed``: legs whose end was switched past; ``path_finished``:
@@ -195,15 +197,19 @@ def path_following(log: Any, scenario: Any) -> dict[str, float | bool]:
     out["path_deviation_rms_L"] = out["path_deviation_rms_m"] / L  # type: ignore[operator]
     out["cross_track_rms_L"] = out["cross_track_rms_m"] / L  # type: ignore[operator]
     out["cross_track_steady_rms_L"] = out["cross_track_steady_rms_m"] / L  # type: ignore[operator]
-    warm = _opt(scenario, "estimation_warmup", 60.0)
+    warm = _opt(scenario, "estimation_warmup", 0.0)
     u, v, psi = log.state("u"), log.state("v"), log.state("psi")
     after = t >= warm
     if log.has("est.sog"):
-        out["sog_rms_error_mps"] = _rms((log.series("est.sog") - np.hypot(u, v))[after])
+        e_sog = log.series("est.sog") - np.hypot(u, v)
+        out["sog_rms_error_mps"] = _rms(e_sog)
+        if warm > 0:
+            out["sog_rms_error_after_warmup_mps"] = _rms(e_sog[after])
     if log.has("est.cog"):
-        cog = psi + np.arctan2(v, u)
-        out["cog_rms_error_deg"] = math.degrees(
-            _rms(np.asarray(wrap_to_pi(log.series("est.cog") - cog))[after]))
+        e_cog = np.asarray(wrap_to_pi(log.series("est.cog") - (psi + np.arctan2(v, u))))
+        out["cog_rms_error_deg"] = math.degrees(_rms(e_cog))
+        if warm > 0:
+            out["cog_rms_error_after_warmup_deg"] = math.degrees(_rms(e_cog[after]))
     if "delta" in log.input_names:
         d = log.series("act.delta")
         out["rudder_rate_rms_deg_s"] = math.degrees(_rms(np.diff(d) / np.diff(t)))

@@ -156,10 +156,14 @@ REGISTRY: dict[str, dict[str, str]] = {
     "legs_completed": _e("1", "higher", "legs switched past (the last counts once the final "
                          "waypoint is reached)"),
     "path_finished": _e("bool", "true", "the path follower reached the final waypoint"),
-    "sog_rms_error_mps": _e("m/s", "lower", "RMS of the observer's SOG minus hypot(u, v), "
-                            "after [metrics] estimation_warmup s"),
-    "cog_rms_error_deg": _e("deg", "lower", "RMS of the observer's COG minus psi + atan2(v, u), "
-                            "after [metrics] estimation_warmup s"),
+    "sog_rms_error_mps": _e("m/s", "lower", "RMS of the observer's SOG minus hypot(u, v) "
+                            f"{_WHOLE}"),
+    "cog_rms_error_deg": _e("deg", "lower", "RMS of the observer's COG minus psi + atan2(v, u) "
+                            f"{_WHOLE}"),
+    "sog_rms_error_after_warmup_mps": _e("m/s", "lower", "the same SOG error on the ticks after "
+                                         "[metrics] estimation_warmup s"),
+    "cog_rms_error_after_warmup_deg": _e("deg", "lower", "the same COG error on the ticks after "
+                                         "[metrics] estimation_warmup s"),
     "rudder_saturated_fraction": _e("1", "lower", "share of the run's ticks with the actual "
                                     "rudder at its limit (within 1e-6 rad)"),
     # berthing

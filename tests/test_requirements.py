@@ -252,3 +252,17 @@ def test_simulator_properties_are_marked_in_the_json(capsys):
     scopes = {i["id"]: i["scope"] for i in json.loads(capsys.readouterr().out)["items"]}
     assert scopes["CA-10"] == scopes["CA-11"] == "simulator"
     assert {k for k, v in scopes.items() if v == "simulator"} == {"CA-10", "CA-11"}
+
+
+def test_step_size_check_examines_ships_without_a_rudder(monkeypatch):
+    """The Otter (no rudder) is checked on a thruster step: the automatic step passes
+    (h and h/4 agree within 0.5 %); a step forced to 2 L/U (one step for the whole
+    response) does not resolve it and fails."""
+    import workbench.design.requirements as req
+
+    v, ev = verdict(load_ship("otter"), "CA-10", "collision-avoidance")
+    assert v == "pass" and "thruster" not in ev.get("reason", "") and ev["rel_diff"] < 5e-3
+    plant = load_ship("otter")
+    monkeypatch.setattr(req, "auto_step", lambda p: (2.0 * p.time_scale(), {}))
+    v, ev = verdict(plant, "CA-10", "collision-avoidance")
+    assert v == "fail" and ev["rel_diff"] >= 5e-3

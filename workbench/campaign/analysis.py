@@ -211,7 +211,7 @@ def worst_runs(records: Sequence[Mapping[str, Any]], metric: str, n: int = 3
     sn = sense(metric)
     if sn is None:
         raise InputError(f"metric {metric!r} has no declared sense (lower or higher is better) "
-                         "in workbench.sim.metrics.registry.SENSE; 'worst' is undefined for it")
+                         "in workbench.sim.metrics.registry.REGISTRY; 'worst' is undefined for it")
     rows = metric_values(records, metric)
     rows.sort(key=lambda vr: (vr[0] if sn == "higher" else -vr[0]))
     return [{"metric": metric, "value": v, "variant": dict(r.get("variant") or {}),

@@ -37,6 +37,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "hils": ("workbench.cli.hils", "hardware in the loop: external controller, NMEA 0183 over UDP"),
     "fmu": ("workbench.cli.fmu", "export a plant as an FMI 2.0 co-simulation FMU"),
     "capability": ("workbench.cli.capability", "DP capability plot: limiting wind per direction"),
+    "metrics": ("workbench.cli.metrics", "the run metrics: unit, definition and sense of each"),
 }
 
 

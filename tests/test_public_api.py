@@ -354,8 +354,8 @@ def test_readme_example_controller_runs():
     exec(compile(block, "README.md", "exec"), ns)
     res = ns["res"]
     assert res.status == "ok"
-    # the 10 deg step is reached on the full MMG plant: steady error well under a degree
-    assert res.metrics["heading_error_rms_deg"] < 1.0
+    # the heading steps are reached on the full MMG plant: steady error well under a degree
+    assert res.metrics["heading_error_steady_rms_deg"] < 1.0
     assert math.isfinite(res.metrics["rudder_rms_deg"])
     cls = next(v for v in ns.values() if isinstance(v, type) and hasattr(v, "commands"))
     lines = block[block.index(f"class {cls.__name__}"):].splitlines()

@@ -6,27 +6,27 @@ of the scenario's ``[metrics].sets`` (``workbench run NAME --json`` lists them).
 
 >>> from workbench.testing import assert_closed_loop
 >>> records = assert_closed_loop("cargo-nomoto2-heading", seeds=[1],
-...                              bounds={"heading_error_rms_deg": 4.0,      # upper bound
-...                                      "rudder_rms_deg": (0.5, 10.0),     # [lower, upper]
-...                                      "completed": True})                # required value
+...                              bounds={"heading_error_steady_rms_deg": 4.0,  # upper bound
+...                                      "rudder_rms_deg": (0.5, 10.0),  # [lower, upper]
+...                                      "completed": True})  # required value
 >>> records[0]["status"]
 'ok'
 
 A violated bound raises AssertionError naming the seed, the metric and the value:
 
 >>> assert_closed_loop("cargo-nomoto2-heading", seeds=[1],
-...                    bounds={"heading_error_rms_deg": 0.5})  # doctest: +ELLIPSIS
+...                    bounds={"heading_error_steady_rms_deg": 0.5})  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
 AssertionError: closed loop cargo-nomoto2-heading: 1 violation(s)
-  seed 1: heading_error_rms_deg = 2.66... > upper bound 0.5
+  seed 1: heading_error_steady_rms_deg = 2.66... > upper bound 0.5
 
 One pytest case per seed (assign to a module-level ``test_*`` name); a
 controller object replaces the scenario's:
 
 >>> from workbench.testing import closed_loop_test
 >>> test_autopilot = closed_loop_test("cargo-nomoto2-heading", seeds=[1, 2],
-...                                   bounds={"heading_error_rms_deg": 4.0})
+...                                   bounds={"heading_error_steady_rms_deg": 4.0})
 >>> test_autopilot.pytestmark[0].args
 ('seed', [1, 2])
 

@@ -181,6 +181,29 @@ REGISTRY: dict[str, dict[str, str]] = {
     "solver_failures": _e("1", "lower", "failed or late solves over the run"),
     "fallback_shifted": _e("1", "lower", "samples that applied the shifted previous plan"),
     "fallback_stop": _e("1", "lower", "samples that applied the stop command"),
+    # heading in waves
+    "heading_error_lf_rms_deg": _e("deg", "lower", "RMS of wrap(psi - psi_d) with psi the "
+                                   f"plant's low-frequency (manoeuvring) heading, {_WHOLE}"),
+    "heading_wf_rms_deg": _e("deg", "none", "RMS of the wave-frequency heading the sea adds "
+                             f"to the compass reading, {_WHOLE}"),
+    # dynamic positioning
+    "position_error_rms_m": _e("m", "lower", "RMS horizontal distance of the low-frequency "
+                               f"position from the set point, {_WHOLE}"),
+    "position_error_max_m": _e("m", "lower", "maximum horizontal distance of the low-frequency "
+                               f"position from the set point, {_WHOLE}"),
+    "position_error_r95_m": _e("m", "lower", "95th percentile of the horizontal distance of the "
+                               f"low-frequency position from the set point, {_WHOLE}"),
+    "thrust_utilisation_max": _e("1", "lower", "largest |f_i| / f_max,i of any thruster, from "
+                                 f"the actual shaft speeds, {_WHOLE}"),
+    "allocation_error_rms": _e("1", "lower", "RMS of |B f - tau_c| with each degree of freedom "
+                               "divided by its thrust capacity, over the allocation samples"),
+    # fault counts
+    "controller_held_samples": _e("1", "lower", "controller samples at which the estimate was "
+                                  "not finite and the last command was held"),
+    "meas_rejected_nonfinite": _e("1", "lower", "measurements the observer rejected as "
+                                  "non-finite"),
+    "meas_gated": _e("1", "lower", "measurements the observer's chi-square innovation gate "
+                     "dropped as outliers"),
 }
 
 _UNITS_OF_SUFFIX = {s: u for s, _, u in _SUFFIX.values()}

@@ -24,15 +24,10 @@ from __future__ import annotations
 
 import hashlib
 import os
-import shutil
-import subprocess
-import tempfile
-import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from pathlib import Path
 from typing import Any, ClassVar
 
 import casadi as ca
@@ -150,12 +145,6 @@ def as_vector(value: ArrayLike | None, n: int, name: str) -> Array:
     return arr
 
 
-def _cache_dir() -> Path:
-    base = os.environ.get("WORKBENCH_CACHE") or os.environ.get("XDG_CACHE_HOME")
-    root = Path(base) if base else Path.home() / ".cache"
-    return (root if os.environ.get("WORKBENCH_CACHE") else root / "ship-workbench")
-
-
 def compile_function(function: ca.Function) -> ca.Function:
     """The same CasADi Function as generated C, compiled and loaded (cached on disk).
 
@@ -163,8 +152,11 @@ def compile_function(function: ca.Function) -> ca.Function:
     generated C code compiled with ``-O2`` runs 3-5 times faster. The shared
     library is keyed by a hash of the serialised function and kept in
     ``$WORKBENCH_CACHE`` (default ``~/.cache/ship-workbench``), so each distinct
-    function compiles once per machine (about 0.5 s). Without a C compiler, or
-    with ``WORKBENCH_NO_COMPILE=1``, the function is returned unchanged.
+    function compiles once per machine. The cache is private and verified
+    (:mod:`plants.compile_cache`): a folder or file not owned by the user or
+    writable by others is refused, and each library's SHA-256 is checked before
+    it is loaded. Without a C compiler, with ``WORKBENCH_NO_COMPILE=1``, or when
+    the cache is refused, the function is returned unchanged (CasADi's VM).
 
     Parameters
     ----------
@@ -176,31 +168,12 @@ def compile_function(function: ca.Function) -> ca.Function:
     casadi.Function
         A ``casadi.external`` function with the same signature, or ``function``.
     """
+    from plants.compile_cache import load_or_build
+
     if os.environ.get("WORKBENCH_NO_COMPILE"):
         return function
-    cc = shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        return function
-    name = function.name()
     key = hashlib.sha256((function.serialize() + ca.__version__).encode()).hexdigest()[:20]
-    cache = _cache_dir()
-    lib = cache / f"{name}_{key}.so"
-    if not lib.exists():
-        try:
-            cache.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(dir=cache) as tmp:
-                cfile = f"{name}_{key}.c"
-                gen = ca.CodeGenerator(cfile, {"with_header": False})
-                gen.add(function)
-                gen.generate(tmp + os.sep)
-                tmp_lib = Path(tmp) / "lib.so"
-                subprocess.run([cc, "-O2", "-fPIC", "-shared", str(Path(tmp) / cfile), "-o",
-                                str(tmp_lib)], check=True, capture_output=True)
-                os.replace(tmp_lib, lib)  # atomic: concurrent processes never see half a file
-        except (OSError, subprocess.CalledProcessError) as exc:
-            warnings.warn(f"could not compile {name} ({exc}); using CasADi's VM", stacklevel=2)
-            return function
-    return ca.external(name, str(lib))
+    return load_or_build(function, key)
 
 
 class FastFunction:

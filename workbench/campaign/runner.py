@@ -613,9 +613,7 @@ def _iter_dask(fn: Worker, scenario: Any, specs: Sequence[RunSpec], workers: int
                chunk_size: int, scheduler: str | None = None, pool: Any = None,
                **_: Any) -> Chunks:
     try:
-        import logging
-
-        from distributed import Client, LocalCluster, as_completed
+        from distributed import Client, as_completed
     except ImportError as exc:  # pragma: no cover - the extra is not installed
         raise InputError(
             "executor = 'dask' needs dask.distributed: pip install 'ship-workbench[dask]'"
@@ -629,10 +627,9 @@ def _iter_dask(fn: Worker, scenario: Any, specs: Sequence[RunSpec], workers: int
         except (OSError, TimeoutError) as exc:
             raise InputError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
     else:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR,
-                               host="127.0.0.1")
-        client = Client(cluster)
+        from workbench.campaign.dask_local import local_cluster
+
+        cluster, client = local_cluster(workers)  # TLS, loopback, no HTTP routes
     futs: list[Any] = []
     try:
         # hash=False: a fresh key per campaign, so releasing an earlier campaign's

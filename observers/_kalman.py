@@ -4,8 +4,11 @@
   covariance, with closed-form inverses of the 1x1 and 2x2 innovation
   covariance (exact formulas; ``numpy.linalg`` is used for larger ``S``),
 - :func:`check_dt`: validation of a prediction interval,
-- :func:`check_channel` and :func:`measurement`: the channel and shape check
-  of a measurement, common to every observer.
+- :func:`check_channel` and :func:`measurement`: the channel, shape and
+  finiteness check of a measurement, common to every observer,
+- :class:`InnovationGate` (:func:`gate_of`): the chi-square innovation gate
+  that :func:`joseph_update` applies, and the counts of rejected (non-finite)
+  and gated (outlier) measurements of each observer.
 
 Bucy & Joseph (1968), *Filtering for Stochastic Processes with Applications
 to Guidance*, for the Joseph form; Bar-Shalom, Li & Kirubarajan (2001),
@@ -27,7 +30,7 @@ from plants.core import compile_function
 from plants.errors import InputError, ShapeError
 
 __all__ = ["CHANNELS", "check_channel", "check_dt", "measurement", "joseph_update", "Buffers",
-           "thread_buffers"]
+           "thread_buffers", "InnovationGate", "gate_of", "DEFAULT_GATE_PROBABILITY"]
 
 Array = NDArray[np.float64]
 
@@ -62,8 +65,108 @@ def check_channel(observer: Any, channel: str) -> bool:
     )
 
 
+#: Default probability of the chi-square innovation gate: a measurement whose
+#: NIS exceeds the ``p``-quantile of chi-square with ``m`` degrees of freedom is
+#: dropped (for m = 2 the bound is 18.4; a consistent filter drops 1 in 10^4).
+DEFAULT_GATE_PROBABILITY = 0.9999
+
+
+class InnovationGate:
+    """Chi-square gate on the innovation, with the counts of what it kept out.
+
+    A measurement whose normalised innovation squared ``nu^T S^-1 nu`` exceeds
+    the ``probability`` quantile of the chi-square distribution with ``m``
+    degrees of freedom is an outlier for a consistent filter (Bar-Shalom, Li &
+    Kirubarajan 2001, Sec. 5.4) and is dropped. After ``max_consecutive``
+    drops in a row the next measurement is accepted whatever its NIS, so a
+    filter that is itself wrong (a real jump, a bad prior) re-acquires instead
+    of gating forever.
+
+    Parameters
+    ----------
+    probability : float
+        In (0, 1]; 1 disables the gate (the bound is infinite).
+    max_consecutive : int
+        Drops in a row (per channel) after which one measurement is let through (>= 1).
+
+    Attributes
+    ----------
+    rejected_nonfinite : int
+        Measurements with a NaN or infinite component (never applied).
+    gated : int
+        Measurements dropped by the gate.
+    """
+
+    def __init__(self, probability: float = DEFAULT_GATE_PROBABILITY,
+                 max_consecutive: int = 5) -> None:
+        p = float(probability)
+        if not (0.0 < p <= 1.0):
+            raise InputError(f"gate_probability = {probability!r}: expected a probability "
+                             "in (0, 1] (1 disables the innovation gate)")
+        if int(max_consecutive) < 1:
+            raise InputError(f"max_consecutive = {max_consecutive!r}: expected an integer >= 1")
+        self.probability = p
+        self.max_consecutive = int(max_consecutive)
+        self._bounds: dict[int, float] = {}
+        self.rejected_nonfinite = 0
+        self.gated = 0
+        self.channel = ""  # set by measurement(): drops in a row are counted per channel
+        self._runs: dict[str, int] = {}
+
+    def bound(self, m: int) -> float:
+        """The NIS bound for ``m`` measurements (chi-square ``probability`` quantile)."""
+        b = self._bounds.get(m)
+        if b is None:
+            if self.probability >= 1.0:
+                b = math.inf
+            else:
+                from scipy.stats import chi2
+
+                b = float(chi2.ppf(self.probability, m))
+            self._bounds[m] = b
+        return b
+
+    def accept(self, nis: float, m: int) -> bool:
+        """True if an innovation of NIS ``nis`` (m components) is to be applied; counts drops."""
+        run = self._runs.get(self.channel, 0)
+        if nis <= self.bound(m) or run >= self.max_consecutive:
+            self._runs[self.channel] = 0
+            return True
+        self._runs[self.channel] = run + 1
+        self.gated += 1
+        return False
+
+    def reset(self) -> None:
+        """Zero the counts (the bound and probability stay)."""
+        self.rejected_nonfinite = 0
+        self.gated = 0
+        self._runs.clear()
+
+    def diagnostics(self) -> dict[str, float]:
+        """``meas_rejected_nonfinite`` and ``meas_gated`` (counts since the last reset)."""
+        return {"meas_rejected_nonfinite": float(self.rejected_nonfinite),
+                "meas_gated": float(self.gated)}
+
+
+def gate_of(observer: Any) -> InnovationGate:
+    """The :class:`InnovationGate` of ``observer`` (created with the default on first use).
+
+    Set ``observer.gate_probability`` before the first update, or replace
+    ``observer.innovation_gate``, to configure it.
+    """
+    g = getattr(observer, "innovation_gate", None)
+    if g is None:
+        g = InnovationGate(getattr(observer, "gate_probability", DEFAULT_GATE_PROBABILITY))
+        observer.innovation_gate = g
+    return g
+
+
 def measurement(observer: Any, channel: str, z: ArrayLike, m: int) -> Array | None:
     """``z`` as a float array of shape ``(m,)``, or None if ``observer`` ignores ``channel``.
+
+    A measurement with a NaN or infinite component is rejected (None) and
+    counted in the observer's gate (:func:`gate_of`): one bad sample never
+    reaches the estimate.
 
     Parameters
     ----------
@@ -88,6 +191,11 @@ def measurement(observer: Any, channel: str, z: ArrayLike, m: int) -> Array | No
     zz = np.asarray(z, dtype=float)
     if zz.shape != (m,):
         raise ShapeError(f"{channel} measurement z: expected shape ({m},), got {zz.shape}")
+    gate = gate_of(observer)
+    gate.channel = channel
+    if not np.isfinite(zz).all():
+        gate.rejected_nonfinite += 1
+        return None
     return zz
 
 
@@ -186,7 +294,7 @@ def thread_buffers(key: Any, make: Any) -> Buffers:
 
 
 def joseph_update(x: Array, P: Array, residual: Array, H: Array,
-                  R: Array) -> tuple[Array, Array, float]:
+                  R: Array, gate: InnovationGate | None = None) -> tuple[Array, Array, float]:
     """Kalman measurement update with the Joseph-form covariance.
 
     ``K = P H^T S^-1``, ``x+ = x + K nu``,
@@ -209,6 +317,10 @@ def joseph_update(x: Array, P: Array, residual: Array, H: Array,
         Measurement Jacobian.
     R : ndarray, shape (m, m)
         Measurement noise covariance.
+    gate : InnovationGate, optional
+        Innovation gate: when it drops the measurement (NIS above its bound) or
+        the update is not finite, the prior ``x``, ``P`` are returned unchanged
+        (copies) with the NIS. Without a gate every finite update is applied.
 
     Returns
     -------
@@ -222,6 +334,17 @@ def joseph_update(x: Array, P: Array, residual: Array, H: Array,
         ``S`` is singular.
     """
     m = residual.shape[0]
+    if gate is not None:
+        if not np.isfinite(residual).all():
+            gate.rejected_nonfinite += 1
+            return x.copy(), P.copy(), math.nan
+        xp, Pp, v = joseph_update(x, P, residual, H, R)
+        if not gate.accept(v, m):
+            return x.copy(), P.copy(), v
+        if not (np.isfinite(xp).all() and np.isfinite(Pp).all()):
+            gate.rejected_nonfinite += 1
+            return x.copy(), P.copy(), v
+        return xp, Pp, v
     n = x.shape[0]
     if m > 2:
         return _joseph_numpy(x, P, residual, H, R)

@@ -38,6 +38,7 @@ from observers._kalman import (
     Buffers,
     check_channel,
     check_dt,
+    gate_of,
     joseph_update,
     measurement,
     thread_buffers,
@@ -194,7 +195,7 @@ class GNSSEKF(Observer):
         if zz is None:
             return
         res = zz - self.x[:2]
-        x, self.P, v = joseph_update(self.x, self.P, res, self._H, self.Rd)
+        x, self.P, v = joseph_update(self.x, self.P, res, self._H, self.Rd, gate_of(self))
         if x[2] < 0.0:
             # (U, chi) and (-U, chi + pi) give the same track: keep SOG >= 0
             x[2] = -x[2]
@@ -220,6 +221,7 @@ class GNSSEKF(Observer):
             "sog_std": math.sqrt(max(d[2], 0.0)),
             "cog_std": math.sqrt(max(d[3], 0.0)),
             "trace_P": d[0] + d[1] + d[2] + d[3] + d[4],
+            **gate_of(self).diagnostics(),
         }
 
 
@@ -260,8 +262,12 @@ class GNSSHeadingObserver(Observer):
         return {**self.gnss.estimate(), **self.heading.estimate()}
 
     def diagnostics(self) -> dict[str, float]:
-        """Both filters' diagnostics."""
-        return {**self.gnss.diagnostics(), **self.heading.diagnostics()}
+        """Both filters' diagnostics (their measurement counts summed)."""
+        a, b = self.gnss.diagnostics(), self.heading.diagnostics()
+        out = {**a, **b}
+        for key in gate_of(self.gnss).diagnostics():
+            out[key] = a[key] + b[key]
+        return out
 
     @property
     def nis_log(self) -> dict[str, list[float]]:

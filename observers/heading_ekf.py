@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm
 
-from observers._kalman import check_dt, joseph_update, measurement
+from observers._kalman import check_dt, gate_of, joseph_update, measurement
 from observers.base import Observer
 from observers.consistency import _as_matrix
 from plants.angles import wrap_to_pi
@@ -140,7 +140,7 @@ class HeadingEKF(Observer):
         else:  # rot = r + b
             res = zz - H @ x
         R = self.R_heading if channel == "heading" else self.R_rot
-        x, self.P, v = joseph_update(x, self.P, res, H, R)
+        x, self.P, v = joseph_update(x, self.P, res, H, R, gate_of(self))
         x[0] = wrap_to_pi(x[0])
         self.x = x
         self.nis_log[channel].append(v)
@@ -153,7 +153,8 @@ class HeadingEKF(Observer):
 
     def diagnostics(self) -> dict[str, float]:
         """Last NIS per channel and the heading standard deviation (rad)."""
-        return {**self._last, "psi_std": math.sqrt(max(self.P[0, 0], 0.0))}
+        return {**self._last, "psi_std": math.sqrt(max(self.P[0, 0], 0.0)),
+                **gate_of(self).diagnostics()}
 
 
 def make_heading_ekf(plant: object, section: Mapping[str, object], scenario: object) -> HeadingEKF:

@@ -35,7 +35,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from observers._kalman import check_dt, joseph_update, measurement
+from observers._kalman import check_dt, gate_of, joseph_update, measurement
 from observers.base import Observer
 from observers.consistency import _as_matrix, nis
 from plants.angles import wrap_to_pi
@@ -212,7 +212,7 @@ class _ModelFilter(Observer):
 
     def diagnostics(self) -> dict[str, float]:
         """Last NIS per channel and the trace of P."""
-        return {**self._last, "trace_P": float(np.trace(self.P))}
+        return {**self._last, "trace_P": float(np.trace(self.P)), **gate_of(self).diagnostics()}
 
 
 class ModelEKF(_ModelFilter):
@@ -261,7 +261,8 @@ class ModelEKF(_ModelFilter):
         res = zz - hz
         if channel == "heading":
             res = np.asarray(wrap_to_pi(res), dtype=float)
-        self.x, self.P, v = joseph_update(self.x, self.P, res, H, self.R[channel])
+        self.x, self.P, v = joseph_update(self.x, self.P, res, H, self.R[channel],
+                                          gate_of(self))
         self.x[self.idx["psi"]] = wrap_to_pi(self.x[self.idx["psi"]])
         self.nis_log[channel].append(v)
         self._last[f"nis_{channel}"] = v
@@ -370,10 +371,17 @@ class ModelUKF(_ModelFilter):
             mean_z = None  # type: ignore[assignment]
         self.ukf.residual_z = res_z
         self.ukf.z_mean = mean_z
+        prior = self.ukf.x.copy(), self.ukf.P.copy()
         self.ukf.update(zz, R=self.R[channel], hx=hx)
         self.ukf.x[self.idx["psi"]] = wrap_to_pi(self.ukf.x[self.idx["psi"]])
         self.ukf.P = 0.5 * (self.ukf.P + self.ukf.P.T)
         v = nis(np.atleast_1d(self.ukf.y), self.ukf.S)
+        gate = gate_of(self)  # the shared innovation gate, applied after filterpy's update
+        finite = bool(np.isfinite(self.ukf.x).all() and np.isfinite(self.ukf.P).all())
+        if not finite or not gate.accept(v, zz.size):
+            if not finite:
+                gate.rejected_nonfinite += 1
+            self.ukf.x, self.ukf.P = prior
         self.nis_log[channel].append(v)
         self._last[f"nis_{channel}"] = v
 

@@ -145,11 +145,13 @@ def test_nan_command_stops_the_run_with_a_diagnostic_and_keeps_the_log(tmp_path:
     text = NOMOTO1.replace("rate_hz = 10.0", "rate_hz = 10.0\ndeg = nan")
     out = tmp_path / "out"
     res = run(_scenario(tmp_path, text), out_dir=out)
-    assert res.status == "diverged"
-    assert "diverged at t = 1.1 s: state x, y, psi, r non-finite or unphysical" in res.message
-    assert "last inputs (actual): delta = nan" in res.message
+    # the engine rejects the command before any actuator or the plant sees it
+    assert res.status == "error"
+    assert res.message == ("controller 'test-const' returned a non-finite command "
+                           "delta = nan at t = 0 s")
+    assert not np.isnan(res.log.X[: res.log.n_valid]).any()
     back = load_result(out)
-    assert back.status == "diverged" and back.log.n_valid == 12
+    assert back.status == "error" and back.log.n_valid == res.log.n_valid
     assert back.metrics["completed"] is False
 
 

@@ -81,6 +81,9 @@ class RunLog:
     state_names, input_names, disturbance_names : list of str
     n_valid : int
         Rows actually computed (``n + 1`` for a complete run).
+    held_ticks : list of int
+        Controller ticks at which the estimate was not finite: the controller
+        was not called and the last command was held.
     """
 
     t: Array
@@ -93,6 +96,7 @@ class RunLog:
     input_names: list[str]
     disturbance_names: list[str]
     n_valid: int = 0
+    held_ticks: list[int] = field(default_factory=list)
 
     def state(self, name: str) -> Array:
         """True state column by name (valid rows only)."""
@@ -290,7 +294,19 @@ def build(scenario: Scenario | str, seed: int | None = None) -> ClosedLoop:
             plant.input_index(c)
     obs_sec = d.get("observer", {"type": "direct"})
     obs_type = obs_sec["type"]
+    gate_p = obs_sec.get("gate_probability")
+    if gate_p is not None:  # the engine's key, like rate_hz: the factories never see it
+        obs_sec = {k: v for k, v in obs_sec.items() if k != "gate_probability"}
     observer = resolve(OBSERVERS, "observer.type", obs_type)(plant, obs_sec, sc)
+    if gate_p is not None:
+        from observers._kalman import InnovationGate
+
+        if isinstance(gate_p, bool) or not isinstance(gate_p, int | float):
+            raise InputError(f"observer.gate_probability = {gate_p!r}: expected a number in (0, 1]")
+        gate = InnovationGate(gate_p)
+        for part in (observer, *(getattr(observer, a, None) for a in ("gnss", "heading"))):
+            if part is not None:
+                part.innovation_gate = gate
     obs_rate = float(obs_sec.get("rate_hz", ctl_rate))
     ctl_period = period_ticks("controller.rate_hz", ctl_rate, tick)
     obs_period = period_ticks("observer.rate_hz", obs_rate, tick)
@@ -359,6 +375,10 @@ def _loop(cl: ClosedLoop, log: RunLog) -> tuple[str, str]:
         initial["u"] = plant.nav(cl.x0)[3]
         initial["v"] = 0.0
     observer.reset(initial)
+    for part in (observer, *(getattr(observer, a, None) for a in ("gnss", "heading"))):
+        gate = getattr(part, "innovation_gate", None)
+        if gate is not None:
+            gate.reset()  # counts per run
     if controller is not None:
         controller.reset()
     est_cols: dict[str, Array] = {}
@@ -416,11 +436,19 @@ def _loop(cl: ClosedLoop, log: RunLog) -> tuple[str, str]:
                 if psi_d is not None:
                     reference["psi_d"] = float(psi_d[k])
                 stage = "controller"
-                cmd = controller.step(t, est, reference)
-                uck = Uc[k]
-                for key, val in cmd.items():
-                    uck[input_index[key]] = val
-                _record(log, diag_cols, "diag.", controller.diagnostics(), k)
+                if all(math.isfinite(v) for v in est.values()):
+                    cmd = controller.step(t, est, reference)
+                    uck = Uc[k]
+                    for key, val in cmd.items():
+                        if not math.isfinite(val):
+                            log.n_valid = k
+                            return "error", (
+                                f"controller {cl.controller_type!r} returned a non-finite command "
+                                f"{key} = {val!r} at t = {t:.6g} s")
+                        uck[input_index[key]] = val
+                    _record(log, diag_cols, "diag.", controller.diagnostics(), k)
+                else:  # one bad estimate never reaches the controller: hold the last command
+                    log.held_ticks.append(k)
             # 4. actuators
             acts.update(k, Uc, Ua[k])
             if k == n:
@@ -446,6 +474,17 @@ def _loop(cl: ClosedLoop, log: RunLog) -> tuple[str, str]:
         return "error", f"{stage} {kind!r} raised {type(exc).__name__}: {exc} at t = {k * h:.6g} s"
     log.n_valid = n + 1
     return status, message
+
+
+def _fault_counts(cl: ClosedLoop, log: RunLog) -> dict[str, float | bool]:
+    """Counts of the faults the loop survived: measurements the observer rejected as
+    non-finite or gated as outliers, controller samples held on a non-finite estimate."""
+    out: dict[str, float | bool] = {"controller_held_samples": len(log.held_ticks)}
+    diag = cl.observer.diagnostics() if log.n_valid > 0 else {}
+    for key in ("meas_rejected_nonfinite", "meas_gated"):
+        if key in diag:
+            out[key] = int(diag[key])
+    return out
 
 
 def _record(log: RunLog, cols: dict[str, Array], prefix: str, values: Mapping[str, float],
@@ -561,6 +600,7 @@ def run(scenario: Scenario | str, seed: int | None = None, out_dir: str | Path |
             _ffill(col[: log.n_valid])
     sim = max(0, log.n_valid - 1) * cl.tick
     metrics = compute_metrics(log, cl.scenario) if log.n_valid > 1 else {"completed": False}
+    metrics.update(_fault_counts(cl, log))
     res = RunResult(
         scenario=cl.scenario.name,
         seed=cl.seed,

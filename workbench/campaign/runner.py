@@ -309,6 +309,18 @@ def _clean_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def physics_digest(log: Any) -> str:
+    """SHA-256 of a run's computed physics: true states and actual inputs, every valid tick.
+
+    Two runs with the same digest integrated bit-identical trajectories.
+    """
+    n = int(log.n_valid)
+    h = hashlib.sha256()
+    for a in (log.X[:n], log.U_act[:n]):
+        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
 def run_one(
     scenario: Any, overrides: Mapping[str, Any], seed: int, track_points: int = TRACK_POINTS
 ) -> dict[str, Any]:
@@ -334,8 +346,10 @@ def run_one(
         ``seed``, ``variant``, ``status`` (``ok`` | ``diverged`` | ``error``),
         ``message``, ``metrics``, ``duration_s`` (simulated, s), ``wall_s`` and
         ``cpu_s`` (wall and process CPU time of the run, s), ``track`` (t, x, y,
-        psi down-sampled, or None) and ``worker`` (host:pid). A run that raises gives
-        ``status = "error"`` with the exception and the last traceback lines.
+        psi down-sampled, or None), ``worker`` (host:pid), ``threads`` (the
+        pinned BLAS/OpenMP pools) and ``physics_sha256`` (:func:`physics_digest`).
+        A run that raises gives ``status = "error"`` with the exception and the
+        last traceback lines.
     """
     t0 = time.perf_counter()
     c0 = time.process_time()
@@ -361,7 +375,10 @@ def run_one(
         record["message"] = str(getattr(res, "message", "") or "")
         record["metrics"] = _clean_metrics(res.metrics)
         record["duration_s"] = float(res.duration_s)
+        record["threads"] = dict(getattr(res, "threads", {}) or {})
         log = getattr(res, "log", None)
+        if log is not None:
+            record["physics_sha256"] = physics_digest(log)
         if log is not None and track_points > 0:
             record["track"] = _track(log, track_points)
     except Exception as exc:  # recorded, the campaign goes on

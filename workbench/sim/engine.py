@@ -53,6 +53,7 @@ from workbench.sim.environment import Environment, build_environment
 from workbench.sim.integrate import Stepper
 from workbench.sim.scenario import Scenario, load_scenario
 from workbench.sim.sensors import Sensor, WindSensor, build_sensors, period_ticks
+from workbench.sim.threads import pinned_threads
 
 __all__ = ["RunLog", "RunResult", "run", "build", "ClosedLoop"]
 
@@ -161,6 +162,9 @@ class RunResult:
         Wall time of building the loop (plant compile, noise draws), s.
     files : list of str
         Files written (``out_dir``/``plot``).
+    threads : dict
+        The native thread pools during the run (:func:`workbench.sim.threads.pinned_threads`):
+        ``limit``, ``pinned`` and ``pools``.
     """
 
     scenario: str
@@ -175,6 +179,7 @@ class RunResult:
     log: RunLog
     setup_s: float = 0.0
     files: list[str] = field(default_factory=list)
+    threads: dict[str, Any] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """The JSON document of ``workbench run --json``.
@@ -205,6 +210,7 @@ class RunResult:
             "message": self.message,
             "setup_s": self.setup_s,
             "files": self.files,
+            "threads": self.threads,
         }
 
 
@@ -589,12 +595,15 @@ def run(scenario: Scenario | str, seed: int | None = None, out_dir: str | Path |
         Same scenario and seed give bit-identical logs and metrics.
     """
     t0 = time.perf_counter()
-    cl = build(scenario, seed)
-    log = _new_log(cl)
-    Stepper(cl.plant)  # compile outside the timed loop
-    t1 = time.perf_counter()
-    status, message = _loop(cl, log)
-    wall = time.perf_counter() - t1
+    threads: dict[str, Any] = {}
+    with pinned_threads(threads):  # BLAS/OpenMP pools: one thread, on every executor
+        cl = build(scenario, seed)
+        log = _new_log(cl)
+        Stepper(cl.plant)  # compile outside the timed loop
+        with pinned_threads(threads):  # again: pools the components just loaded
+            t1 = time.perf_counter()
+            status, message = _loop(cl, log)
+            wall = time.perf_counter() - t1
     for key, col in log.data.items():  # estimates are held between controller samples
         if key.startswith("est."):
             _ffill(col[: log.n_valid])
@@ -613,6 +622,7 @@ def run(scenario: Scenario | str, seed: int | None = None, out_dir: str | Path |
         message=message,
         log=log,
         setup_s=t1 - t0,
+        threads=threads,
     )
     if plot and out_dir is None:
         raise InputError("plot = True needs out_dir (where to write the plots)")

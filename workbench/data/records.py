@@ -16,13 +16,14 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from plants.errors import InputError
 
-__all__ = ["Record", "read_record", "shared_data_dir", "COLUMNS"]
+__all__ = ["Record", "read_record", "check_inputs", "shared_data_dir", "COLUMNS"]
 
 Array = NDArray[np.float64]
 
@@ -114,37 +115,102 @@ class Record:
 def read_record(path: str | os.PathLike[str]) -> Record:
     """Read an FRT-DS-ESSO CSV file.
 
+    Checks, each failing with the file and the first bad row (1-based data row
+    and its line in the file): UTF-8 text, the header's columns, numeric and
+    finite values, every row as long as the header, time strictly increasing.
+
     Raises
     ------
     InputError
-        Missing file, missing columns, or non-numeric/non-finite values.
+        Missing or unreadable file, not UTF-8 text, missing columns, ragged,
+        non-numeric or non-finite rows, time not strictly increasing.
     """
     p = Path(path)
     if not p.is_file():
         raise InputError(f"record {str(p)!r} does not exist")
-    with p.open(newline="") as fh:
-        reader = csv.reader(fh)
-        try:
-            header = [h.strip() for h in next(reader)]
-        except StopIteration:
-            raise InputError(f"record {p}: empty file") from None
-        missing = [c for c in COLUMNS if c not in header]
-        if missing:
-            raise InputError(f"record {p}: columns missing: {missing} (FRT-DS-ESSO format)")
-        rows = list(reader)
     try:
+        with p.open(newline="", encoding="utf-8") as fh:
+            lines = list(csv.reader(fh))
+    except UnicodeDecodeError as exc:
+        raise InputError(f"record {p}: not UTF-8 text (byte {exc.start}: {exc.reason}); "
+                         "expected an FRT-DS-ESSO CSV file") from None
+    except csv.Error as exc:
+        raise InputError(f"record {p}: not a CSV file ({exc})") from None
+    except OSError as exc:
+        raise InputError(f"record {p}: cannot be read ({exc.strerror or exc})") from None
+    if not lines:
+        raise InputError(f"record {p}: empty file")
+    header = [h.strip() for h in lines[0]]
+    missing = [c for c in COLUMNS if c not in header]
+    if missing:
+        raise InputError(f"record {p}: columns missing: {missing} (FRT-DS-ESSO format)")
+    rows: list[list[float]] = []
+    line_of: list[int] = []
+    for line, row in enumerate(lines[1:], start=2):
         # rows with every field empty (some published files end with such padding) are skipped
-        data = np.array([[float(v) for v in row] for row in rows
-                         if row and any(v.strip() for v in row)], dtype=float)
-    except ValueError as exc:
-        raise InputError(f"record {p}: non-numeric value: {exc}") from None
-    if data.ndim != 2 or data.shape[0] < 2:
+        if not row or not any(v.strip() for v in row):
+            continue
+        where = f"record {p}: data row {len(rows) + 1} (line {line})"
+        if len(row) != len(header):
+            raise InputError(f"{where} has {len(row)} fields; the header has {len(header)}")
+        try:
+            vals = [float(v) for v in row]
+        except ValueError as exc:
+            raise InputError(f"{where}: non-numeric value: {exc}") from None
+        bad = [header[i] for i, v in enumerate(vals) if not math.isfinite(v)]
+        if bad:
+            raise InputError(f"{where}: non-finite values in {bad}")
+        rows.append(vals)
+        line_of.append(line)
+    if len(rows) < 2:
         raise InputError(f"record {p}: fewer than two samples")
+    data = np.array(rows, dtype=float)
     cols = {COLUMNS[h]: data[:, i] for i, h in enumerate(header) if h in COLUMNS}
-    bad = [k for k, v in cols.items() if not np.all(np.isfinite(v))]
-    if bad:
-        raise InputError(f"record {p}: non-finite values in {bad}")
+    steps = np.diff(cols["t"])
+    if not np.all(steps > 0):
+        j = int(np.argmin(steps > 0)) + 1  # first row whose time does not increase
+        raise InputError(
+            f"record {p}: time not strictly increasing at data row {j + 1} (line {line_of[j]}): "
+            f"t = {cols['t'][j]!r} s after {cols['t'][j - 1]!r} s")
     return Record(p, **cols)
+
+
+def check_inputs(record: Record, plant: Any, tolerance: float = 0.05) -> None:
+    """Reject a record whose rudder or propeller exceeds the ship's physical limits.
+
+    Parameters
+    ----------
+    record : Record
+        The record.
+    plant : Plant
+        The ship the record is fed to (its :meth:`~plants.core.Plant.input_bounds`).
+    tolerance : float
+        Relative margin on the limit: a measured angle may overshoot the
+        nominal limit a little (the Esso Osaka records reach 35.3 deg against
+        35 deg); a value far beyond it is not this ship.
+
+    Raises
+    ------
+    InputError
+        Naming the record, the input, the first offending row, its value and the limit.
+    """
+    lo, hi = plant.input_bounds()
+    for attr, name in (("delta", "delta"), ("n", "n"), ("n", "n_p")):
+        if name not in plant.input_names:
+            continue
+        i = plant.input_names.index(name)
+        a = getattr(record, attr)
+        lo_i, hi_i = float(lo[i]), float(hi[i])
+        slack_lo = tolerance * abs(lo_i) if math.isfinite(lo_i) else 0.0
+        slack_hi = tolerance * abs(hi_i) if math.isfinite(hi_i) else 0.0
+        out = (a < lo_i - slack_lo) | (a > hi_i + slack_hi)
+        if out.any():
+            j = int(np.argmax(out))
+            raise InputError(
+                f"record {record.path}: {attr} = {float(a[j])!r} at data row {j + 1} "
+                f"(t = {record.t[j]:g} s) is beyond the limits of ship {plant.name} "
+                f"([{lo_i:.6g}, {hi_i:.6g}] {'rad' if attr == 'delta' else 'rps'}, "
+                f"{tolerance:.0%} margin)")
 
 
 def shared_data_dir() -> Path | None:

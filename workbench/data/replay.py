@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from plants.angles import wrap_to_pi
 from plants.core import Plant
 from plants.errors import InputError
-from workbench.data.records import Record
+from workbench.data.records import Record, check_inputs
 from workbench.sim.integrate import Stepper, auto_step
 
 __all__ = ["ReplayResult", "replay", "plot_replay", "HORIZONS_S"]
@@ -135,6 +135,7 @@ def replay(
     if not plant.has_rudder:
         raise InputError(f"ship {plant.name} has no rudder input 'delta'; replay feeds the "
                          "recorded rudder angle")
+    check_inputs(win, plant)
     if h is None:
         h, _ = auto_step(plant)
     elif not (math.isfinite(h) and h > 0):

@@ -10,6 +10,7 @@ these and never import a concrete plant.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from plants.core import FastFunction, Plant, as_vector, casadi_name
+from plants.errors import InputError
 
 __all__ = ["EmbeddedModel"]
 
@@ -92,7 +94,20 @@ class EmbeddedModel:
         return self.state_names.index(name)
 
     def discretize(self, h: float, substeps: int = 1) -> ca.Function:
-        """One RK4 step of ``h`` s with held input: ``F(x, u) -> x_next`` (symbolic)."""
+        """One RK4 step of ``h`` s with held input: ``F(x, u) -> x_next`` (symbolic).
+
+        Raises
+        ------
+        InputError
+            ``h`` not finite and > 0, or ``substeps`` not an integer in [1, 10000]
+            (each sub-step adds four copies of the model to the expression).
+        """
+        if not (isinstance(h, int | float | np.floating) and math.isfinite(h) and h > 0):
+            raise InputError(f"discretize h = {h!r} s: expected a finite number > 0")
+        if isinstance(substeps, bool) or not isinstance(substeps, int | np.integer) or not (
+                1 <= substeps <= 10_000):
+            raise InputError(f"discretize substeps = {substeps!r}: expected an integer in "
+                             "[1, 10000]")
         x = ca.SX.sym("x", self.nx)
         u = ca.SX.sym("u", self.nu)
         xn = x

@@ -58,6 +58,7 @@ import numpy as np
 
 from plants.errors import InputError
 from workbench.jsonio import atomic_write_json
+from workbench.limits import MAX_RUNS, MAX_VARIANTS, check_size
 
 __all__ = [
     "EXECUTORS",
@@ -206,6 +207,8 @@ def expand_variants(axes: Sequence[tuple[str, Sequence[Any]]]) -> list[dict[str,
         raise InputError(f"--vary: key(s) {dup} given more than once; expected each key once")
     if not axes:
         return [{}]
+    check_size("--vary " + " x ".join(f"{k} ({len(v)} values)" for k, v in axes),
+               math.prod(len(v) for _, v in axes), MAX_VARIANTS, "variants")
     combos = itertools.product(*(v for _, v in axes))
     return [dict(zip(keys, combo, strict=True)) for combo in combos]
 
@@ -254,6 +257,8 @@ def plan_runs(variants: Sequence[Mapping[str, Any]], runs: int, base_seed: int) 
         raise InputError(f"runs = {runs!r}: expected an integer >= 1")
     if isinstance(base_seed, bool) or not isinstance(base_seed, int | np.integer) or base_seed < 0:
         raise InputError(f"seed = {base_seed!r}: expected an integer >= 0")
+    check_size(f"{len(variants)} variant(s) x runs = {int(runs)}", len(variants) * int(runs),
+               MAX_RUNS, "runs")
     specs = []
     for variant in variants:
         for k in range(int(runs)):

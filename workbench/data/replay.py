@@ -24,6 +24,7 @@ from plants.angles import wrap_to_pi
 from plants.core import Plant
 from plants.errors import InputError
 from workbench.data.records import Record, check_inputs
+from workbench.limits import MAX_SUBSTEPS, check_size
 from workbench.sim.integrate import Stepper, auto_step
 
 __all__ = ["ReplayResult", "replay", "plot_replay", "HORIZONS_S"]
@@ -165,7 +166,8 @@ def replay(
         if has_wind:
             wvec[iws] = win.wind_speed[k]
             wvec[iwd] = win.wind_dir[k]
-        m = max(1, math.ceil(dts[k] / h - 1e-9))
+        m = check_size(f"record interval {dts[k]:g} s at t = {win.t[k]:g} s / h = {h:g} s",
+                       max(1, math.ceil(dts[k] / h - 1e-9)), MAX_SUBSTEPS, "sub-steps")
         max_sub = max(max_sub, m)
         hk = dts[k] / m
         for _ in range(m):

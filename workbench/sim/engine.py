@@ -47,6 +47,7 @@ from numpy.typing import NDArray
 from plants.core import Plant
 from plants.errors import InputError
 from plants.registry import load_ship
+from workbench.limits import MAX_TICKS, check_size
 from workbench.sim.actuators import Actuators, build_actuators
 from workbench.sim.components import CONTROLLERS, METRICS, OBSERVERS, resolve
 from workbench.sim.environment import Environment, build_environment
@@ -280,7 +281,8 @@ def build(scenario: Scenario | str, seed: int | None = None) -> ClosedLoop:
         conv = math.radians if key in _ANGLE_STATES else float
         x0[plant.state_index(key)] = conv(val)
     tick = sc.tick
-    n = round(sc.duration / tick)
+    n = check_size(f"scenario.duration = {sc.duration:g} s / scenario.tick = {tick:g} s",
+                   sc.duration / tick, MAX_TICKS, "ticks")
     t = np.arange(n + 1) * tick
     env = build_environment(plant, d.get("environment", {}), t, rng)
     acts = build_actuators(plant, d.get("actuators", {}), tick, u0)

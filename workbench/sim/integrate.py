@@ -27,6 +27,7 @@ from scipy.integrate import solve_ivp
 
 from plants.core import FastFunction, Plant, as_vector, compile_function
 from plants.errors import InputError
+from workbench.limits import MAX_STEPS, check_size
 
 __all__ = [
     "ButcherTableau",
@@ -311,7 +312,8 @@ def simulate(
     h = check_positive("step h", h)
     x = as_vector(x0, plant.nx, "x0").copy()
     wv = as_vector(w, plant.nw, "w")
-    n = int(round(duration / h))
+    n = check_size(f"duration = {duration:g} s / h = {h:g} s", duration / h, MAX_STEPS,
+                   "steps")
     if n < 1:
         raise InputError(f"duration = {duration} s is shorter than one step h = {h} s")
     stepper = Stepper(plant, tableau)
@@ -401,7 +403,8 @@ def simulate_adaptive(
         raise InputError(f"input_values must have shape ({ts.size}, {plant.nu}); got {uv.shape}")
     wv = as_vector(w, plant.nw, "w")
     dt = duration / 1000.0 if output_dt is None else check_positive("output_dt", output_dt)
-    n = int(round(duration / dt))
+    n = check_size(f"duration = {duration:g} s / output_dt = {dt:g} s", duration / dt,
+                   MAX_STEPS, "output points")
     t_out = np.arange(n + 1) * dt
     X = np.empty((n + 1, plant.nx))
     x = as_vector(x0, plant.nx, "x0").copy()

@@ -223,6 +223,9 @@ def read_ship_file(path: str | Path) -> dict[str, Any]:
             doc = tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{p}: not valid TOML: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{p}: not UTF-8 text (byte {exc.start}: {exc.reason}); "
+                             "expected a TOML parameter file") from None
     except OSError as exc:
         raise ParameterError(f"{p}: cannot be read: {exc}") from exc
     ship = doc.get("ship")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -12,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["to_jsonable", "atomic_write_json"]
+__all__ = ["to_jsonable", "atomic_write_json", "read_json", "output_error"]
 
 
 def to_jsonable(obj: Any) -> Any:
@@ -39,6 +40,46 @@ def to_jsonable(obj: Any) -> Any:
     return obj
 
 
+def read_json(path: str | os.PathLike[str], what: str) -> Any:
+    """The JSON document in ``path``; every way of not being one is an InputError.
+
+    Parameters
+    ----------
+    path : path
+        The file.
+    what : str
+        What it should be (``"baseline"``, ``"campaign manifest"`` ...), for the message.
+
+    Raises
+    ------
+    InputError
+        Missing or unreadable file, not UTF-8 text, not JSON (each naming the file).
+    """
+    from plants.errors import InputError
+
+    p = Path(path)
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{what} {str(p)!r} does not exist") from None
+    except OSError as exc:
+        raise InputError(f"{what} {p}: cannot be read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{what} {p}: not UTF-8 text (byte {exc.start}: {exc.reason}); "
+                         "expected a JSON document") from None
+    try:
+        return json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise InputError(f"{what} {p}: not a JSON document ({exc})") from None
+
+
+def output_error(path: str | os.PathLike[str], exc: OSError, what: str = "output") -> Exception:
+    """An InputError naming ``path`` for an OSError raised while writing it."""
+    from plants.errors import InputError
+
+    return InputError(f"{what} {str(path)!r}: cannot be written ({exc.strerror or exc})")
+
+
 def atomic_write_json(path: Path, obj: Any) -> None:
     """Write ``obj`` as JSON to ``path`` through a temporary file and a rename.
 
@@ -53,6 +94,11 @@ def atomic_write_json(path: Path, obj: Any) -> None:
     """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
-    with open(tmp, "w", encoding="utf-8") as fh:
-        json.dump(to_jsonable(obj), fh, indent=1, allow_nan=False)
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w", encoding="utf-8") as fh:
+            json.dump(to_jsonable(obj), fh, indent=1, allow_nan=False)
+        os.replace(tmp, path)
+    except OSError as exc:  # name the destination, not the temporary file
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise OSError(exc.errno, f"cannot write {path}: {exc.strerror or exc}", str(path)) from exc

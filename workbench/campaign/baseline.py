@@ -19,7 +19,6 @@ exactly; the tolerance is the room a change of the code is allowed.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import time
@@ -29,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from plants.errors import InputError
-from workbench.jsonio import atomic_write_json
+from workbench.jsonio import atomic_write_json, read_json
 
 __all__ = [
     "FORMAT",
@@ -171,10 +170,7 @@ def load_summary(source: str | os.PathLike[str]) -> dict[str, Any]:
                 "counts": status_counts(records)}
     if not p.is_file():
         raise InputError(f"{str(p)!r}: expected a campaign store directory or campaign JSON file")
-    try:
-        doc = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise InputError(f"{p}: not a JSON document ({exc})") from None
+    doc = read_json(p, "campaign JSON")
     if not isinstance(doc, dict) or "summary" not in doc:
         raise InputError(f"{p}: expected the JSON of `workbench campaign --json` (key 'summary')")
     runs = doc.get("runs")
@@ -261,12 +257,9 @@ def save_baseline(baseline: Mapping[str, Any], path: str | os.PathLike[str]) -> 
 def load_baseline(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read and check a baseline file."""
     p = Path(path)
-    try:
-        doc = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"baseline {str(p)!r} does not exist; save one first") from None
-    except (OSError, json.JSONDecodeError) as exc:
-        raise InputError(f"baseline {p}: not a JSON document ({exc})") from None
+    if not p.exists():
+        raise InputError(f"baseline {str(p)!r} does not exist; save one first")
+    doc = read_json(p, "baseline")
     fmt = doc.get("format") if isinstance(doc, dict) else None
     if fmt != FORMAT:
         raise InputError(f"baseline {p}: format {fmt!r}, expected {FORMAT!r}")

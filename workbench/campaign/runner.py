@@ -425,9 +425,14 @@ class CampaignStore:
         if not self.manifest_path.is_file():
             return None
         try:
-            return json.loads(self.manifest_path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise InputError(f"campaign store {self.root}: manifest unreadable ({exc})") from None
+            doc = json.loads(self.manifest_path.read_text(encoding="utf-8"))
+        except (OSError, ValueError, RecursionError) as exc:  # ValueError: JSON and UTF-8
+            raise InputError(f"campaign store {self.root}: manifest {self.manifest_path} "
+                             f"unreadable ({exc})") from None
+        if not isinstance(doc, dict):
+            raise InputError(f"campaign store {self.root}: manifest {self.manifest_path} is not "
+                             "a JSON object")
+        return doc
 
     def open(self, manifest: Mapping[str, Any]) -> None:
         """Create the store or check that it holds this campaign; write the manifest.
@@ -475,7 +480,7 @@ class CampaignStore:
         p = self.run_path(run_id)
         try:
             rec = json.loads(p.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError):
+        except (OSError, ValueError, RecursionError):  # ValueError: JSON and UTF-8 errors
             return None
         return rec if isinstance(rec, dict) and rec.get("run_id") == run_id else None
 

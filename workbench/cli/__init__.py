@@ -4,12 +4,18 @@ Each subcommand lives in its own module ``workbench.cli.<name>`` with
 ``register(subparsers)`` and ``run(args) -> int``; :data:`COMMANDS` lists them
 and they are imported only when used. Every subcommand takes ``--json`` and then
 prints exactly one JSON document on stdout (errors too: ``{"error": ...}``).
+
+Errors: every failure, argument errors included, exits with code 2; under
+``--json`` it is one JSON document ``{"error", "type"}`` on stdout, otherwise
+one line on stderr. No input gives a raw traceback (``WORKBENCH_DEBUG=1``
+re-raises unexpected exceptions, for debugging).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
@@ -36,6 +42,21 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+class ArgumentError(Exception):
+    """A command-line argument error (raised instead of argparse's print-and-exit)."""
+
+    def __init__(self, message: str, usage: str) -> None:
+        super().__init__(message)
+        self.usage = usage
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that raises :class:`ArgumentError` so that ``main`` reports it once."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise ArgumentError(message, self.format_usage())
+
+
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """The argument parser with every registered subcommand.
 
@@ -46,7 +67,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         listed but not imported), so that one command does not pay the import
         time of all the others. Default: all of them (``workbench --help``).
     """
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="workbench",
         description="Ship control-design workbench. Angles in CLI options are degrees "
         "and say so; everything else is SI.",
@@ -65,23 +86,43 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the process exit code."""
     args_list = list(sys.argv[1:] if argv is None else argv)
     command = next((a for a in args_list if not a.startswith("-")), None)
-    parser = build_parser(command if command in COMMANDS else None)
-    args = parser.parse_args(args_list)
-    module = importlib.import_module(args._module)
-    try:
-        return int(module.run(args) or 0)
-    except WorkbenchError as exc:
-        if getattr(args, "json", False):
-            emit_json({"error": str(exc), "type": type(exc).__name__})
+    as_json = "--json" in args_list
+    name = command if command in COMMANDS else None
+
+    def fail(message: str, kind: str, usage: str = "") -> int:
+        if as_json:
+            emit_json({"error": message, "type": kind})
         else:
-            print(f"workbench {args.command}: error: {exc}", file=sys.stderr)
+            if usage:
+                sys.stderr.write(usage)
+            print(f"workbench{' ' + name if name else ''}: error: {message}", file=sys.stderr)
         return 2
+
+    try:
+        parser = build_parser(name)
+        args = parser.parse_args(args_list)
+    except ArgumentError as exc:
+        return fail(str(exc), "ArgumentError", exc.usage)
+    as_json = bool(getattr(args, "json", False))
+    try:
+        module = importlib.import_module(args._module)
+        return int(module.run(args) or 0)
+    except ArgumentError as exc:
+        return fail(str(exc), "ArgumentError", exc.usage)
+    except WorkbenchError as exc:
+        return fail(str(exc), type(exc).__name__)
     except KeyboardInterrupt:
         print(f"workbench {args.command}: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:
         # the reader went away (``workbench ... | head``): not an error of ours
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as exc:  # an output that cannot be written, a file that cannot be read
+        where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
+        return fail(f"{exc.strerror or exc}{where}", type(exc).__name__)
+    except Exception as exc:  # an unexpected failure: one message, no traceback
+        if os.environ.get("WORKBENCH_DEBUG"):
+            raise
+        return fail(f"internal error {type(exc).__name__}: {exc} (set WORKBENCH_DEBUG=1 for "
+                    "the traceback)", "InternalError")

@@ -59,6 +59,10 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     axes = [parse_vary(v) for v in args.vary]
+    if args.out is not None:
+        from workbench.outputs import check_output_dir
+
+        check_output_dir(args.out, "--out")
     try:
         res = run_campaign(
             scenario, args.runs, axes, executor=args.executor, workers=args.workers,

@@ -68,10 +68,11 @@ def _maneuvers(ship: str, out: Path) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Run the headline scenario, write plots and metrics."""
+    from workbench.outputs import check_output_dir
     from workbench.sim.engine import run as engine_run
 
     name = args.scenario or headline()
-    out = Path(args.out)
+    out = check_output_dir(args.out, "--out")
     res = engine_run(name, seed=args.seed, out_dir=out, plot=True)
     doc = res.summary()
     doc["headline"] = name

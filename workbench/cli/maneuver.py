@@ -27,6 +27,10 @@ def register(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run one manoeuvre and print its metrics."""
+    if args.plot:
+        from workbench.outputs import check_output_file
+
+        check_output_file(args.plot, "--plot")
     plant = load_ship(args.ship)
     if args.kind == "turning":
         res = turning_circle(plant, math.radians(args.rudder), args.speed, args.step)

@@ -39,11 +39,16 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if not args.ship or not args.task:
         raise InputError("--ship and --task are required (or --table for all ships)")
+    if args.report:
+        from workbench.outputs import check_output_file
+
+        check_output_file(args.report, "--report", (".md", ".html", ".htm"))
     plant = load_ship(args.ship)
     progress = None if args.json else (lambda i: print(f"checking {i} ...", file=sys.stderr))
     items = check_requirements(plant, args.task, progress)
     if args.report:
         path = Path(args.report)
+        path.parent.mkdir(parents=True, exist_ok=True)  # as the plots do
         md = report_markdown(plant.name, args.task, items)
         if path.suffix.lower() in (".html", ".htm"):
             import html

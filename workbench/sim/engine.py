@@ -596,6 +596,12 @@ def run(scenario: Scenario | str, seed: int | None = None, out_dir: str | Path |
     RunResult
         Same scenario and seed give bit-identical logs and metrics.
     """
+    if plot and out_dir is None:
+        raise InputError("plot = True needs out_dir (where to write the plots)")
+    if out_dir is not None:  # before the simulation, not after it
+        from workbench.outputs import check_output_dir
+
+        check_output_dir(out_dir, "out_dir")
     t0 = time.perf_counter()
     threads: dict[str, Any] = {}
     with pinned_threads(threads):  # BLAS/OpenMP pools: one thread, on every executor

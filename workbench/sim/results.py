@@ -26,13 +26,14 @@ from __future__ import annotations
 
 import json
 import shutil
+import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from plants.errors import InputError
-from workbench.jsonio import to_jsonable
+from workbench.jsonio import read_json, to_jsonable
 
 __all__ = ["save_result", "load_result"]
 
@@ -107,10 +108,22 @@ def load_result(out_dir: str | Path) -> Any:
     for f in ("log.npz", "result.json"):
         if not (d / f).is_file():
             raise InputError(f"out_dir = {str(d)!r}: {f} is missing; not a run directory")
-    summary = json.loads((d / "result.json").read_text())
-    with np.load(d / "log.npz", allow_pickle=False) as z:
-        arrays = {k: z[k] for k in z.files}
+    summary = read_json(d / "result.json", "run result")
+    need = ("scenario", "seed", "plant_model", "duration_s", "wall_s", "real_time_factor",
+            "metrics", "status", "message")
+    if not isinstance(summary, dict) or any(k not in summary for k in need) or not isinstance(
+            summary["metrics"], dict):
+        raise InputError(f"run result {d / 'result.json'}: expected the JSON of a run with keys "
+                         f"{', '.join(need)}")
     fixed = {"t", "X", "U_cmd", "U_act", "W", "state_names", "input_names", "disturbance_names"}
+    try:
+        with np.load(d / "log.npz", allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise InputError(f"run log {d / 'log.npz'}: not a readable NPZ archive ({exc})") from None
+    missing = sorted(fixed - set(arrays))
+    if missing:
+        raise InputError(f"run log {d / 'log.npz'}: arrays missing: {', '.join(missing)}")
     log = RunLog(
         t=arrays["t"], X=arrays["X"], U_cmd=arrays["U_cmd"], U_act=arrays["U_act"],
         W=arrays["W"], data={k: v for k, v in arrays.items() if k not in fixed},

@@ -539,6 +539,11 @@ def load_scenario(name_or_path: str | Path | Scenario) -> Scenario:
             raw = tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason}); "
+                            "expected a TOML scenario") from None
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot be read ({exc.strerror or exc})") from None
     data = validate_scenario(raw, str(path))
     sc = data["scenario"]
     return Scenario(sc["name"], data["ship"]["_family"], sc["description"], data, path)

@@ -9,7 +9,11 @@ passes when every stored statistic of every stored metric is within
 
 (``side = "upper"`` only fails when the new value is larger, ``"lower"`` only
 when smaller). A metric in the baseline but missing from the new campaign fails;
-a metric only in the new campaign is listed as ``new`` and does not fail.
+a metric only in the new campaign is listed as ``new`` and does not fail. A
+campaign of another scenario, or a baseline without metrics, fails. Metrics
+measured with a clock (solve and wall times,
+:func:`workbench.campaign.wallclock.is_wall_clock_metric`) are left out of a
+new baseline unless asked for: they depend on the machine, not on the code.
 Default tolerance: ``rel = 0.05``, ``abs = 1e-9``, both sides. Booleans are
 compared through their mean, the fraction of runs where they are true.
 
@@ -41,6 +45,7 @@ __all__ = [
     "save_baseline",
     "load_baseline",
     "check_baseline",
+    "validate_baseline",
     "BaselineCheck",
 ]
 
@@ -171,8 +176,12 @@ def load_summary(source: str | os.PathLike[str]) -> dict[str, Any]:
     if not p.is_file():
         raise InputError(f"{str(p)!r}: expected a campaign store directory or campaign JSON file")
     doc = read_json(p, "campaign JSON")
-    if not isinstance(doc, dict) or "summary" not in doc:
-        raise InputError(f"{p}: expected the JSON of `workbench campaign --json` (key 'summary')")
+    if not isinstance(doc, dict) or not isinstance(doc.get("summary"), dict) or not all(
+            isinstance(v, dict) for v in doc["summary"].values()):
+        raise InputError(f"{p}: expected the JSON of `workbench campaign --json` (key 'summary' "
+                         "holding an object per metric)")
+    if not isinstance(doc.get("scenario"), str):
+        raise InputError(f"{p}: scenario = {doc.get('scenario')!r}: expected the scenario name")
     runs = doc.get("runs")
     return {"scenario": doc.get("scenario"), "runs": len(runs) if isinstance(runs, list) else None,
             "summary": doc["summary"], "counts": doc.get("counts", {})}
@@ -196,6 +205,7 @@ def make_baseline(
     default_tolerance: Tolerance = DEFAULT_TOLERANCE,
     stats: Iterable[str] = DEFAULT_STATS,
     metrics: Iterable[str] | None = None,
+    include_wall_clock: bool = False,
 ) -> dict[str, Any]:
     """A baseline document from a campaign summary (:func:`load_summary`).
 
@@ -211,14 +221,33 @@ def make_baseline(
         Statistics to store, of ``mean, std, p95, min, max, worst``. For boolean
         metrics only ``mean`` is stored.
     metrics : iterable of str, optional
-        Metrics to store (default: all in the summary).
+        Metrics to store (default: all in the summary but the wall-clock ones).
+    include_wall_clock : bool
+        With ``metrics`` omitted, also store the wall-clock metrics (solve
+        times ...), which differ between identical runs on a loaded machine.
+
+    Raises
+    ------
+    InputError
+        Unknown statistics or metrics, or no metric to store.
     """
+    from workbench.campaign.wallclock import is_wall_clock_metric
+
     stats = tuple(stats)
     bad = [s for s in stats if s not in _STATS]
     if bad or not stats:
         raise InputError(f"stats = {list(stats)!r}: expected a non-empty subset of {_STATS}")
-    summary = campaign["summary"]
-    names = list(summary) if metrics is None else list(metrics)
+    summary = campaign.get("summary") if isinstance(campaign, Mapping) else None
+    if not isinstance(summary, Mapping):
+        raise InputError("campaign: expected a summary (from load_summary) with key 'summary'")
+    if metrics is None:
+        names = [m for m in summary if include_wall_clock or not is_wall_clock_metric(m)]
+    else:
+        names = list(metrics)
+    if not names:
+        raise InputError(f"campaign of {campaign.get('scenario')!r} has no metrics to store "
+                         f"({campaign.get('runs')} runs); a baseline without metrics checks "
+                         "nothing")
     unknown = [m for m in names if m not in summary]
     if unknown:
         raise InputError(f"metrics {unknown}: not in the campaign summary ({', '.join(summary)})")
@@ -263,7 +292,67 @@ def load_baseline(path: str | os.PathLike[str]) -> dict[str, Any]:
     fmt = doc.get("format") if isinstance(doc, dict) else None
     if fmt != FORMAT:
         raise InputError(f"baseline {p}: format {fmt!r}, expected {FORMAT!r}")
+    validate_baseline(doc, str(p))
     return doc
+
+
+def _is_finite_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def validate_baseline(doc: Any, source: str = "baseline") -> None:
+    """Check the schema of a baseline document.
+
+    Raises
+    ------
+    InputError
+        Naming ``source`` and the first key that is missing or malformed.
+    """
+    def bad(key: str, value: Any, expected: str) -> InputError:
+        shown = repr(value)
+        shown = shown if len(shown) <= 80 else shown[:77] + "..."
+        return InputError(f"baseline {source}: {key} = {shown}: expected {expected}")
+
+    if not isinstance(doc, Mapping):
+        raise bad("document", doc, "a JSON object")
+    if not isinstance(doc.get("scenario"), str) or not doc["scenario"]:
+        raise bad("scenario", doc.get("scenario"), "the scenario name (a string)")
+    runs = doc.get("runs")
+    if runs is not None and (isinstance(runs, bool) or not isinstance(runs, int) or runs < 0):
+        raise bad("runs", runs, "an integer >= 0")
+    stats = doc.get("stats", list(DEFAULT_STATS))
+    if not isinstance(stats, list) or not stats or any(s not in _STATS for s in stats):
+        raise bad("stats", stats, f"a non-empty list of {', '.join(_STATS)}")
+    metrics = doc.get("metrics")
+    if not isinstance(metrics, Mapping) or not metrics:
+        raise bad("metrics", metrics, "a non-empty object of metric -> statistics "
+                  "(a baseline without metrics checks nothing)")
+    for m, entry in metrics.items():
+        if not isinstance(entry, Mapping):
+            raise bad(f"metrics.{m}", entry, "an object of statistics")
+        values = {s: entry[s] for s in _STATS if s in entry}
+        if not values:
+            raise bad(f"metrics.{m}", dict(entry), f"at least one of {', '.join(_STATS)}")
+        for s, v in values.items():
+            if not _is_finite_number(v):
+                raise bad(f"metrics.{m}.{s}", v, "a finite number")
+    for key in ("default_tolerance",):
+        if key in doc:
+            _tolerance_of(doc[key], f"baseline {source}: {key}")
+    tols = doc.get("tolerances", {})
+    if not isinstance(tols, Mapping):
+        raise bad("tolerances", tols, "an object of metric -> tolerance")
+    for m, t in tols.items():
+        _tolerance_of(t, f"baseline {source}: tolerances.{m}")
+
+
+def _tolerance_of(value: Any, where: str) -> Tolerance:
+    if not isinstance(value, Mapping) or set(value) - {"rel", "abs", "side"}:
+        raise InputError(f"{where} = {value!r}: expected an object with rel, abs, side")
+    try:
+        return Tolerance(**value)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
 
 
 @dataclass
@@ -273,7 +362,8 @@ class BaselineCheck:
     Attributes
     ----------
     passed : bool
-        Every check within tolerance and no stored metric missing.
+        Same scenario, at least one check, every check within tolerance and
+        no stored metric missing.
     checks : list of dict
         ``metric``, ``stat``, ``baseline``, ``value``, ``lower``, ``upper``,
         ``passed``.
@@ -282,7 +372,8 @@ class BaselineCheck:
     new : list of str
         Metrics of the new campaign that the baseline does not hold.
     notes : list of str
-        Differences that do not fail the check (scenario name, number of runs).
+        Differences worth saying: another scenario (fails), another number of
+        runs (does not fail).
     """
 
     passed: bool
@@ -317,9 +408,12 @@ def check_baseline(
     stored_tol.update(tolerances or {})
     summary = campaign["summary"]
     res = BaselineCheck(passed=True)
-    if campaign.get("scenario") != baseline.get("scenario"):
+    validate_baseline(baseline)
+    other_scenario = campaign.get("scenario") != baseline.get("scenario")
+    if other_scenario:
         res.notes.append(f"scenario {campaign.get('scenario')!r} differs from the baseline's "
-                         f"{baseline.get('scenario')!r}")
+                         f"{baseline.get('scenario')!r}: a baseline checks its own scenario "
+                         "only (fail)")
     if campaign.get("runs") != baseline.get("runs"):
         res.notes.append(f"{campaign.get('runs')} runs, the baseline had {baseline.get('runs')}")
     for m, stored in baseline["metrics"].items():
@@ -339,5 +433,6 @@ def check_baseline(
             res.checks.append({"metric": m, "stat": stat, "baseline": base, "value": new,
                                "lower": lo, "upper": hi, "passed": bool(ok)})
     res.new = [m for m in summary if m not in baseline["metrics"]]
-    res.passed = not res.missing and all(c["passed"] for c in res.checks)
+    res.passed = (not other_scenario and not res.missing and bool(res.checks)
+                  and all(c["passed"] for c in res.checks))
     return res

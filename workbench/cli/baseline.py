@@ -25,7 +25,11 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stats", default="mean,p95,worst",
                    help="save: statistics stored (of mean,std,p95,min,max,worst)")
     p.add_argument("--metrics", default=None,
-                   help="save: comma-separated metrics to store (default: all)")
+                   help="save: comma-separated metrics to store (default: all but the "
+                        "wall-clock ones)")
+    p.add_argument("--include-wall-clock", action="store_true",
+                   help="save: also store wall-clock metrics (solve times), which differ "
+                        "between identical runs")
     add_json_flag(p)
 
 
@@ -55,8 +59,16 @@ def run(args: argparse.Namespace) -> int:
     )
 
     campaign = load_summary(args.source)
-    default_path = Path("baselines") / f"{campaign['scenario']}.json"
-    path = Path(args.baseline) if args.baseline else default_path
+    from workbench.sim.scenario import check_name
+
+    if args.baseline:
+        path = Path(args.baseline)
+    else:  # the name comes from a file: it must not lead out of baselines/
+        path = Path("baselines") / f"{check_name(campaign['scenario'], 'scenario')}.json"
+    if args.action == "save":
+        from workbench.outputs import check_output_file
+
+        check_output_file(path, "--baseline")
     tols = _tolerances(args.tolerance)
     if args.action == "save":
         default = DEFAULT_TOLERANCE
@@ -64,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
             _, default = parse_tolerance(args.default_tolerance)
         metrics = [m.strip() for m in args.metrics.split(",")] if args.metrics else None
         doc = make_baseline(campaign, tols, default, [s.strip() for s in args.stats.split(",")],
-                            metrics)
+                            metrics, include_wall_clock=args.include_wall_clock)
         save_baseline(doc, path)
         if args.json:
             emit_json({"baseline": str(path), "saved": True, **doc})

@@ -79,11 +79,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from plants.errors import WorkbenchError
+from plants.errors import InputError, WorkbenchError
 
 __all__ = [
     "Scenario",
     "ScenarioError",
+    "check_name",
     "load_scenario",
     "list_scenarios",
     "scenario_path",
@@ -317,6 +318,36 @@ def _free_table(src: str, path: str, raw: Any, need_type: bool) -> dict[str, Any
     return out
 
 
+_NAME_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._-")
+
+
+def check_name(name: Any, key: str = "name") -> str:
+    """``name`` if it is a safe file-name part: letters, digits, ``.``, ``_``, ``-``.
+
+    Scenario and campaign names become folder and file names (campaign stores,
+    baselines); a name with a ``/``, ``..`` or another character could lead
+    outside the chosen output folder.
+
+    Raises
+    ------
+    InputError
+        Not a string, empty, longer than 128 characters, ``.``/``..`` or a leading
+        ``.``, or another character.
+
+    >>> check_name("kvlcc2-los_v1.2")
+    'kvlcc2-los_v1.2'
+    """
+    if not isinstance(name, str) or not name:
+        raise InputError(f"{key} = {name!r}: expected a non-empty name of letters, digits, "
+                         "'.', '_', '-'")
+    bad = sorted(set(name) - _NAME_CHARS)
+    if bad or name.startswith(".") or len(name) > 128:
+        why = (f"character(s) {''.join(bad)!r} not allowed" if bad else
+               "a leading '.' is not allowed" if name.startswith(".") else "longer than 128")
+        raise InputError(f"{key} = {name!r}: {why}; expected letters, digits, '.', '_', '-'")
+    return name
+
+
 def _check_multiple(src: str, key: str, seconds: float, tick: float) -> None:
     n = round(seconds / tick)
     if abs(n * tick - seconds) > 1e-9 * max(1.0, seconds):
@@ -379,6 +410,10 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>") -> dict[
     for g in _GROUPS:
         data.setdefault(g, {})
     sc = data["scenario"]
+    try:
+        check_name(sc["name"], "scenario.name")
+    except InputError as exc:
+        raise ScenarioError(f"{src}: {exc}") from None
     tick = sc["tick"]
     if tick > sc["duration"]:
         raise ScenarioError(f"{src}: scenario.tick = {tick!r} s: expected <= scenario.duration")

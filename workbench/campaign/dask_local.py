@@ -9,21 +9,53 @@ workbench starts for a campaign must accept only the campaign's own client:
   ``cryptography`` package); a client without it cannot connect;
 - the scheduler and workers listen on the loopback interface only;
 - the scheduler's and workers' HTTP servers get no routes (no dashboard, no
-  JSON, health or Prometheus pages that would publish the scheduler address).
+  JSON, health or Prometheus pages that would publish the scheduler address);
+- each worker process exits when the process that started the cluster dies
+  (:class:`WatchParent`), so a killed campaign leaves no orphan workers.
 """
 
 from __future__ import annotations
 
 import logging
+import os
 from typing import Any
 
 from plants.errors import InputError
 
-__all__ = ["NO_HTTP_ROUTES", "local_cluster"]
+try:
+    from distributed.diagnostics.plugin import WorkerPlugin as _WorkerPlugin
+except ImportError:  # pragma: no cover - the dask extra is not installed
+    _WorkerPlugin = object  # type: ignore[assignment,misc]
+
+__all__ = ["NO_HTTP_ROUTES", "WatchParent", "local_cluster"]
 
 #: Dask configuration that leaves the scheduler's and workers' HTTP servers empty.
 NO_HTTP_ROUTES = {"distributed.scheduler.http.routes": [],
                   "distributed.worker.http.routes": []}
+
+
+class WatchParent(_WorkerPlugin):  # type: ignore[misc,valid-type]
+    """Dask worker plugin: the worker process exits when process ``pid`` dies.
+
+    Parameters
+    ----------
+    pid : int
+        The campaign's process.
+    """
+
+    name = "workbench-watch-parent"
+
+    def __init__(self, pid: int) -> None:
+        self.pid = int(pid)
+
+    def setup(self, worker: Any) -> None:
+        """Start the watch in the worker process."""
+        from workbench.campaign.guard import watch_parent
+
+        watch_parent(self.pid)
+
+    def teardown(self, worker: Any) -> None:
+        """Nothing to undo (the watch is a daemon thread)."""
 
 
 def local_cluster(workers: int) -> tuple[Any, Any]:
@@ -68,6 +100,7 @@ def local_cluster(workers: int) -> tuple[Any, Any]:
                                                  "dashboard_address": "127.0.0.1:0"})
         try:
             client = Client(cluster, security=security)
+            client.register_plugin(WatchParent(os.getpid()))
         except BaseException:
             cluster.close()
             raise

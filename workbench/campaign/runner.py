@@ -57,6 +57,7 @@ from typing import Any
 import numpy as np
 
 from plants.errors import InputError
+from workbench.campaign.guard import foreign, intact, seal, store_lock, worker_init
 from workbench.jsonio import atomic_write_json
 from workbench.limits import MAX_RUNS, MAX_VARIANTS, check_size
 
@@ -443,6 +444,10 @@ class CampaignStore:
             The directory holds a campaign of other scenario data or other axes.
         """
         old = self.read_manifest()
+        if old is None and self.runs_dir.is_dir() and any(self.runs_dir.glob("*.json")):
+            raise InputError(
+                f"campaign store {self.root} holds run records but no manifest.json: its runs "
+                "cannot be attributed to this campaign; choose another --out directory")
         if old is not None:
             for key in ("scenario_fingerprint", "axes"):
                 if _canonical(old.get(key)) != _canonical(manifest.get(key)):
@@ -503,6 +508,10 @@ def default_out_dir(scenario_name: str, fingerprint: str, axes: Any, base_seed: 
 
 
 # --------------------------------------------------------------------------- executors
+
+
+#: Times a broken worker pool (a worker process killed) is rebuilt in one campaign.
+MAX_POOL_REBUILDS = 3
 
 
 def _ignore_sigint() -> None:
@@ -607,22 +616,43 @@ def _process_context() -> Any:
 def _iter_processes(fn: Worker, scenario: Any, specs: Sequence[RunSpec], workers: int,
                     chunk_size: int, pool: Any = None, **_: Any) -> Chunks:
     from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
 
-    ex = pool if pool is not None else ProcessPoolExecutor(
-        max_workers=workers, mp_context=_process_context(), initializer=_ignore_sigint)
+    def new_pool() -> Any:
+        # workers ignore Ctrl-C and exit when this process dies (no orphans)
+        return ProcessPoolExecutor(max_workers=workers, mp_context=_process_context(),
+                                   initializer=worker_init, initargs=(os.getpid(),))
+
+    ex = pool if pool is not None else new_pool()
     interrupted = False
     futs: dict[Any, list[RunSpec]] = {}
+    rebuilds = 0
     try:
-        for chunk in _chunks(specs, chunk_size):
-            futs[ex.submit(run_chunk, fn, scenario, [(s.variant, s.seed) for s in chunk])] = chunk
-        for f in as_completed(futs):
-            chunk = futs[f]
-            try:
-                recs = f.result()
-            except Exception as exc:  # a worker process died (BrokenProcessPool ...)
-                recs = [_error_record(s.variant, s.seed, exc, "worker process: ", True)
-                        for s in chunk]
-            yield list(zip(chunk, recs, strict=True))
+        pending = _chunks(specs, chunk_size)
+        while pending:
+            futs = {ex.submit(run_chunk, fn, scenario, [(s.variant, s.seed) for s in chunk]):
+                    chunk for chunk in pending}
+            pending = []
+            for f in as_completed(futs):
+                chunk = futs[f]
+                try:
+                    recs = f.result()
+                except BrokenProcessPool as exc:
+                    # a worker died: the pool is unusable; rebuild it (ours only, bounded)
+                    # and resubmit what did not finish
+                    if pool is None and rebuilds < MAX_POOL_REBUILDS:
+                        pending.append(chunk)
+                        continue
+                    recs = [_error_record(s.variant, s.seed, exc, "worker process: ", True)
+                            for s in chunk]
+                except Exception as exc:
+                    recs = [_error_record(s.variant, s.seed, exc, "worker process: ", True)
+                            for s in chunk]
+                yield list(zip(chunk, recs, strict=True))
+            if pending:
+                ex.shutdown(wait=True, cancel_futures=True)
+                rebuilds += 1
+                ex = new_pool()
     except BaseException:
         interrupted = True
         raise
@@ -991,18 +1021,54 @@ def run_campaign(
         "state": "running",
         "higher_is_better": sorted(set(higher_is_better)),
     }
+    with store_lock(root):  # one campaign at a time on a store
+        return _run_in_store(store, manifest, specs, scen, fp, t0, executor=executor,
+                             workers=workers, scheduler=scheduler, progress=progress,
+                             retry_errors=retry_errors, worker=worker, on_record=on_record,
+                             higher_is_better=higher_is_better, chunk_size=chunk_size,
+                             pool=pool, axes=axes)
+
+
+def _run_in_store(store: CampaignStore, manifest: dict[str, Any], specs: list[RunSpec],
+                  scen: Any, fp: str, t0: float, *, executor: str, workers: int,
+                  scheduler: str | None, progress: bool | None, retry_errors: bool,
+                  worker: Worker, on_record: Callable[[dict[str, Any]], None] | None,
+                  higher_is_better: tuple[str, ...], chunk_size: int | None, pool: Any,
+                  axes: list[tuple[str, list[Any]]]) -> CampaignResult:
+    """:func:`run_campaign` once the store is locked: resume, execute, summarise."""
+    root = store.root
     store.open(manifest)
 
     done: dict[str, dict[str, Any]] = {}
     todo: list[RunSpec] = []
     for s in specs:
         rec = store.read_run(s.run_id)
+        if rec is not None:
+            why = foreign(rec, fp, s.variant, s.seed)
+            if why:
+                raise InputError(
+                    f"campaign store {root}: run record {store.run_path(s.run_id)} {why}; the "
+                    "store holds runs that are not this campaign's: choose another --out")
+            if not intact(rec):  # edited or damaged: computed again, never summarised
+                rec = None
         retry = rec is not None and rec.get("status") == "error" and (
             retry_errors or rec.get("executor_failure"))
         if rec is not None and not retry:
             done[s.run_id] = rec
         else:
             todo.append(s)
+    planned = {s.run_id for s in specs}
+    for p in sorted(store.runs_dir.glob("*.json")):  # runs outside this plan (fewer --runs)
+        if p.stem not in planned:
+            other = store.read_run(p.stem)
+            why = "is unreadable" if other is None else (
+                "carries no scenario fingerprint" if other.get("scenario_fingerprint") is None
+                else None if other.get("scenario_fingerprint") == fp else
+                f"is of scenario data {other.get('scenario_fingerprint')!r}, this campaign's "
+                f"is {fp!r}")
+            if why:
+                raise InputError(f"campaign store {root}: run record {p} {why}; the store "
+                                 "holds runs it cannot attribute: choose another --out")
     skipped = len(done)
     bar = _progress_bar(len(todo), progress)
     executed = 0
@@ -1021,8 +1087,9 @@ def run_campaign(
                     for s, rec in chunk:
                         rec = dict(rec)
                         rec.update(run_id=s.run_id, index=s.index, seed=s.seed,
-                                   variant=dict(s.variant), format=FORMAT)
-                        store.write_run(rec)
+                                   variant=dict(s.variant), format=FORMAT,
+                                   scenario_fingerprint=fp)
+                        store.write_run(seal(rec))
                         done[s.run_id] = rec
                         executed += 1
                         n_err += rec.get("status") == "error"

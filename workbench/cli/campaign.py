@@ -84,12 +84,14 @@ def run(args: argparse.Namespace) -> int:
         plots = {k: str(v) for k, v in plot_campaign(
             res.records, res.summary, res.out_dir / "plots", scenario=scenario,
             worst_metric=args.worst_metric).items()}
+    # exit 1 when any run failed (error or diverged), as `run` does for its one run
+    failed = 1 if any(r.get("status") != "ok" for r in res.records) else 0
     if args.json:
         doc = res.to_json()
         if plots:
             doc["plots"] = plots
         emit_json(doc)
-        return 0
+        return failed
     print(f"campaign {res.scenario}: {len(res.records)} runs ({res.executed} run now, "
           f"{res.skipped} found in {res.out_dir}), executor {res.executor}, "
           f"{res.wall_s:.1f} s; " + ", ".join(f"{k} {v}" for k, v in res.counts.items()))
@@ -121,4 +123,4 @@ def run(args: argparse.Namespace) -> int:
         print(f"... and {len(errors) - 5} more errors (see {res.out_dir}/runs)", file=sys.stderr)
     for k, v in plots.items():
         print(f"plot {k}: {v}")
-    return 0
+    return failed

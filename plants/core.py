@@ -23,6 +23,7 @@ solvers' one bracket check and Brent root.
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
@@ -42,6 +43,7 @@ __all__ = [
     "Plant",
     "FastFunction",
     "as_vector",
+    "as_finite_vector",
     "casadi_name",
     "compile_function",
     "bracketed_root",
@@ -142,6 +144,20 @@ def as_vector(value: ArrayLike | None, n: int, name: str) -> Array:
     arr = np.asarray(value, dtype=float)
     if arr.ndim != 1 or arr.shape[0] != n:
         raise ShapeError(f"{name} must be a 1-D array of length {n}; got shape {arr.shape}")
+    return arr
+
+
+def as_finite_vector(value: ArrayLike | None, n: int, name: str) -> Array:
+    """:func:`as_vector`, and every element finite (NaN and inf are rejected).
+
+    >>> as_finite_vector([1.0, 2.0], 2, "x")
+    array([1., 2.])
+    """
+    arr = as_vector(value, n, name)
+    if not np.isfinite(arr).all():
+        bad = [i for i, v in enumerate(arr.tolist()) if not math.isfinite(v)]
+        raise InputError(f"{name} = {arr.tolist()!r}: element(s) {bad} not finite; expected "
+                         "finite numbers")
     return arr
 
 
@@ -434,19 +450,25 @@ class Plant(ABC):
         return FastFunction(self.f)
 
     def rhs(self, x: ArrayLike, u: ArrayLike, w: ArrayLike | None = None) -> Array:
-        """Numeric x' = f(x, u, w) as a new array (fast buffered evaluation)."""
-        xv = as_vector(x, self.nx, "x")
-        uv = as_vector(u, self.nu, "u")
-        wv = as_vector(w, self.nw, "w")
+        """Numeric x' = f(x, u, w) as a new array (fast buffered evaluation).
+
+        Raises
+        ------
+        ShapeError, InputError
+            An argument of the wrong shape or with a non-finite element.
+        """
+        xv = as_finite_vector(x, self.nx, "x")
+        uv = as_finite_vector(u, self.nu, "u")
+        wv = as_finite_vector(w, self.nw, "w")
         return self._fast_f(xv, uv, wv).copy()
 
     def jacobians(
         self, x: ArrayLike, u: ArrayLike, w: ArrayLike | None = None
     ) -> tuple[Array, Array, Array]:
-        """Exact Jacobians (A = df/dx, B = df/du, E = df/dw) at a point."""
-        xv = as_vector(x, self.nx, "x")
-        uv = as_vector(u, self.nu, "u")
-        wv = as_vector(w, self.nw, "w")
+        """Exact Jacobians (A = df/dx, B = df/du, E = df/dw) at a point (finite arguments)."""
+        xv = as_finite_vector(x, self.nx, "x")
+        uv = as_finite_vector(u, self.nu, "u")
+        wv = as_finite_vector(w, self.nw, "w")
         _, A, B, E = self.jacobian_function(xv, uv, wv)
         return (
             np.array(A, dtype=float).reshape(self.nx, self.nx),

@@ -199,7 +199,8 @@ def build_actuators(plant: Plant, tables: Mapping[str, Mapping[str, Any]], tick:
     Raises
     ------
     InputError
-        A table names an input the plant does not have.
+        A table names an input the plant does not have, or a limit above the
+        plant's physical limit of that input.
     """
     names = plant.input_names
     lo, hi = plant.input_bounds()
@@ -216,6 +217,15 @@ def build_actuators(plant: Plant, tables: Mapping[str, Mapping[str, Any]], tick:
         i = names.index(inp)
         conv = math.radians if deg else float
         limit = t.get("limit")
+        if limit is not None:
+            physical = max(abs(float(lo[i])), abs(float(hi[i])))
+            lim = conv(limit)
+            if not math.isfinite(lim) or lim <= 0 or lim > physical * (1 + 1e-9):
+                shown = (f"{math.degrees(physical):.6g} deg" if deg else f"{physical:.6g}")
+                raise InputError(
+                    f"actuators.{key}.limit = {limit!r}{' deg' if deg else ''}: expected a "
+                    f"number > 0 and at most the physical limit of {plant.name}'s {inp} "
+                    f"({shown}; an actuator cannot exceed the ship it drives)")
         lower, upper = (float(lo[i]), float(hi[i])) if limit is None else (-conv(limit),
                                                                               conv(limit))
         rate = t.get("rate")

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
-from plants.core import FastFunction, Plant, as_vector, compile_function
+from plants.core import FastFunction, Plant, as_finite_vector, as_vector, compile_function
 from plants.errors import InputError
 from workbench.limits import MAX_STEPS, check_size
 
@@ -153,14 +153,19 @@ class Stepper:
         self._xn = self._fast.res[0]
 
     def step(self, x: ArrayLike, u: ArrayLike, w: ArrayLike | None, h: float) -> Array:
-        """State after one step of ``h`` s with ``u`` and ``w`` held; a new array."""
-        self._x[:] = x
-        self._u[:] = u
-        if w is not None:
-            self._w[:] = w
-        else:
-            self._w[:] = 0.0
-        self._h[0] = h
+        """State after one step of ``h`` s with ``u`` and ``w`` held; a new array.
+
+        Raises
+        ------
+        ShapeError, InputError
+            ``x``, ``u`` or ``w`` of the wrong shape (never broadcast) or not
+            finite; ``h`` not finite and > 0.
+        """
+        p = self.plant
+        self._x[:] = as_finite_vector(x, p.nx, "x")
+        self._u[:] = as_finite_vector(u, p.nu, "u")
+        self._w[:] = as_finite_vector(w, p.nw, "w")
+        self._h[0] = check_positive("step h", h)
         self._fast.evaluate()
         return self._xn.copy()
 
@@ -300,18 +305,23 @@ def simulate(
     Returns
     -------
     Trajectory
+        Truncated at the first non-finite state, which is kept as the last
+        row; then ``info["status"] = "diverged"`` and ``info["message"]`` says
+        when, which states and the inputs.
 
     Raises
     ------
     InputError
-        Non-positive step or duration.
+        Non-positive step or duration, non-finite ``x0``, ``w`` or constant inputs.
+    ShapeError
+        ``x0``, ``w`` or the inputs of the wrong shape.
     """
     duration = check_positive("duration", duration)
     if h is None:
         h, _ = auto_step(plant)
     h = check_positive("step h", h)
-    x = as_vector(x0, plant.nx, "x0").copy()
-    wv = as_vector(w, plant.nw, "w")
+    x = as_finite_vector(x0, plant.nx, "x0").copy()
+    wv = as_finite_vector(w, plant.nw, "w")
     n = check_size(f"duration = {duration:g} s / h = {h:g} s", duration / h, MAX_STEPS,
                    "steps")
     if n < 1:
@@ -323,12 +333,13 @@ def simulate(
     if callable(inputs):
         get_u = inputs
     else:
-        uc = as_vector(inputs, plant.nu, "inputs")
+        uc = as_finite_vector(inputs, plant.nu, "inputs")
 
         def get_u(k: int, t: float, x: Array) -> Array:  # noqa: ARG001
             return uc
 
     last = n
+    status, message = "ok", ""
     # The step function's own buffers carry the state from step to step: per step one
     # copy of the input in and one of the new state out (w and h are set once).
     bx, bu, bw, bh = stepper._fast.args
@@ -348,15 +359,26 @@ def simulate(
         xk = X[k + 1]
         xk[:] = xn
         bx[:] = xn
+        sx = sum(xn.tolist())
+        if sx - sx != 0.0:  # NaN or inf: stop here, as the closed-loop engine does
+            last = k + 1
+            bad = [nm for nm, v in zip(plant.state_names, xn.tolist(), strict=True)
+                   if not math.isfinite(v)]
+            status = "diverged"
+            message = (f"diverged at t = {last * h:.6g} s: state {', '.join(bad)} non-finite; "
+                       "inputs: " + ", ".join(f"{nm} = {v:.6g}" for nm, v in
+                                              zip(plant.input_names, U[k].tolist(), strict=True)))
+            break
         if stop is not None and stop(k + 1, (k + 1) * h, xk):
             last = k + 1
             break
     U[last] = U[last - 1]
     t = np.arange(last + 1) * h
-    return Trajectory(
-        t, X[: last + 1], U[: last + 1], plant.state_names, plant.input_names,
-        {"method": tableau.name, "h": h},
-    )
+    info: dict[str, object] = {"method": tableau.name, "h": h}
+    if status != "ok":
+        info.update(status=status, message=message)
+    return Trajectory(t, X[: last + 1], U[: last + 1], plant.state_names, plant.input_names,
+                      info)
 
 
 def simulate_adaptive(

@@ -171,7 +171,7 @@ def read_record(path: str | os.PathLike[str]) -> Record:
         j = int(np.argmin(steps > 0)) + 1  # first row whose time does not increase
         raise InputError(
             f"record {p}: time not strictly increasing at data row {j + 1} (line {line_of[j]}): "
-            f"t = {cols['t'][j]!r} s after {cols['t'][j - 1]!r} s")
+            f"t = {float(cols['t'][j])!r} s after {float(cols['t'][j - 1])!r} s")
     return Record(p, **cols)
 
 

@@ -9,7 +9,11 @@ Per tick ``k`` (time ``t_k = k h`` from the integer index):
    in ``observer.measurements`` (the true navigation state on channel ``truth``
    for observers that list it);
 3. at controller ticks: ``controller.step(t_k, observer.estimate(), reference)``;
-   the commands are written into the command log row ``k`` (held between samples);
+   the commands are written into the command log row ``k`` (held between samples).
+   A non-finite estimate is never given to the controller: the last command is
+   held and the tick counted (``controller_held_samples`` in the metrics); a
+   non-finite command stops the run with status ``error`` naming the controller
+   and the time;
 4. actuators: actual inputs at ``k`` from the command log (dead time = rows back),
    saturation, lag, rate limit (:mod:`workbench.sim.actuators`);
 5. the plant is integrated over ``[t_k, t_{k+1}]`` with the actual inputs and the
@@ -17,6 +21,12 @@ Per tick ``k`` (time ``t_k = k h`` from the integer index):
 6. the new state is checked: NaN, infinity or an unphysical value (outside the
    plant's state bounds, a speed above 10 times the service speed plus 10 m/s,
    a yaw rate above 2 rad/s plus 20 U/L) stops the run with a diagnostic.
+
+``[observer] gate_probability`` (a probability in (0, 1]; 1 disables) sets the
+chi-square innovation gate of the Kalman observers (:mod:`observers._kalman`);
+their counts of rejected and gated measurements are the run metrics
+``meas_rejected_nonfinite`` and ``meas_gated``. The BLAS/OpenMP thread pools are
+pinned to one thread during the run (:mod:`workbench.sim.threads`).
 
 All randomness comes from one ``numpy.random.Generator(PCG64(seed))`` per run,
 drawn in a fixed order (environment, then sensors), so the same scenario and

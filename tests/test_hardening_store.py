@@ -85,6 +85,20 @@ def test_an_edited_record_is_computed_again(scen, tmp_path):
     assert again.records[0]["metrics"][key] == truth[key]
 
 
+def test_a_baseline_never_summarises_an_edited_record(scen, tmp_path):
+    from workbench.campaign.baseline import load_summary
+
+    out = tmp_path / "c"
+    res = _campaign(scen, out)
+    assert load_summary(out)["runs"] == 2
+    p = out / "runs" / f"{res.records[1]['run_id']}.json"
+    rec = json.loads(p.read_text())
+    rec["status"] = "ok" if rec["status"] != "ok" else "error"
+    p.write_text(json.dumps(rec))
+    with pytest.raises(InputError, match=r"was edited or is not of this campaign"):
+        load_summary(out)
+
+
 def test_a_foreign_run_file_outside_the_plan_refuses_the_store(scen, tmp_path):
     out = tmp_path / "c"
     _campaign(scen, out)

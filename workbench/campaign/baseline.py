@@ -170,6 +170,14 @@ def load_summary(source: str | os.PathLike[str]) -> dict[str, Any]:
                 f"{p}: {len(ids) - len(records)} of {len(ids)} planned runs are not finished; "
                 f"resume the campaign first"
             )
+        from workbench.campaign.guard import intact
+
+        for rec in records:  # only sealed records of this campaign are summarised
+            if not intact(rec) or rec.get("scenario_fingerprint") != manifest.get(
+                    "scenario_fingerprint"):
+                raise InputError(
+                    f"{p}: run record {store.run_path(str(rec.get('run_id')))} was edited or is "
+                    "not of this campaign; resume the campaign to compute it again")
         return {"scenario": manifest.get("scenario"), "runs": len(records),
                 "summary": summarize(records, manifest.get("higher_is_better", ())),
                 "counts": status_counts(records)}

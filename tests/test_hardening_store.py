@@ -10,6 +10,7 @@ campaign with failed runs exits non-zero; workers die with the campaign.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import signal
@@ -126,10 +127,10 @@ def test_two_campaigns_cannot_share_a_store(scen, tmp_path):
     assert _campaign(scen, out).executed == 2  # the lock is gone with its holder
 
 
-def _crash_once(scenario, overrides, seed):
+def _crash_once(marker, scenario, overrides, seed):
     """A worker that kills its own process the first time it sees seed 2 (a marker file
     outside the store remembers it)."""
-    marker = Path(os.environ["H3_CRASH_MARKER"])
+    marker = Path(marker)
     if seed == 2 and not marker.exists():
         marker.write_text(str(os.getpid()))
         os._exit(9)
@@ -142,10 +143,12 @@ def _crash_always(scenario, overrides, seed):
     return run_one(scenario, overrides, seed)
 
 
-def test_a_killed_worker_is_survived_by_rebuilding_the_pool(scen, tmp_path, monkeypatch):
-    monkeypatch.setenv("H3_CRASH_MARKER", str(tmp_path / "crashed"))
+def test_a_killed_worker_is_survived_by_rebuilding_the_pool(scen, tmp_path):
+    # the marker travels with the task (workers fork from a server started earlier, so
+    # they do not see environment variables set now)
     res = _campaign(scen, tmp_path / "c", runs=4, executor="processes", workers=2,
-                    worker=_crash_once, chunk_size=1)
+                    worker=functools.partial(_crash_once, str(tmp_path / "crashed")),
+                    chunk_size=1)
     assert (tmp_path / "crashed").exists()
     assert res.counts["ok"] == 4 and res.counts["error"] == 0
     ref = _campaign(scen, tmp_path / "ref", runs=4)

@@ -23,16 +23,12 @@ solvers' one bracket check and Brent root.
 from __future__ import annotations
 
 import hashlib
+import math
 import os
-import shutil
-import subprocess
-import tempfile
-import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from pathlib import Path
 from typing import Any, ClassVar
 
 import casadi as ca
@@ -47,6 +43,7 @@ __all__ = [
     "Plant",
     "FastFunction",
     "as_vector",
+    "as_finite_vector",
     "casadi_name",
     "compile_function",
     "bracketed_root",
@@ -150,10 +147,18 @@ def as_vector(value: ArrayLike | None, n: int, name: str) -> Array:
     return arr
 
 
-def _cache_dir() -> Path:
-    base = os.environ.get("WORKBENCH_CACHE") or os.environ.get("XDG_CACHE_HOME")
-    root = Path(base) if base else Path.home() / ".cache"
-    return (root if os.environ.get("WORKBENCH_CACHE") else root / "ship-workbench")
+def as_finite_vector(value: ArrayLike | None, n: int, name: str) -> Array:
+    """:func:`as_vector`, and every element finite (NaN and inf are rejected).
+
+    >>> as_finite_vector([1.0, 2.0], 2, "x")
+    array([1., 2.])
+    """
+    arr = as_vector(value, n, name)
+    if not np.isfinite(arr).all():
+        bad = [i for i, v in enumerate(arr.tolist()) if not math.isfinite(v)]
+        raise InputError(f"{name} = {arr.tolist()!r}: element(s) {bad} not finite; expected "
+                         "finite numbers")
+    return arr
 
 
 def compile_function(function: ca.Function) -> ca.Function:
@@ -163,8 +168,11 @@ def compile_function(function: ca.Function) -> ca.Function:
     (``workbench bench`` measures both; figures in ``docs/benchmarks.md``). The
     shared library is keyed by a hash of the serialised function and kept in
     ``$WORKBENCH_CACHE`` (default ``~/.cache/ship-workbench``), so each distinct
-    function compiles once per machine. Without a C compiler, or
-    with ``WORKBENCH_NO_COMPILE=1``, the function is returned unchanged.
+    function compiles once per machine. The cache is private and verified
+    (:mod:`plants.compile_cache`): a folder or file not owned by the user or
+    writable by others is refused, and each library's SHA-256 is checked before
+    it is loaded. Without a C compiler, with ``WORKBENCH_NO_COMPILE=1``, or when
+    the cache is refused, the function is returned unchanged (CasADi's VM).
 
     Parameters
     ----------
@@ -176,31 +184,12 @@ def compile_function(function: ca.Function) -> ca.Function:
     casadi.Function
         A ``casadi.external`` function with the same signature, or ``function``.
     """
+    from plants.compile_cache import load_or_build
+
     if os.environ.get("WORKBENCH_NO_COMPILE"):
         return function
-    cc = shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        return function
-    name = function.name()
     key = hashlib.sha256((function.serialize() + ca.__version__).encode()).hexdigest()[:20]
-    cache = _cache_dir()
-    lib = cache / f"{name}_{key}.so"
-    if not lib.exists():
-        try:
-            cache.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(dir=cache) as tmp:
-                cfile = f"{name}_{key}.c"
-                gen = ca.CodeGenerator(cfile, {"with_header": False})
-                gen.add(function)
-                gen.generate(tmp + os.sep)
-                tmp_lib = Path(tmp) / "lib.so"
-                subprocess.run([cc, "-O2", "-fPIC", "-shared", str(Path(tmp) / cfile), "-o",
-                                str(tmp_lib)], check=True, capture_output=True)
-                os.replace(tmp_lib, lib)  # atomic: concurrent processes never see half a file
-        except (OSError, subprocess.CalledProcessError) as exc:
-            warnings.warn(f"could not compile {name} ({exc}); using CasADi's VM", stacklevel=2)
-            return function
-    return ca.external(name, str(lib))
+    return load_or_build(function, key)
 
 
 class FastFunction:
@@ -462,19 +451,25 @@ class Plant(ABC):
         return FastFunction(self.f)
 
     def rhs(self, x: ArrayLike, u: ArrayLike, w: ArrayLike | None = None) -> Array:
-        """Numeric x' = f(x, u, w) as a new array (fast buffered evaluation)."""
-        xv = as_vector(x, self.nx, "x")
-        uv = as_vector(u, self.nu, "u")
-        wv = as_vector(w, self.nw, "w")
+        """Numeric x' = f(x, u, w) as a new array (fast buffered evaluation).
+
+        Raises
+        ------
+        ShapeError, InputError
+            An argument of the wrong shape or with a non-finite element.
+        """
+        xv = as_finite_vector(x, self.nx, "x")
+        uv = as_finite_vector(u, self.nu, "u")
+        wv = as_finite_vector(w, self.nw, "w")
         return self.fast_f(xv, uv, wv).copy()
 
     def jacobians(
         self, x: ArrayLike, u: ArrayLike, w: ArrayLike | None = None
     ) -> tuple[Array, Array, Array]:
-        """Exact Jacobians (A = df/dx, B = df/du, E = df/dw) at a point."""
-        xv = as_vector(x, self.nx, "x")
-        uv = as_vector(u, self.nu, "u")
-        wv = as_vector(w, self.nw, "w")
+        """Exact Jacobians (A = df/dx, B = df/du, E = df/dw) at a point (finite arguments)."""
+        xv = as_finite_vector(x, self.nx, "x")
+        uv = as_finite_vector(u, self.nu, "u")
+        wv = as_finite_vector(w, self.nw, "w")
         _, A, B, E = self.jacobian_function(xv, uv, wv)
         return (
             np.array(A, dtype=float).reshape(self.nx, self.nx),

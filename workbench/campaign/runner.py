@@ -56,7 +56,9 @@ from typing import Any
 import numpy as np
 
 from plants.errors import InputError
+from workbench.campaign.guard import foreign, intact, seal, store_lock, worker_init
 from workbench.jsonio import atomic_write_json
+from workbench.limits import MAX_RUNS, MAX_VARIANTS, check_size
 
 __all__ = [
     "EXECUTORS",
@@ -205,6 +207,8 @@ def expand_variants(axes: Sequence[tuple[str, Sequence[Any]]]) -> list[dict[str,
         raise InputError(f"--vary: key(s) {dup} given more than once; expected each key once")
     if not axes:
         return [{}]
+    check_size("--vary " + " x ".join(f"{k} ({len(v)} values)" for k, v in axes),
+               math.prod(len(v) for _, v in axes), MAX_VARIANTS, "variants")
     combos = itertools.product(*(v for _, v in axes))
     return [dict(zip(keys, combo, strict=True)) for combo in combos]
 
@@ -253,6 +257,8 @@ def plan_runs(variants: Sequence[Mapping[str, Any]], runs: int, base_seed: int) 
         raise InputError(f"runs = {runs!r}: expected an integer >= 1")
     if isinstance(base_seed, bool) or not isinstance(base_seed, int | np.integer) or base_seed < 0:
         raise InputError(f"seed = {base_seed!r}: expected an integer >= 0")
+    check_size(f"{len(variants)} variant(s) x runs = {int(runs)}", len(variants) * int(runs),
+               MAX_RUNS, "runs")
     specs = []
     for variant in variants:
         for k in range(int(runs)):
@@ -308,6 +314,18 @@ def _clean_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def physics_digest(log: Any) -> str:
+    """SHA-256 of a run's computed physics: true states and actual inputs, every valid tick.
+
+    Two runs with the same digest integrated bit-identical trajectories.
+    """
+    n = int(log.n_valid)
+    h = hashlib.sha256()
+    for a in (log.X[:n], log.U_act[:n]):
+        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
 def run_one(
     scenario: Any, overrides: Mapping[str, Any], seed: int, track_points: int = TRACK_POINTS,
     parts: Mapping[str, Any] | None = None,
@@ -337,8 +355,10 @@ def run_one(
         ``seed``, ``variant``, ``status`` (``ok`` | ``diverged`` | ``error``),
         ``message``, ``metrics``, ``duration_s`` (simulated, s), ``wall_s`` and
         ``cpu_s`` (wall and process CPU time of the run, s), ``track`` (t, x, y,
-        psi down-sampled, or None) and ``worker`` (host:pid). A run that raises gives
-        ``status = "error"`` with the exception and the last traceback lines.
+        psi down-sampled, or None), ``worker`` (host:pid), ``threads`` (the
+        pinned BLAS/OpenMP pools) and ``physics_sha256`` (:func:`physics_digest`).
+        A run that raises gives ``status = "error"`` with the exception and the
+        last traceback lines.
     """
     t0 = time.perf_counter()
     c0 = time.process_time()
@@ -364,7 +384,10 @@ def run_one(
         record["message"] = str(getattr(res, "message", "") or "")
         record["metrics"] = _clean_metrics(res.metrics)
         record["duration_s"] = float(res.duration_s)
+        record["threads"] = dict(getattr(res, "threads", {}) or {})
         log = getattr(res, "log", None)
+        if log is not None:
+            record["physics_sha256"] = physics_digest(log)
         if log is not None and track_points > 0:
             record["track"] = _track(log, track_points)
     except Exception as exc:  # recorded, the campaign goes on
@@ -406,9 +429,14 @@ class CampaignStore:
         if not self.manifest_path.is_file():
             return None
         try:
-            return json.loads(self.manifest_path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise InputError(f"campaign store {self.root}: manifest unreadable ({exc})") from None
+            doc = json.loads(self.manifest_path.read_text(encoding="utf-8"))
+        except (OSError, ValueError, RecursionError) as exc:  # ValueError: JSON and UTF-8
+            raise InputError(f"campaign store {self.root}: manifest {self.manifest_path} "
+                             f"unreadable ({exc})") from None
+        if not isinstance(doc, dict):
+            raise InputError(f"campaign store {self.root}: manifest {self.manifest_path} is not "
+                             "a JSON object")
+        return doc
 
     def open(self, manifest: Mapping[str, Any]) -> None:
         """Create the store or check that it holds this campaign; write the manifest.
@@ -419,6 +447,10 @@ class CampaignStore:
             The directory holds a campaign of other scenario data or other axes.
         """
         old = self.read_manifest()
+        if old is None and self.runs_dir.is_dir() and any(self.runs_dir.glob("*.json")):
+            raise InputError(
+                f"campaign store {self.root} holds run records but no manifest.json: its runs "
+                "cannot be attributed to this campaign; choose another --out directory")
         if old is not None:
             for key in ("scenario_fingerprint", "axes"):
                 if _canonical(old.get(key)) != _canonical(manifest.get(key)):
@@ -456,7 +488,7 @@ class CampaignStore:
         p = self.run_path(run_id)
         try:
             rec = json.loads(p.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError):
+        except (OSError, ValueError, RecursionError):  # ValueError: JSON and UTF-8 errors
             return None
         return rec if isinstance(rec, dict) and rec.get("run_id") == run_id else None
 
@@ -479,6 +511,10 @@ def default_out_dir(scenario_name: str, fingerprint: str, axes: Any, base_seed: 
 
 
 # --------------------------------------------------------------------------- executors
+
+
+#: Times a broken worker pool (a worker process killed) is rebuilt in one campaign.
+MAX_POOL_REBUILDS = 3
 
 
 def _ignore_sigint() -> None:
@@ -583,22 +619,43 @@ def _process_context() -> Any:
 def _iter_processes(fn: Worker, scenario: Any, specs: Sequence[RunSpec], workers: int,
                     chunk_size: int, pool: Any = None, **_: Any) -> Chunks:
     from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
 
-    ex = pool if pool is not None else ProcessPoolExecutor(
-        max_workers=workers, mp_context=_process_context(), initializer=_ignore_sigint)
+    def new_pool() -> Any:
+        # workers ignore Ctrl-C and exit when this process dies (no orphans)
+        return ProcessPoolExecutor(max_workers=workers, mp_context=_process_context(),
+                                   initializer=worker_init, initargs=(os.getpid(),))
+
+    ex = pool if pool is not None else new_pool()
     interrupted = False
     futs: dict[Any, list[RunSpec]] = {}
+    rebuilds = 0
     try:
-        for chunk in _chunks(specs, chunk_size):
-            futs[ex.submit(run_chunk, fn, scenario, [(s.variant, s.seed) for s in chunk])] = chunk
-        for f in as_completed(futs):
-            chunk = futs[f]
-            try:
-                recs = f.result()
-            except Exception as exc:  # a worker process died (BrokenProcessPool ...)
-                recs = [_error_record(s.variant, s.seed, exc, "worker process: ", True)
-                        for s in chunk]
-            yield list(zip(chunk, recs, strict=True))
+        pending = _chunks(specs, chunk_size)
+        while pending:
+            futs = {ex.submit(run_chunk, fn, scenario, [(s.variant, s.seed) for s in chunk]):
+                    chunk for chunk in pending}
+            pending = []
+            for f in as_completed(futs):
+                chunk = futs[f]
+                try:
+                    recs = f.result()
+                except BrokenProcessPool as exc:
+                    # a worker died: the pool is unusable; rebuild it (ours only, bounded)
+                    # and resubmit what did not finish
+                    if pool is None and rebuilds < MAX_POOL_REBUILDS:
+                        pending.append(chunk)
+                        continue
+                    recs = [_error_record(s.variant, s.seed, exc, "worker process: ", True)
+                            for s in chunk]
+                except Exception as exc:
+                    recs = [_error_record(s.variant, s.seed, exc, "worker process: ", True)
+                            for s in chunk]
+                yield list(zip(chunk, recs, strict=True))
+            if pending:
+                ex.shutdown(wait=True, cancel_futures=True)
+                rebuilds += 1
+                ex = new_pool()
     except BaseException:
         interrupted = True
         raise
@@ -616,9 +673,7 @@ def _iter_dask(fn: Worker, scenario: Any, specs: Sequence[RunSpec], workers: int
                chunk_size: int, scheduler: str | None = None, pool: Any = None,
                **_: Any) -> Chunks:
     try:
-        import logging
-
-        from distributed import Client, LocalCluster, as_completed
+        from distributed import Client, as_completed
     except ImportError as exc:  # pragma: no cover - the extra is not installed
         raise InputError(
             "executor = 'dask' needs dask.distributed: pip install 'ship-workbench[dask]'"
@@ -632,10 +687,9 @@ def _iter_dask(fn: Worker, scenario: Any, specs: Sequence[RunSpec], workers: int
         except (OSError, TimeoutError) as exc:
             raise InputError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
     else:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR,
-                               host="127.0.0.1")
-        client = Client(cluster)
+        from workbench.campaign.dask_local import local_cluster
+
+        cluster, client = local_cluster(workers)  # TLS, loopback, no HTTP routes
     futs: list[Any] = []
     try:
         # hash=False: a fresh key per campaign, so releasing an earlier campaign's
@@ -1023,18 +1077,54 @@ def run_campaign(
         "state": "running",
         "higher_is_better": sorted(set(higher_is_better)),
     }
+    with store_lock(root):  # one campaign at a time on a store
+        return _run_in_store(store, manifest, specs, scen, fp, t0, executor=executor,
+                             workers=workers, scheduler=scheduler, progress=progress,
+                             retry_errors=retry_errors, worker=worker, on_record=on_record,
+                             higher_is_better=higher_is_better, chunk_size=chunk_size,
+                             pool=pool, axes=axes)
+
+
+def _run_in_store(store: CampaignStore, manifest: dict[str, Any], specs: list[RunSpec],
+                  scen: Any, fp: str, t0: float, *, executor: str, workers: int,
+                  scheduler: str | None, progress: bool | None, retry_errors: bool,
+                  worker: Worker, on_record: Callable[[dict[str, Any]], None] | None,
+                  higher_is_better: tuple[str, ...], chunk_size: int | None, pool: Any,
+                  axes: list[tuple[str, list[Any]]]) -> CampaignResult:
+    """:func:`run_campaign` once the store is locked: resume, execute, summarise."""
+    root = store.root
     store.open(manifest)
 
     done: dict[str, dict[str, Any]] = {}
     todo: list[RunSpec] = []
     for s in specs:
         rec = store.read_run(s.run_id)
+        if rec is not None:
+            why = foreign(rec, fp, s.variant, s.seed)
+            if why:
+                raise InputError(
+                    f"campaign store {root}: run record {store.run_path(s.run_id)} {why}; the "
+                    "store holds runs that are not this campaign's: choose another --out")
+            if not intact(rec):  # edited or damaged: computed again, never summarised
+                rec = None
         retry = rec is not None and rec.get("status") == "error" and (
             retry_errors or rec.get("executor_failure"))
         if rec is not None and not retry:
             done[s.run_id] = rec
         else:
             todo.append(s)
+    planned = {s.run_id for s in specs}
+    for p in sorted(store.runs_dir.glob("*.json")):  # runs outside this plan (fewer --runs)
+        if p.stem not in planned:
+            other = store.read_run(p.stem)
+            why = "is unreadable" if other is None else (
+                "carries no scenario fingerprint" if other.get("scenario_fingerprint") is None
+                else None if other.get("scenario_fingerprint") == fp else
+                f"is of scenario data {other.get('scenario_fingerprint')!r}, this campaign's "
+                f"is {fp!r}")
+            if why:
+                raise InputError(f"campaign store {root}: run record {p} {why}; the store "
+                                 "holds runs it cannot attribute: choose another --out")
     skipped = len(done)
     bar = _progress_bar(len(todo), progress)
     executed = 0
@@ -1053,8 +1143,9 @@ def run_campaign(
                     for s, rec in chunk:
                         rec = dict(rec)
                         rec.update(run_id=s.run_id, index=s.index, seed=s.seed,
-                                   variant=dict(s.variant), format=FORMAT)
-                        store.write_run(rec)
+                                   variant=dict(s.variant), format=FORMAT,
+                                   scenario_fingerprint=fp)
+                        store.write_run(seal(rec))
                         done[s.run_id] = rec
                         executed += 1
                         n_err += rec.get("status") == "error"

@@ -67,6 +67,10 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     axes = [parse_vary(v) for v in args.vary]
+    if args.out is not None:
+        from workbench.outputs import check_output_dir
+
+        check_output_dir(args.out, "--out")
     try:
         res = run_campaign(
             scenario, args.runs, axes, executor=args.executor, workers=args.workers,
@@ -89,12 +93,14 @@ def run(args: argparse.Namespace) -> int:
             res.records, res.summary, res.out_dir / "plots", scenario=scenario,
             worst_metric=args.worst_metric).items()}
         plots.update(_variant_plots(res))
+    # exit 1 when any run failed (error or diverged), as `run` does for its one run
+    failed = 1 if any(r.get("status") != "ok" for r in res.records) else 0
     if args.json:
         doc = res.to_json()
         if plots:
             doc["plots"] = plots
         emit_json(doc)
-        return 0
+        return failed
     print(f"campaign {res.scenario}: {len(res.records)} runs ({res.executed} run now, "
           f"{res.skipped} found in {res.out_dir}), executor {res.executor}, "
           f"{res.wall_s:.1f} s; " + ", ".join(f"{k} {v}" for k, v in res.counts.items()))
@@ -139,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"... and {len(errors) - 5} more errors (see {res.out_dir}/runs)", file=sys.stderr)
     for k, v in plots.items():
         print(f"plot {k}: {v}")
-    return 0
+    return failed
 
 
 def _variant_plots(res: object) -> dict[str, str]:

@@ -26,7 +26,8 @@ from numpy.typing import NDArray
 from plants.angles import wrap_to_pi
 from plants.core import Plant
 from plants.errors import InputError
-from workbench.data.records import Record
+from workbench.data.records import Record, check_inputs
+from workbench.limits import MAX_SUBSTEPS, check_size
 from workbench.sim.integrate import Stepper, auto_step
 from workbench.sim.kernel import TrajectoryKernel
 
@@ -139,6 +140,7 @@ def replay(
     if not plant.has_rudder:
         raise InputError(f"ship {plant.name} has no rudder input 'delta'; replay feeds the "
                          "recorded rudder angle")
+    check_inputs(win, plant)
     if h is None:
         h, _ = auto_step(plant)
     elif not (math.isfinite(h) and h > 0):
@@ -156,6 +158,9 @@ def replay(
     iws = plant.disturbance_names.index("wind_speed") if has_wind else 0
     iwd = plant.disturbance_names.index("wind_dir") if has_wind else 0
     subs = np.maximum(1, np.ceil(dts / h - 1e-9)).astype(int)
+    k_big = int(np.argmax(subs))
+    check_size(f"record interval {dts[k_big]:g} s at t = {win.t[k_big]:g} s / h = {h:g} s",
+               int(subs[k_big]), MAX_SUBSTEPS, "sub-steps")
     U = np.tile(uvec, (n - 1, 1))
     U[:, i_d] = win.delta[:-1]
     if i_n is not None:

@@ -9,7 +9,11 @@ Per tick ``k`` (time ``t_k = k h`` from the integer index):
    in ``observer.measurements`` (the true navigation state on channel ``truth``
    for observers that list it);
 3. at controller ticks: ``controller.step(t_k, observer.estimate(), reference)``;
-   the commands are written into the command log row ``k`` (held between samples);
+   the commands are written into the command log row ``k`` (held between samples).
+   A non-finite estimate is never given to the controller: the last command is
+   held and the tick counted (``controller_held_samples`` in the metrics); a
+   non-finite command stops the run with status ``error`` naming the controller
+   and the time;
 4. actuators: actual inputs at ``k`` from the command log (dead time = rows back),
    saturation, lag, rate limit (:mod:`workbench.sim.actuators`);
 5. the plant is integrated over ``[t_k, t_{k+1}]`` with the actual inputs and the
@@ -17,6 +21,12 @@ Per tick ``k`` (time ``t_k = k h`` from the integer index):
 6. the new state is checked: NaN, infinity or an unphysical value (outside the
    plant's state bounds, a speed above 10 times the service speed plus 10 m/s,
    a yaw rate above 2 rad/s plus 20 U/L) stops the run with a diagnostic.
+
+``[observer] gate_probability`` (a probability in (0, 1]; 1 disables) sets the
+chi-square innovation gate of the Kalman observers (:mod:`observers._kalman`);
+their counts of rejected and gated measurements are the run metrics
+``meas_rejected_nonfinite`` and ``meas_gated``. The BLAS/OpenMP thread pools are
+pinned to one thread during the run (:mod:`workbench.sim.threads`).
 
 All randomness comes from one ``numpy.random.Generator(PCG64(seed))`` per run,
 drawn in a fixed order (environment, then sensors), so the same scenario and
@@ -50,12 +60,14 @@ from numpy.typing import NDArray
 from plants.core import Plant
 from plants.errors import InputError
 from plants.registry import load_ship
+from workbench.limits import MAX_TICKS, check_size
 from workbench.sim.actuators import Actuators, build_actuators
 from workbench.sim.components import CONTROLLERS, METRICS, OBSERVERS, resolve
 from workbench.sim.environment import Environment, build_environment
 from workbench.sim.integrate import Stepper
 from workbench.sim.scenario import Scenario, load_scenario
 from workbench.sim.sensors import Sensor, WindSensor, build_sensors, period_ticks
+from workbench.sim.threads import pinned_threads
 
 __all__ = ["RunLog", "RunResult", "run", "build", "ClosedLoop"]
 
@@ -84,6 +96,9 @@ class RunLog:
     state_names, input_names, disturbance_names : list of str
     n_valid : int
         Rows actually computed (``n + 1`` for a complete run).
+    held_ticks : list of int
+        Controller ticks at which the estimate was not finite: the controller
+        was not called and the last command was held.
     """
 
     t: Array
@@ -96,6 +111,7 @@ class RunLog:
     input_names: list[str]
     disturbance_names: list[str]
     n_valid: int = 0
+    held_ticks: list[int] = field(default_factory=list)
 
     def state(self, name: str) -> Array:
         """True state column by name (valid rows only)."""
@@ -174,6 +190,9 @@ class RunResult:
     >>> fig = res.plot()  # a matplotlib Figure: heading, yaw rate, rudder, errors
     >>> len(fig.axes) >= 3
     True
+    threads : dict
+        The native thread pools during the run (:func:`workbench.sim.threads.pinned_threads`):
+        ``limit``, ``pinned`` and ``pools``.
     """
 
     scenario: str
@@ -209,6 +228,7 @@ class RunResult:
         from workbench.plots.run import run_figure
 
         return run_figure(self, kind, self.plant, self.source, path)
+    threads: dict[str, Any] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """The JSON document of ``workbench run --json``.
@@ -239,6 +259,7 @@ class RunResult:
             "message": self.message,
             "setup_s": self.setup_s,
             "files": self.files,
+            "threads": self.threads,
         }
 
 
@@ -331,7 +352,8 @@ def build(scenario: Scenario | str, seed: int | None = None,
         conv = math.radians if key in _ANGLE_STATES else float
         x0[plant.state_index(key)] = conv(val)
     tick = sc.tick
-    n = round(sc.duration / tick)
+    n = check_size(f"scenario.duration = {sc.duration:g} s / scenario.tick = {tick:g} s",
+                   sc.duration / tick, MAX_TICKS, "ticks")
     t = np.arange(n + 1) * tick
     env = build_environment(plant, d.get("environment", {}), t, rng)
     acts = build_actuators(plant, d.get("actuators", {}), tick, u0)
@@ -357,6 +379,9 @@ def build(scenario: Scenario | str, seed: int | None = None,
         for c in controller.commands:
             plant.input_index(c)
     obs_sec = d.get("observer", {"type": "direct"})
+    gate_p = obs_sec.get("gate_probability")
+    if gate_p is not None:  # the engine's key, like rate_hz: the factories never see it
+        obs_sec = {k: v for k, v in obs_sec.items() if k != "gate_probability"}
     if parts.get("observer") is not None:
         observer = check_observer(parts["observer"])
         obs_type = type(observer).__name__
@@ -365,6 +390,15 @@ def build(scenario: Scenario | str, seed: int | None = None,
         obs_type = obs_sec["type"]
         observer = resolve(OBSERVERS, "observer.type", obs_type)(plant, obs_sec, sc)
         obs_rate = float(obs_sec.get("rate_hz", ctl_rate))
+    if gate_p is not None:
+        from observers._kalman import InnovationGate
+
+        if isinstance(gate_p, bool) or not isinstance(gate_p, int | float):
+            raise InputError(f"observer.gate_probability = {gate_p!r}: expected a number in (0, 1]")
+        gate = InnovationGate(gate_p)
+        for part in (observer, *(getattr(observer, a, None) for a in ("gnss", "heading"))):
+            if part is not None:
+                part.innovation_gate = gate
     ctl_period = period_ticks("controller.rate_hz", ctl_rate, tick)
     obs_period = period_ticks("observer.rate_hz", obs_rate, tick)
     ref = dict(d.get("reference", {}))
@@ -432,6 +466,10 @@ def _loop(cl: ClosedLoop, log: RunLog) -> tuple[str, str]:
         initial["u"] = plant.nav(cl.x0)[3]
         initial["v"] = 0.0
     observer.reset(initial)
+    for part in (observer, *(getattr(observer, a, None) for a in ("gnss", "heading"))):
+        gate = getattr(part, "innovation_gate", None)
+        if gate is not None:
+            gate.reset()  # counts per run
     if controller is not None and hasattr(controller, "reset"):
         controller.reset()
     ctl_diag = getattr(controller, "diagnostics", None)
@@ -500,12 +538,20 @@ def _loop(cl: ClosedLoop, log: RunLog) -> tuple[str, str]:
                 if psi_d is not None:
                     reference["psi_d"] = float(psi_d[k])
                 stage = "controller"
-                cmd = controller.step(t, est, reference)
-                uck = Uc[k]
-                for key, val in cmd.items():
-                    uck[input_index[key]] = val
-                if ctl_diag is not None:
-                    _record(log, diag_cols, "diag.", ctl_diag(), k)
+                if all(math.isfinite(v) for v in est.values()):
+                    cmd = controller.step(t, est, reference)
+                    uck = Uc[k]
+                    for key, val in cmd.items():
+                        if not math.isfinite(val):
+                            log.n_valid = k
+                            return "error", (
+                                f"controller {cl.controller_type!r} returned a non-finite command "
+                                f"{key} = {val!r} at t = {t:.6g} s")
+                        uck[input_index[key]] = val
+                    if ctl_diag is not None:
+                        _record(log, diag_cols, "diag.", ctl_diag(), k)
+                else:  # one bad estimate never reaches the controller: hold the last command
+                    log.held_ticks.append(k)
             # 4. actuators
             acts.update(k, Uc, Ua[k])
             if k == n:
@@ -533,6 +579,17 @@ def _loop(cl: ClosedLoop, log: RunLog) -> tuple[str, str]:
         return "error", f"{stage} {kind!r} raised {type(exc).__name__}: {exc} at t = {k * h:.6g} s"
     log.n_valid = n + 1
     return status, message
+
+
+def _fault_counts(cl: ClosedLoop, log: RunLog) -> dict[str, float | bool]:
+    """Counts of the faults the loop survived: measurements the observer rejected as
+    non-finite or gated as outliers, controller samples held on a non-finite estimate."""
+    out: dict[str, float | bool] = {"controller_held_samples": len(log.held_ticks)}
+    diag = cl.observer.diagnostics() if log.n_valid > 0 else {}
+    for key in ("meas_rejected_nonfinite", "meas_gated"):
+        if key in diag:
+            out[key] = int(diag[key])
+    return out
 
 
 def _record(log: RunLog, cols: dict[str, Array], prefix: str, values: Mapping[str, float],
@@ -647,23 +704,33 @@ def run(scenario: Scenario | str, seed: int | None = None, out_dir: str | Path |
     """
     from workbench.progress import TickProgress
 
+    if plot and out_dir is None:
+        raise InputError("plot = True needs out_dir (where to write the plots)")
+    if out_dir is not None:  # before the simulation, not after it
+        from workbench.outputs import check_output_dir
+
+        check_output_dir(out_dir, "out_dir")
     t0 = time.perf_counter()
-    cl = build(scenario, seed, parts)
-    log = _new_log(cl)
-    Stepper(cl.plant)  # compile outside the timed loop
-    cl.progress = TickProgress.maybe(progress, cl.n, cl.tick, cl.scenario.name)
-    t1 = time.perf_counter()
-    try:
-        status, message = _loop(cl, log)
-    finally:
-        if cl.progress is not None:
-            cl.progress.close(log.n_valid)
-    wall = time.perf_counter() - t1
+    threads: dict[str, Any] = {}
+    with pinned_threads(threads):  # BLAS/OpenMP pools: one thread, on every executor
+        cl = build(scenario, seed, parts)
+        log = _new_log(cl)
+        Stepper(cl.plant)  # compile outside the timed loop
+        cl.progress = TickProgress.maybe(progress, cl.n, cl.tick, cl.scenario.name)
+        with pinned_threads(threads):  # again: pools the components just loaded
+            t1 = time.perf_counter()
+            try:
+                status, message = _loop(cl, log)
+            finally:
+                if cl.progress is not None:
+                    cl.progress.close(log.n_valid)
+            wall = time.perf_counter() - t1
     for key, col in log.data.items():  # estimates are held between controller samples
         if key.startswith("est."):
             _ffill(col[: log.n_valid])
     sim = max(0, log.n_valid - 1) * cl.tick
     metrics = compute_metrics(log, cl.scenario) if log.n_valid > 1 else {"completed": False}
+    metrics.update(_fault_counts(cl, log))
     res = RunResult(
         scenario=cl.scenario.name,
         seed=cl.seed,
@@ -678,9 +745,8 @@ def run(scenario: Scenario | str, seed: int | None = None, out_dir: str | Path |
         setup_s=t1 - t0,
         plant=cl.plant,
         source=cl.scenario,
+        threads=threads,
     )
-    if plot and out_dir is None:
-        raise InputError("plot = True needs out_dir (where to write the plots)")
     if out_dir is not None:
         from workbench.sim.results import save_result
 

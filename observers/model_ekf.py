@@ -8,7 +8,7 @@ never import a concrete plant. If the model has only the velocity states
     x' = u cos psi - v sin psi,   y' = u sin psi + v cos psi,   psi' = r
 
 (Fossen 2021, Handbook, Eq. 2.37). The step over ``dt`` is one RK4 step of the
-CasADi model with the inputs held (as :meth:`EmbeddedModel.discretize`), so the
+CasADi model with the inputs held (:meth:`EmbeddedModel.step_expression`), so the
 EKF's transition Jacobian is exact (CasADi algorithmic differentiation). The
 process noise is ``Q dt`` from a continuous-time diagonal ``Q``.
 
@@ -44,7 +44,7 @@ from plants.embedded import EmbeddedModel
 from plants.errors import InputError, ShapeError
 
 __all__ = ["ModelEKF", "ModelUKF", "augment_kinematics", "linear_velocity_model",
-           "full_plant_model", "make_model_ekf", "make_model_ukf"]
+           "make_model_ekf", "make_model_ukf"]
 
 Array = NDArray[np.float64]
 _NAV = ("x", "y", "psi", "u", "v", "r")
@@ -53,47 +53,15 @@ _NAV = ("x", "y", "psi", "u", "v", "r")
 def augment_kinematics(model: EmbeddedModel) -> EmbeddedModel:
     """The model with ``x, y, psi`` kinematics added if it lacks them.
 
+    The same as :meth:`plants.embedded.EmbeddedModel.with_kinematics`.
+
     Parameters
     ----------
     model : EmbeddedModel
         Must have states ``u, v, r`` (m/s, m/s, rad/s); if it already has
         ``x, y, psi`` it is returned unchanged.
     """
-    names = list(model.state_names)
-    missing = [n for n in ("u", "v", "r") if n not in names]
-    if missing:
-        raise InputError(
-            f"embedded model {model.name!r} has no states {missing}; expected u, v, r "
-            f"(states: {names})"
-        )
-    if all(n in names for n in ("x", "y", "psi")):
-        return model
-    if any(n in names for n in ("x", "y", "psi")):
-        raise InputError(
-            f"embedded model {model.name!r} has only some of x, y, psi (states: {names})")
-    xs = ca.SX.sym("x", 3 + model.nx)
-    us = ca.SX.sym("u", model.nu)
-    inner = xs[3:]
-    d = model.f(inner, us)
-    u_, v_, r_ = (inner[names.index(n)] for n in ("u", "v", "r"))
-    psi = xs[2]
-    kin = ca.vertcat(u_ * ca.cos(psi) - v_ * ca.sin(psi), u_ * ca.sin(psi) + v_ * ca.cos(psi), r_)
-    f = ca.Function("kinematic_model", [xs, us], [ca.vertcat(kin, d)], ["x", "u"], ["xdot"])
-    info = dict(model.info)
-    info["augmented"] = "planar kinematics x, y, psi added"
-    return EmbeddedModel(model.name, f, ["x", "y", "psi", *names], list(model.input_names), info)
-
-
-def _rk4(f: ca.Function, x: ca.SX, u: ca.SX, dt: float, n: int) -> ca.SX:
-    """``n`` RK4 steps of ``dt / n`` s with ``u`` held (symbolic)."""
-    h = dt / n
-    for _ in range(n):
-        k1 = f(x, u)
-        k2 = f(x + h / 2 * k1, u)
-        k3 = f(x + h / 2 * k2, u)
-        k4 = f(x + h * k3, u)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return x
+    return model.with_kinematics()
 
 
 def _robust_sqrt(P: Array) -> Array:
@@ -170,7 +138,7 @@ class _ModelFilter(Observer):
             nsub = max(1, math.ceil(dt / self.h - 1e-9))
             xs = ca.SX.sym("x", self.model.nx)
             us = ca.SX.sym("u", self.model.nu)
-            xn = _rk4(self.model.f, xs, us, dt, nsub)
+            xn = self.model.step_expression(xs, us, dt, nsub)
             Fx = ca.Function("Fx", [xs, us], [ca.densify(ca.jacobian(xn, xs))])
             if len(self._steps) > 32:
                 self._steps.clear()
@@ -381,26 +349,20 @@ class ModelUKF(_ModelFilter):
 def linear_velocity_model(plant: Any, speed: float | None = None) -> EmbeddedModel:
     """The plant's exact linearisation in (u, v, r) at a straight run, all inputs.
 
-    ``x' = A (x - x0) + B (u - u0)`` from the plant's CasADi Jacobians at the
-    straight run of ``speed`` m/s (default service speed); the planar
-    kinematics are added by the filters (:func:`augment_kinematics`).
+    ``nu' = A (nu - nu0) + B (tau - tau0)`` from the plant's CasADi Jacobians at
+    the straight run of ``speed`` m/s (default service speed), built by
+    :meth:`EmbeddedModel.linear_velocity`; the planar kinematics are added by the
+    filters (:func:`augment_kinematics`).
     """
     U = plant.service_speed if speed is None else float(speed)
     x0, u0 = plant.straight_run(U)
     A, B, _ = plant.jacobians(x0, u0)
     keep = [plant.state_index(n) for n in ("u", "v", "r")]
-    return EmbeddedModel.linear(
+    return EmbeddedModel.linear_velocity(
         "linear_uvr", np.asarray(A)[np.ix_(keep, keep)], np.asarray(B)[keep, :],
-        ["u", "v", "r"], list(plant.input_names), x0=np.asarray(x0)[keep], u0=u0,
+        np.asarray(x0)[keep], u0, list(plant.input_names),
         info={"source": plant.name, "method": "exact linearisation at the straight run",
               "speed": U})
-
-
-def full_plant_model(plant: Any) -> EmbeddedModel:
-    """The full plant (disturbances at zero) as an embedded model."""
-    model = EmbeddedModel.from_plant(plant)
-    model.info["method"] = "full plant, no disturbances"
-    return model
 
 
 def _make(cls: type, plant: Any, section: Mapping[str, Any], scenario: Any) -> _ModelFilter:
@@ -415,7 +377,7 @@ def _make(cls: type, plant: Any, section: Mapping[str, Any], scenario: Any) -> _
     if kind == "linear":
         model = linear_velocity_model(plant, speed)
     elif kind == "full":
-        model = full_plant_model(plant)
+        model = EmbeddedModel.from_plant(plant)
     else:
         raise InputError(f"observer model = {kind!r}: expected 'linear' or 'full'")
     sensors = data.get("sensors", {})

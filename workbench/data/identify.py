@@ -40,6 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
+from plants.discretize import rk_step
 from plants.errors import InputError, UnknownShipError
 from plants.nomoto import Nomoto1, Norrbin
 from plants.parameters import ParameterSet
@@ -212,15 +213,6 @@ def _sim_kt(d: YawData, K: float, inv_T: float, delta0: float, r0: float) -> tup
     return r, psi
 
 
-def _rk4(f: Any, x: Any, h: float) -> Any:
-    """One classical RK4 step of the scalar x' = f(x), step ``h`` s (float or CasADi)."""
-    k1 = f(x)
-    k2 = f(x + 0.5 * h * k1)
-    k3 = f(x + 0.5 * h * k2)
-    k4 = f(x + h * k3)
-    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-
-
 def _sim_norrbin(
     d: YawData, K: float, T: float, n1: float, n3: float, delta0: float, r0: float
 ) -> tuple[Array, Array]:
@@ -237,7 +229,7 @@ def _sim_norrbin(
         def f(x: float, uk: float = uk) -> float:
             return (uk - n1 * x - n3 * x**3) / T
 
-        rk = _rk4(f, rk, h)
+        rk = rk_step(f, rk, h)
         if not math.isfinite(rk) or abs(rk) > lim:
             rk = math.copysign(lim, rk) if math.isfinite(rk) else lim
         r[k + 1] = rk
@@ -259,7 +251,7 @@ def _norrbin_residual(n: int, h: float) -> ca.Function:
     def f(x: Any) -> Any:
         return (K * (dk - d0) - n1 * x - n3 * x**3) / T
 
-    rn = ca.fmax(ca.fmin(_rk4(f, r, h), lim), -lim)
+    rn = ca.fmax(ca.fmin(rk_step(f, r, h), lim), -lim)
     acc = ca.Function("norrbin_step", [r, dk, q], [rn]).mapaccum("norrbin_sim", n - 1)
     th = ca.MX.sym("theta", 5)
     n1s, lims = ca.MX.sym("n1"), ca.MX.sym("lim")

@@ -194,19 +194,10 @@ def linear_3dof(full: Plant, speed: float | None = None) -> ReducedModel:
     B = np.asarray(sysl.B)
     nu0 = np.array([op.x[full.state_index(n)] for n in vel])
     tau0 = op.u.copy()
-    xs = ca.SX.sym("x", 6)
-    us = ca.SX.sym("u", full.nu)
-    psi, nu = xs[2], xs[3:]
-    kin = ca.vertcat(nu[0] * ca.cos(psi) - nu[1] * ca.sin(psi),
-                     nu[0] * ca.sin(psi) + nu[1] * ca.cos(psi), nu[2])
-    dyn = ca.mtimes(ca.DM(A), nu - ca.DM(nu0)) + ca.mtimes(ca.DM(B), us - ca.DM(tau0))
-    f = ca.Function(_cname(f"lin3dof_{full.name}"), [xs, us], [ca.vertcat(kin, dyn)], ["x", "u"],
-                    ["xdot"])
     info = {"source": full.name, "method": "linearisation, linear Fossen 3-DOF",
-            "speed": op.info["speed"], "A": A.tolist(), "B": B.tolist(),
-            "nu0": nu0.tolist(), "tau0": tau0.tolist()}
-    emb = EmbeddedModel(_cname(f"{full.name}_lin3dof"), f, ["x", "y", "psi", *vel],
-                        list(full.input_names), info)
+            "speed": op.info["speed"]}
+    emb = EmbeddedModel.linear_velocity(_cname(f"{full.name}_lin3dof"), A, B, nu0, tau0,
+                                        list(full.input_names), kinematics=True, info=info)
     return ReducedModel(None, emb, {"A": A, "B": B, "nu0": nu0, "tau0": tau0})
 
 

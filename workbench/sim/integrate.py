@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
 from plants.core import FastFunction, Plant, as_vector, compile_function
+from plants.discretize import EULER, HEUN, RK4, ButcherTableau, rk_step
 from plants.errors import InputError
 
 __all__ = [
@@ -44,47 +45,6 @@ __all__ = [
 Array = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
-class ButcherTableau:
-    """Coefficients of an explicit Runge-Kutta method.
-
-    Parameters
-    ----------
-    name : str
-        Method name.
-    A : tuple of tuples
-        Strictly lower-triangular stage matrix.
-    b : tuple
-        Weights.
-    c : tuple
-        Nodes (unused for autonomous held-input steps but kept for completeness).
-    order : int
-        Order of accuracy.
-    """
-
-    name: str
-    A: tuple[tuple[float, ...], ...]
-    b: tuple[float, ...]
-    c: tuple[float, ...]
-    order: int
-
-    @property
-    def stages(self) -> int:
-        """Number of stages."""
-        return len(self.b)
-
-
-RK4 = ButcherTableau(
-    "rk4",
-    ((0, 0, 0, 0), (0.5, 0, 0, 0), (0, 0.5, 0, 0), (0, 0, 1.0, 0)),
-    (1 / 6, 1 / 3, 1 / 3, 1 / 6),
-    (0, 0.5, 0.5, 1.0),
-    4,
-)
-HEUN = ButcherTableau("heun", ((0, 0), (1.0, 0)), (0.5, 0.5), (0, 1.0), 2)
-EULER = ButcherTableau("euler", ((0,),), (1.0,), (0,), 1)
-
-
 def check_positive(name: str, value: float, unit: str = "s") -> float:
     """Return ``value`` as float or raise :class:`InputError` when not finite and > 0."""
     v = float(value)
@@ -98,16 +58,7 @@ def _build_step(f: ca.Function, nx: int, nu: int, nw: int, tab: ButcherTableau) 
     u = ca.SX.sym("u", nu)
     w = ca.SX.sym("w", nw)
     h = ca.SX.sym("h")
-    ks: list[ca.SX] = []
-    for i in range(tab.stages):
-        xi = x
-        for j in range(i):
-            if tab.A[i][j] != 0:
-                xi = xi + h * tab.A[i][j] * ks[j]
-        ks.append(f(xi, u, w))
-    xn = x
-    for bi, ki in zip(tab.b, ks, strict=True):
-        xn = xn + h * bi * ki
+    xn = rk_step(lambda xi: f(xi, u, w), x, h, tab)
     return ca.Function(f"step_{tab.name}", [x, u, w, h], [xn], ["x", "u", "w", "h"], ["xn"])
 
 

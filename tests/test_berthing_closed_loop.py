@@ -16,8 +16,8 @@ import math
 import numpy as np
 import pytest
 
-from controllers.nmpc import fit_berthing_model
 from plants.registry import load_ship
+from workbench.design.reduction import fit_berthing_model
 from workbench.sim.engine import run
 from workbench.sim.metrics.berthing import berth_geometry, clearance_series
 from workbench.sim.scenario import load_scenario

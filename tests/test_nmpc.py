@@ -187,8 +187,8 @@ def test_wall_time_cap_spares_the_cold_start_and_keeps_only_feasible_iterates():
     assert c.last_status.startswith("Maximum_WallTime_Exceeded")
     if c.diagnostics()["solver_ok"] == 1.0:
         assert c.last_status.endswith("(feasible iterate used)") and c.inexact_nlp == 1
-        g = np.asarray(c._gfun(c._z, c._last_p), dtype=float).ravel()
-        assert np.all(g >= c._lbg - 1e-4) and np.all(g <= c._ubg + 1e-4)
+        g = np.asarray(c.ocp.g_function(c.warm_start, c.last_parameters), dtype=float).ravel()
+        assert np.all(g >= c.ocp.lbg - 1e-4) and np.all(g <= c.ocp.ubg + 1e-4)
     else:
         assert c.failures == 1 and c.fallback_shifted == 1
 

@@ -7,7 +7,9 @@ Fossen 3-DOF model derived from the full plant
 - by **linearisation** at the straight run (:func:`nomoto_model`,
   :func:`linear_3dof`, exact Jacobians from :mod:`workbench.design.linearize`), or
 - by **fit** to a simulated standard manoeuvre (:func:`fitted_nomoto`, the
-  zig-zag of the full plant identified with :func:`workbench.data.identify.fit_kt`).
+  zig-zag of the full plant identified with :func:`workbench.data.identify.fit_kt`),
+- by **fit** to the full plant's right-hand side over an envelope
+  (:func:`fit_berthing_model`, the low-speed 3-DOF model the berthing NMPC carries).
 
 :func:`departure` reports how far a reduced model departs from the full plant
 on a standard manoeuvre: the full plant's zig-zag rudder history is replayed on
@@ -31,12 +33,13 @@ where A = -M^-1 N and B = M^-1 b are the exact Jacobians of the full plant.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from plants.core import FastFunction, Plant
 from plants.embedded import EmbeddedModel
@@ -47,7 +50,8 @@ from workbench.data.identify import YawData, fit_kt
 from workbench.design.linearize import linearize, nomoto_from_plant, straight_run
 from workbench.design.maneuvers import zigzag
 
-__all__ = ["ReducedModel", "nomoto_model", "fitted_nomoto", "linear_3dof", "departure"]
+__all__ = ["ReducedModel", "nomoto_model", "fitted_nomoto", "linear_3dof", "departure",
+           "fit_berthing_model"]
 
 Array = NDArray[np.float64]
 
@@ -268,3 +272,132 @@ def departure(full: Plant, reduced: ReducedModel, angle: float = math.radians(10
     emb.info["departure"] = {"manoeuvre": f"zigzag {math.degrees(angle):.3g}/"
                              f"{math.degrees(angle):.3g}", **out}
     return out
+
+
+def _sabs(a: Any, eps: float) -> Any:
+    """Smooth |a| = sqrt(a^2 + eps^2) (CasADi or numpy)."""
+    if isinstance(a, ca.SX | ca.MX | ca.DM):
+        return ca.sqrt(a * a + eps * eps)
+    return np.sqrt(a * a + eps * eps)
+
+
+def _features(nu_: Sequence[Any], inp: Sequence[Any], gamma: Any, scale: Sequence[float],
+              trig: Any) -> list[Any]:
+    """Regressors of the reduced berthing model (CasADi or numpy, elementwise).
+
+    Hull (Yoshimura's low-speed form: linear-in-|u| and cross-flow quadratic terms),
+    propeller (n|n| and n u of K_T(J) multiplied out), rudder (delta times the inflow
+    dynamic pressure of propeller slipstream and ship speed), thrusters (n|n| and their
+    loss with forward speed, Chislett & Bjorheden 1966) and the mean wind (Fujiwara's
+    regression is a short Fourier series in the relative wind angle gamma).
+    """
+    u, v, r = nu_
+    delta, n, nb, ns = inp
+    su, sv, sr, sn = scale
+    au, av, ar = _sabs(u, 1e-3 * su), _sabs(v, 1e-3 * sv), _sabs(r, 1e-3 * sr)
+    an, anb, ans = _sabs(n, 1e-2 * sn), _sabs(nb, 1e-2 * sn), _sabs(ns, 1e-2 * sn)
+    cg, sg = trig(gamma)
+    c2, s2 = trig(2 * gamma)
+    c3, s3 = trig(3 * gamma)
+    return [
+        u + 0 * v, v, r, u * au, v * av, r * ar, au * v, au * r, u * r, v * r, av * r, v * ar,
+        u * v, au * av,
+        n * an, n * u, n * au, delta * n * an, delta * u * au, delta * an * u, delta * v * au,
+        nb * anb, ns * ans, nb / _sabs(nb, 1.0) * u * u, ns / _sabs(ns, 1.0) * u * u,
+        nb * anb * u * u, ns * ans * u * u, delta, delta * au, delta * an, n * an * v,
+        n * an * r, r * au * au,
+        cg + 0 * u, sg + 0 * u, c2 + 0 * u, s2 + 0 * u, c3 + 0 * u, s3 + 0 * u,
+        1.0 + 0 * u,
+    ]
+
+
+def fit_berthing_model(plant: Any, w: ArrayLike | None = None, envelope: Sequence[float] = (
+        0.3, 0.1, 0.06), samples: int = 20000, seed: int = 0) -> EmbeddedModel:
+    """Reduced low-speed 3-DOF model fitted to the plant's own right-hand side.
+
+    The accelerations (u', v', r') are linear in the regressors of
+    :func:`_features` (hull, propeller, rudder, thrusters, mean wind), fitted by
+    least squares to the plant's x' = f(x, u, w) at ``samples`` random points of
+    the berthing envelope (|u|, |v| in m/s and |r| in rad/s up to ``envelope``;
+    every input over its full range; every heading, so that the relative wind
+    angle is covered). The kinematics are exact. Absolute values are smoothed
+    (sqrt(a^2 + eps^2)), so the model is smooth and its thrust terms keep a
+    gradient at zero rpm. ``info`` records the fit error.
+
+    Parameters
+    ----------
+    plant : Plant
+        A ship plant with states x, y, psi, u, v, r and inputs delta, n, n_bt, n_st
+        (any order) and optional disturbances wind_speed, wind_dir.
+    w : array_like or None
+        Disturbance vector held over the fit (the forecast mean wind), plant units.
+    envelope : sequence of 3 floats
+        Speed envelope (u m/s, v m/s, r rad/s).
+    samples : int
+        Number of fit points.
+    seed : int
+        Seed of the sampling (the fit is deterministic).
+
+    Returns
+    -------
+    EmbeddedModel
+        States ``x, y, psi, u, v, r``; inputs as the plant's.
+    """
+    need_x = ("x", "y", "psi", "u", "v", "r")
+    need_u = ("delta", "n", "n_bt", "n_st")
+    for n_ in need_x:
+        plant.state_index(n_)
+    for n_ in need_u:
+        plant.input_index(n_)
+    wv = np.zeros(plant.nw) if w is None else np.asarray(w, dtype=float)
+    wind_dir = float(wv[plant.disturbance_names.index("wind_dir")]) \
+        if "wind_dir" in plant.disturbance_names else 0.0
+    rng = np.random.Generator(np.random.PCG64(seed))
+    lo, hi = plant.input_bounds()
+    X = np.zeros((samples, plant.nx))
+    Ui = np.zeros((samples, plant.nu))
+    for j, n_ in enumerate(("u", "v", "r")):
+        X[:, plant.state_index(n_)] = rng.uniform(-1, 1, samples) * envelope[j]
+    # mostly ahead at low speed: half of the points in the forward approach band
+    fwd = rng.random(samples) < 0.5
+    X[fwd, plant.state_index("u")] = rng.uniform(0.0, envelope[0], int(fwd.sum()))
+    X[:, plant.state_index("psi")] = rng.uniform(-math.pi, math.pi, samples)
+    for i in range(plant.nu):
+        Ui[:, i] = rng.uniform(lo[i], hi[i], samples)
+    Fm = plant.f.map(samples)
+    Xd = np.asarray(Fm(X.T, Ui.T, np.tile(wv[:, None], (1, samples))), dtype=float).T
+    iu, iv, ir = (plant.state_index(n_) for n_ in ("u", "v", "r"))
+    inp = [Ui[:, plant.input_index(n_)] for n_ in need_u]
+    gamma = wind_dir - X[:, plant.state_index("psi")]
+    scale = (envelope[0], envelope[1], envelope[2], float(hi[plant.input_index("n")]))
+
+    def np_trig(a: Any) -> tuple[Any, Any]:
+        return np.cos(a), np.sin(a)
+
+    Phi = np.column_stack(_features([X[:, iu], X[:, iv], X[:, ir]], inp, gamma, scale, np_trig))
+    coef = []
+    errors = {}
+    for name, k in (("u", iu), ("v", iv), ("r", ir)):
+        y = Xd[:, k]
+        c, *_ = np.linalg.lstsq(Phi, y, rcond=None)
+        coef.append(c)
+        resid = y - Phi @ c
+        errors[f"{name}dot_rms"] = float(np.sqrt(np.mean(resid**2)))
+        errors[f"{name}dot_r2"] = float(1.0 - np.var(resid) / max(np.var(y), 1e-300))
+    xs = ca.SX.sym("x", 6)
+    us = ca.SX.sym("u", plant.nu)
+    psi, u, v, r = xs[2], xs[3], xs[4], xs[5]
+    uin = [us[plant.input_index(n_)] for n_ in need_u]
+
+    def ca_trig(a: Any) -> tuple[Any, Any]:
+        return ca.cos(a), ca.sin(a)
+
+    phi = ca.vertcat(*_features([u, v, r], uin, wind_dir - psi, scale, ca_trig))
+    acc = [ca.dot(ca.DM(c), phi) for c in coef]
+    xdot = ca.vertcat(u * ca.cos(psi) - v * ca.sin(psi), u * ca.sin(psi) + v * ca.cos(psi), r,
+                      *acc)
+    f = ca.Function("emb_reduced_berthing", [xs, us], [xdot], ["x", "u"], ["xdot"])
+    return EmbeddedModel("reduced_berthing", f, list(need_x), plant.input_names,
+                         {"source": plant.name, "method": "least-squares fit to the plant RHS",
+                          "envelope": list(envelope), "samples": samples, "seed": seed,
+                          "fit": errors, "disturbances": wv.tolist()})

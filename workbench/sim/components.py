@@ -26,7 +26,7 @@ CONTROLLERS: dict[str, str] = {
     "heading-pid": "controllers.heading_pid:make_heading_pid",
     "heading-autopilot": "controllers.autopilot:make_heading_autopilot",
     "los": "controllers.los:make_path_follower",
-    "nmpc-berthing": "controllers.nmpc:make_berthing_nmpc",
+    "nmpc-berthing": "workbench.sim.berthing_nmpc:make_berthing_nmpc",
 }
 
 #: observer type -> "module:factory"

@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers.nmpc import Quay
 from plants.angles import wrap_to_pi
+from plants.geometry import Quay
 from plants.registry import load_ship
 
 __all__ = ["berthing", "berth_geometry", "clearance_series", "TimingStats"]

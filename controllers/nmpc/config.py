@@ -1,0 +1,200 @@
+"""Settings of the berthing NMPC (:class:`NMPCConfig`)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from plants.errors import InputError
+from plants.geometry import Quay
+
+__all__ = ["NMPCConfig"]
+
+
+@dataclass
+class NMPCConfig:
+    """Settings of :class:`BerthingNMPC` (SI units, rad).
+
+    Parameters
+    ----------
+    dt : float
+        Control interval, s (also the sample period the controller expects).
+    horizon : int
+        Number of intervals N.
+    substeps : int
+        RK4 steps per interval in the prediction.
+    solver : {"ipopt", "rti"}
+        Full NLP solve or real-time iteration.
+    qp_solver : str
+        CasADi conic solver of the real-time iteration.
+    max_iter : int
+        IPOPT iteration cap (keeps runs deterministic and bounded).
+    deadline : float or None
+        Wall-time budget of a solve, s; a later solve counts as failed and the
+        fallback is applied. ``None`` (default): no deadline, so that a run is
+        reproducible bit for bit on any machine.
+    input_lower, input_upper : dict
+        Bounds of each commanded input by name (rad, rps, thruster units).
+    input_rate : dict
+        Rate limit of each input per second.
+    input_weight, rate_weight : dict
+        Weights of the normalised input (by its bound) and input rate (by its
+        rate limit), per input name.
+    position_weight, heading_weight, velocity_weight : float
+        Stage weights of position error (per ship length), heading error (per
+        rad) and velocities (u, v per ``speed_limit``, r per ``speed_limit/L``).
+    terminal_weight : float
+        Factor on the same residuals at the final node.
+    speed_limit : tuple of float
+        Soft limits on |u|, |v| (m/s) and |r| (rad/s) over the horizon.
+    terminal_tolerance : tuple of float
+        Terminal set: position (m), heading (rad), speeds (m/s; r in rad/s as
+        speed / L).
+    slack_weight : float
+        Exact-penalty weight of the soft constraints.
+    length : float
+        Ship length for normalising, m.
+    hull : array_like or None
+        Body-frame hull points for the keep-out constraint (default
+        :func:`hull_points` of ``length`` and ``beam``).
+    beam : float
+        Ship beam, m.
+    quay : Quay or None
+        Keep-out region.
+    delay : float
+        Actuator dead time to compensate, s: the estimate is predicted over it
+        with the commands already issued.
+    stop_propeller : float
+        Propeller command of the safe stop while moving ahead (rps, usually < 0).
+    stop_speed : float
+        Forward speed above which the safe stop reverses the propeller, m/s.
+    ipopt_options : dict
+        Extra IPOPT options.
+    reach : float or None
+        Distance to the berth within which the berth and its terminal set are the
+        target, m; farther away the target is a point this far along the line to
+        the berth (default: half the distance at the speed limit over the horizon).
+    bias_gain : float
+        Gain of the offset-free acceleration-bias estimate (0: off).
+    bias_limit : tuple of float
+        Bounds of that bias on u', v' (m/s^2) and r' (rad/s^2).
+    qp_options : dict
+        Extra options of the QP solver (for HPIPM: its own option table).
+    margin_weight : float
+        Factor on ``slack_weight`` for entering the quay's safety margin (the margin
+        is soft; contact itself is a hard constraint).
+    rti_reinit_after : int
+        Consecutive failed real-time iterations after which the next sample
+        re-initialises with IPOPT (before that, it retries from the shifted guess).
+        Default 1: in the berthing scenario the retries failed more often than not.
+    rti_slack_curvature : float
+        Curvature added to the slack variables in the real-time-iteration QP.
+    hessian : {"exact", "gauss-newton"}
+        Hessian given to IPOPT: the exact Lagrangian Hessian (default) or the
+        Gauss-Newton matrix of the least-squares cost (cheaper per iteration; in
+        the berthing problem it converged far worse, so it is not the default).
+    """
+
+    dt: float = 1.0
+    horizon: int = 20
+    substeps: int = 1
+    solver: str = "ipopt"
+    qp_solver: str = "hpipm"
+    max_iter: int = 150
+    deadline: float | None = None
+    input_lower: dict[str, float] = field(default_factory=dict)
+    input_upper: dict[str, float] = field(default_factory=dict)
+    input_rate: dict[str, float] = field(default_factory=dict)
+    input_weight: dict[str, float] = field(default_factory=dict)
+    rate_weight: dict[str, float] = field(default_factory=dict)
+    position_weight: float = 1.0
+    heading_weight: float = 1.0
+    velocity_weight: float = 0.3
+    terminal_weight: float = 5.0
+    speed_limit: tuple[float, float, float] = (0.3, 0.1, 0.1)
+    terminal_tolerance: tuple[float, float, float] = (0.02, 0.02, 0.005)
+    slack_weight: float = 100.0
+    length: float = 1.0
+    beam: float = 0.2
+    hull: Any = None
+    quay: Quay | None = None
+    delay: float = 0.0
+    stop_propeller: float = 0.0
+    stop_speed: float = 0.02
+    ipopt_options: dict[str, Any] = field(default_factory=dict)
+    hessian: str = "exact"
+    reach: float | None = None
+    rti_slack_curvature: float = 0.0
+    rti_reinit_after: int = 1
+    margin_weight: float = 10.0
+    qp_options: dict[str, Any] = field(default_factory=dict)
+    bias_gain: float = 0.0
+    bias_limit: tuple[float, float, float] = (2e-3, 2e-3, 1e-3)
+
+    @property
+    def reproducible(self) -> bool:
+        """Whether runs are reproducible bit for bit: no wall-clock cap on any solve.
+
+        False with a ``deadline`` or an IPOPT ``max_wall_time``: then whether a
+        solve is cut short depends on the machine and its load.
+        """
+        wall = any(k.removeprefix("ipopt.") == "max_wall_time" for k in self.ipopt_options)
+        return self.deadline is None and not wall
+
+    def validate(self, inputs: Sequence[str]) -> None:
+        """Raise :class:`InputError` naming the setting when a value is unusable."""
+        def positive(name: str, value: float) -> None:
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise InputError(f"NMPC {name} = {value!r}; expected a finite number > 0")
+
+        positive("dt", self.dt)
+        positive("length", self.length)
+        positive("beam", self.beam)
+        if not (isinstance(self.horizon, int) and self.horizon >= 2):
+            raise InputError(f"NMPC horizon = {self.horizon!r}; expected an integer >= 2")
+        if not (isinstance(self.substeps, int) and self.substeps >= 1):
+            raise InputError(f"NMPC substeps = {self.substeps!r}; expected an integer >= 1")
+        if self.hessian not in ("gauss-newton", "exact"):
+            raise InputError(
+                f"NMPC hessian = {self.hessian!r}; expected 'gauss-newton' or 'exact'")
+        if self.solver not in ("ipopt", "rti"):
+            raise InputError(f"NMPC solver = {self.solver!r}; expected 'ipopt' or 'rti'")
+        if self.solver == "rti" and not ca.has_conic(self.qp_solver):
+            raise InputError(
+                f"NMPC qp_solver = {self.qp_solver!r} is not available in this CasADi build"
+            )
+        if self.deadline is not None:
+            positive("deadline", self.deadline)
+        if not (math.isfinite(self.delay) and self.delay >= 0):
+            raise InputError(f"NMPC delay = {self.delay!r} s; expected a finite value >= 0")
+        for table in ("input_lower", "input_upper", "input_rate", "input_weight", "rate_weight"):
+            for key in getattr(self, table):
+                if key not in inputs:
+                    raise InputError(
+                        f"NMPC {table} names input {key!r}; the embedded model's inputs are "
+                        f"{', '.join(inputs)}"
+                    )
+        for name in inputs:
+            lo = self.input_lower.get(name, -np.inf)
+            hi = self.input_upper.get(name, np.inf)
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+                raise InputError(
+                    f"NMPC bounds of input {name!r} = [{lo}, {hi}]; expected finite lower < upper"
+                )
+            rate = self.input_rate.get(name, np.inf)
+            if not rate > 0:
+                raise InputError(f"NMPC input_rate[{name!r}] = {rate!r}; expected > 0")
+        if len(self.speed_limit) != 3 or min(self.speed_limit) <= 0:
+            raise InputError(
+                f"NMPC speed_limit = {self.speed_limit!r}; expected three positive numbers"
+            )
+        if len(self.terminal_tolerance) != 3 or min(self.terminal_tolerance) < 0:
+            raise InputError(
+                f"NMPC terminal_tolerance = {self.terminal_tolerance!r}; expected three "
+                "numbers >= 0"
+            )

@@ -1,0 +1,351 @@
+"""Solvers of the berthing problem, one interface: :meth:`NLPSolver.solve`.
+
+:class:`IpoptSolver`
+    IPOPT with exact Hessian (or the Gauss-Newton matrix of the least-squares cost)
+    on the NLP, warm-started from the shifted previous primal solution and its
+    multipliers; a cold start (no previous solution) gets IPOPT's default barrier
+    start and more iterations.
+:class:`RTISolver`
+    The real-time iteration (Diehl et al. 2005): one Gauss-Newton SQP step per
+    sample, the QP solved by a CasADi conic solver (HPIPM by default, given the
+    stage structure), linearised at the shifted previous solution; a cold start is
+    one full IPOPT solve.
+
+Every solve returns a :class:`SolveOutcome`. A solve cut short (IPOPT at its
+iteration or wall-time cap, an interior-point QP stopped early) is accepted only
+when its iterate satisfies the constraints to 1e-4; each acceptance is counted
+(:attr:`NLPSolver.inexact`), so a run reports how many of its plans were inexact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from controllers.nmpc.config import NMPCConfig
+from controllers.nmpc.ocp import BerthingOCP
+
+__all__ = ["SolveOutcome", "NLPSolver", "IpoptSolver", "RTISolver", "make_solver",
+           "FAILURE_REASONS", "failure_reason"]
+
+Array = NDArray[np.float64]
+
+#: categories of a failed solve (the keys of the run's failure counts)
+FAILURE_REASONS = ("iteration_cap", "wall_time_cap", "deadline", "infeasible", "qp_failed",
+                   "keep_out_violated", "evaluation_error", "other")
+
+
+def failure_reason(status: str) -> str:
+    """The category (:data:`FAILURE_REASONS`) of a failed solve's status text."""
+    s = status.removeprefix("init ")
+    if s.startswith("late"):
+        return "deadline"
+    if s.startswith("Maximum_Iterations_Exceeded"):
+        return "iteration_cap"
+    if s.startswith("Maximum_WallTime_Exceeded"):
+        return "wall_time_cap"
+    if "Infeasible" in s or s.startswith("Restoration_Failed"):
+        return "infeasible"
+    if s.startswith("QP failed"):
+        return "qp_failed"
+    if s.startswith("keep-out violated"):
+        return "keep_out_violated"
+    if s.startswith("error"):
+        return "evaluation_error"
+    return "other"
+
+
+@dataclass
+class SolveOutcome:
+    """Result of one solve.
+
+    Attributes
+    ----------
+    z : ndarray
+        Decision vector (the solution, or the last iterate of a failed solve).
+    ok : bool
+        Whether ``z`` is a usable plan.
+    iterations : int
+        IPOPT iterations, or the number of SQP steps (1 for a real-time iteration).
+    status : str
+        Solver status text.
+    inexact : bool
+        Accepted although the solver stopped short (iteration or wall-time cap,
+        early-stopped QP) because the iterate is feasible.
+    """
+
+    z: Array
+    ok: bool
+    iterations: int
+    status: str
+    inexact: bool = False
+
+
+class NLPSolver:
+    """Interface of a solver of :class:`controllers.nmpc.ocp.BerthingOCP`.
+
+    Parameters
+    ----------
+    ocp : BerthingOCP
+    cfg : NMPCConfig
+    """
+
+    name = "base"
+
+    def __init__(self, ocp: BerthingOCP, cfg: NMPCConfig) -> None:
+        self.ocp = ocp
+        self.cfg = cfg
+        self.inexact = 0
+
+    def solve(self, z0: Array, p: Array, cold: bool) -> SolveOutcome:
+        """Solve from the guess ``z0`` with parameters ``p``.
+
+        Parameters
+        ----------
+        z0 : ndarray
+            Initial guess (the shifted previous solution, or a roll-out when cold).
+        p : ndarray
+            Parameter vector (:attr:`BerthingOCP.play`).
+        cold : bool
+            No previous solution exists (first sample, or after a reset).
+        """
+        raise NotImplementedError
+
+    def forget(self) -> None:
+        """Drop the warm-start information (multipliers) but keep the counters."""
+
+    def reset(self) -> None:
+        """Forget everything, counters included."""
+        self.forget()
+        self.inexact = 0
+
+    def warm_start_after_failure(self, outcome: SolveOutcome, z0: Array, consecutive: int,
+                                 late: bool) -> Array | None | bool:
+        """Warm start of the next sample after a failed solve.
+
+        Returns
+        -------
+        ndarray, None or True
+            A vector to start from next time, ``None`` for a cold start, ``True``
+            to keep the previous warm start unchanged.
+        """
+        raise NotImplementedError
+
+
+def _violation(lo: Array, v: Array, hi: Array) -> float:
+    return max(float(np.max(lo - v, initial=0.0)), float(np.max(v - hi, initial=0.0)))
+
+
+class IpoptSolver(NLPSolver):
+    """IPOPT on the full NLP (module docstring)."""
+
+    name = "ipopt"
+
+    def __init__(self, ocp: BerthingOCP, cfg: NMPCConfig) -> None:
+        super().__init__(ocp, cfg)
+        opts: dict[str, Any] = {
+            "ipopt.print_level": 0,
+            "print_time": False,
+            "ipopt.sb": "yes",
+            "ipopt.max_iter": cfg.max_iter,
+            "ipopt.tol": 1e-6,
+            "ipopt.acceptable_tol": 1e-4,
+            "ipopt.acceptable_iter": 3,
+            "ipopt.mu_strategy": "adaptive",
+            "ipopt.warm_start_init_point": "yes",
+            "ipopt.warm_start_bound_push": 1e-6,
+            "ipopt.warm_start_mult_bound_push": 1e-6,
+            "ipopt.mu_init": 1e-3,
+            "ipopt.linear_solver": "mumps",
+            "error_on_fail": False,
+        }
+        if cfg.deadline is not None:
+            opts["ipopt.max_wall_time"] = float(cfg.deadline)
+        opts.update({k if k.startswith("ipopt.") else f"ipopt.{k}": v
+                     for k, v in cfg.ipopt_options.items()})
+        nlp = {"x": ocp.z, "p": ocp.p, "f": ocp.f, "g": ocp.g}
+        if cfg.hessian == "gauss-newton":
+            # Gauss-Newton Hessian of the least-squares cost; constraint curvature left out
+            # (positive semi-definite, and far cheaper than the exact Lagrangian Hessian)
+            Jr = ca.jacobian(ocp.residuals, ocp.z)
+            lam_f = ca.SX.sym("lam_f")
+            lam_g = ca.SX.sym("lam_g", ocp.g.numel())
+            opts["hess_lag"] = ca.Function(
+                "nlp_hess_l", [ocp.z, ocp.p, lam_f, lam_g],
+                [ca.triu(lam_f * ca.mtimes(Jr.T, Jr))],
+                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+        self._warm = ca.nlpsol("nmpc", "ipopt", nlp, opts)
+        # cold starts (no previous solution): IPOPT's default barrier start, more iterations
+        cold = {k: v for k, v in opts.items() if "warm_start" not in k and k != "ipopt.mu_init"}
+        cold["ipopt.max_iter"] = max(3 * cfg.max_iter, 300)
+        if cfg.deadline is None:
+            # a wall-time cap of ipopt_options bounds the warm solves only: a cold start
+            # has no previous plan to fall back on
+            cold.pop("ipopt.max_wall_time", None)
+        self._cold = ca.nlpsol("nmpc_cold", "ipopt", nlp, cold)
+        self._lam_g: Array | None = None
+        self._lam_x: Array | None = None
+
+    def forget(self) -> None:
+        """Drop the multipliers of the last solution."""
+        self._lam_g = self._lam_x = None
+
+    def solve(self, z0: Array, p: Array, cold: bool) -> SolveOutcome:
+        """One IPOPT solve, warm-started unless ``cold`` (see :meth:`NLPSolver.solve`)."""
+        ocp = self.ocp
+        args: dict[str, Any] = {"x0": z0, "p": p, "lbx": ocp.lbz, "ubx": ocp.ubz,
+                                "lbg": ocp.lbg, "ubg": ocp.ubg}
+        solver = self._cold if cold else self._warm
+        if self._lam_g is not None and not cold:
+            args["lam_g0"] = self._lam_g
+            args["lam_x0"] = self._lam_x
+        sol = solver(**args)
+        st = solver.stats()
+        status = str(st.get("return_status", "unknown"))
+        ok = status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+        z = np.asarray(sol["x"], dtype=float).ravel()
+        capped = status in ("Maximum_Iterations_Exceeded", "Maximum_WallTime_Exceeded")
+        inexact = False
+        if not ok and capped and np.isfinite(z).all():
+            # as in a real-time iteration, an unconverged iterate (iteration cap, or the
+            # wall-time cap of ipopt_options max_wall_time) is a usable plan when it is
+            # feasible: constraints to 1e-4, the keep-out to its margin
+            gv = np.asarray(sol["g"], dtype=float).ravel()
+            if _violation(ocp.lbg, gv, ocp.ubg) <= 1e-4:
+                ok = inexact = True
+                status = f"{status} (feasible iterate used)"
+                self.inexact += 1
+        if ok:
+            self._lam_g = np.asarray(sol["lam_g"], dtype=float).ravel()
+            self._lam_x = np.asarray(sol["lam_x"], dtype=float).ravel()
+        else:
+            self.forget()
+        return SolveOutcome(z, ok, int(st.get("iter_count", -1)), status, inexact)
+
+    def warm_start_after_failure(self, outcome: SolveOutcome, z0: Array, consecutive: int,
+                                 late: bool) -> Array | None | bool:
+        """The unconverged iterate is no plan, but still the best warm start."""
+        if np.isfinite(outcome.z).all() and not late:
+            return outcome.z
+        return True
+
+
+class RTISolver(NLPSolver):
+    """The real-time iteration (module docstring); cold starts by :class:`IpoptSolver`."""
+
+    name = "rti"
+
+    def __init__(self, ocp: BerthingOCP, cfg: NMPCConfig) -> None:
+        super().__init__(ocp, cfg)
+        self.init = IpoptSolver(ocp, cfg)
+        self.inexact_qp = 0
+        # regularised Gauss-Newton Hessian; the slacks (linear cost only) get a small
+        # curvature so that the interior-point QP stays well conditioned
+        z, P = ocp.z, ocp.p
+        Jr = ca.jacobian(ocp.residuals, z)
+        reg = ca.DM(1e-6 + cfg.rti_slack_curvature * ocp.slack_mask)
+        H = ca.mtimes(Jr.T, Jr) + ca.diag(reg)
+        grad = ca.mtimes(Jr.T, ocp.residuals) + ocp.cost_linear
+        Jg = ca.jacobian(ocp.g, z)
+        self._qpdata = ca.Function("qpdata", [z, P], [H, grad, Jg, ocp.g])
+        qp_opts: dict[str, Any] = {"error_on_fail": False}
+        if cfg.qp_solver == "hpipm":
+            qp_opts.update({"N": cfg.horizon, "nx": ocp.stage_nx, "nu": ocp.stage_nu,
+                            "ng": ocp.stage_ng, "inf": 1e6,
+                            "hpipm": {"iter_max": 100, "mode": "robust"}})
+        elif cfg.qp_solver == "qrqp":
+            qp_opts.update({"print_iter": False, "print_header": False, "print_info": False})
+        elif cfg.qp_solver == "osqp":
+            qp_opts.update({"osqp": {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6,
+                                     "polish": True, "max_iter": 4000}})
+        elif cfg.qp_solver == "qpoases":
+            qp_opts.update({"printLevel": "none", "sparse": True})
+        if cfg.qp_options:
+            if cfg.qp_solver in qp_opts and isinstance(qp_opts[cfg.qp_solver], dict):
+                qp_opts[cfg.qp_solver].update(cfg.qp_options)
+            else:
+                qp_opts.update(cfg.qp_options)
+        self._qp = ca.conic("rti_qp", cfg.qp_solver, {"h": H.sparsity(), "a": Jg.sparsity()},
+                            qp_opts)
+        self._qp_lam: tuple[Any, Any] | None = None
+
+    def forget(self) -> None:
+        """Drop the multipliers of the initialising IPOPT solve."""
+        self.init.forget()
+
+    def reset(self) -> None:
+        """Forget everything, counters included."""
+        super().reset()
+        self.init.reset()
+        self._qp_lam = None
+        self.inexact_qp = 0
+
+    def _sqp_step(self, z: Array, p: Array) -> tuple[Array, bool, bool]:
+        ocp = self.ocp
+        H, grad, Jg, gv = self._qpdata(z, p)
+        gv = np.asarray(gv, dtype=float).ravel()
+        args: dict[str, Any] = {"h": H, "g": grad, "a": Jg, "lba": ocp.lbg - gv,
+                                "uba": ocp.ubg - gv, "lbx": ocp.lbz - z, "ubx": ocp.ubz - z}
+        if self._qp_lam is not None and self.cfg.qp_solver != "hpipm":
+            args["lam_x0"], args["lam_a0"] = self._qp_lam
+        sol = self._qp(**args)
+        ok = bool(self._qp.stats().get("success", False))
+        dz = np.asarray(sol["x"], dtype=float).ravel()
+        if not np.isfinite(dz).all():
+            return z, False, False
+        inexact = False
+        if not ok:
+            # An interior-point QP stopped early (HPIPM: minimum step length, iteration
+            # limit) can still hold a usable step: accept it when the linearised
+            # constraints and bounds hold to 1e-4 (the safety check follows).
+            a = np.asarray(ca.mtimes(Jg, ca.DM(dz)), dtype=float).ravel()
+            viol = max(_violation(ocp.lbg - gv, a, ocp.ubg - gv),
+                       _violation(ocp.lbz - z, dz, ocp.ubz - z))
+            ok = inexact = viol <= 1e-4
+        self._qp_lam = (sol["lam_x"], sol["lam_a"]) if ok else None
+        return z + dz, ok, inexact
+
+    def solve(self, z0: Array, p: Array, cold: bool) -> SolveOutcome:
+        """One SQP step from ``z0``; a cold start is a full IPOPT solve."""
+        if cold:
+            # no previous solution to linearise at: initialise with a full IPOPT solve
+            out = self.init.solve(z0, p, cold=True)
+            out.status = f"init {out.status}"
+            self.inexact += int(out.inexact)
+            return out
+        z, ok, inexact = self._sqp_step(z0, p)
+        if not ok:
+            return SolveOutcome(
+                z, False, 1, f"QP failed ({self._qp.stats().get('return_status', '?')})")
+        ocp = self.ocp
+        if ocp.safety_rows.size:
+            # one SQP step leaves a linearisation error; the keep-out (safety) rows must
+            # still hold to within a quarter of the margin (1 cm if there is no margin)
+            gv = np.asarray(ocp.g_function(z, p), dtype=float).ravel()[ocp.safety_rows]
+            viol = float(np.max(ocp.lbg[ocp.safety_rows] - gv))
+            q = self.cfg.quay
+            tol = 0.25 * q.margin if q is not None and q.margin else 0.01
+            if viol > tol:
+                return SolveOutcome(z, False, 1, "keep-out violated")
+        if inexact:
+            self.inexact += 1
+            self.inexact_qp += 1
+        return SolveOutcome(z, True, 1, "QP solved (early-stopped QP used)" if inexact
+                            else "QP solved", inexact)
+
+    def warm_start_after_failure(self, outcome: SolveOutcome, z0: Array, consecutive: int,
+                                 late: bool) -> Array | None | bool:
+        """Re-initialise with IPOPT after ``rti_reinit_after`` failures, else retry from
+        the shifted guess (keeps the time of a sample)."""
+        if consecutive >= self.cfg.rti_reinit_after or outcome.status.startswith("init"):
+            return None
+        return z0
+
+
+def make_solver(ocp: BerthingOCP, cfg: NMPCConfig) -> NLPSolver:
+    """The solver named by ``cfg.solver`` (``"ipopt"`` or ``"rti"``)."""
+    return {"ipopt": IpoptSolver, "rti": RTISolver}[cfg.solver](ocp, cfg)

@@ -284,6 +284,7 @@ class BerthingNMPC(Controller):
             "failures": float(self.failures),
             "fallback_shifted": float(self.fallback_shifted),
             "fallback_stop": float(self.fallback_stop),
+            "inexact": float(ok and out.inexact),
             "inexact_solves": float(self.solver.inexact),
             **{f"failures_{k}": float(v) for k, v in self.failure_counts.items()},
             "approach_mode": float(self._mode_far),

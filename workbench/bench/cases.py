@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from workbench.bench.nmpc import nmpc_berthing_case
 from workbench.bench.peers import turning_kvlcc2_peer_case
 
 __all__ = ["CASES", "run_cases", "best_time", "rhs_case", "bench_closed_loop"]
@@ -147,6 +148,7 @@ CASES: dict[str, Callable[[], dict[str, Any]]] = {
     "closed-loop-kvlcc2-10hz": lambda: bench_closed_loop(),
     "closed-loop-kvlcc2-los-gnss-ekf": lambda: bench_closed_loop("kvlcc2-los-gnss-ekf", 1,
                                                                  "closed-loop-kvlcc2-los-gnss-ekf"),
+    "nmpc-berthing": lambda: nmpc_berthing_case(),
 }
 
 

@@ -33,7 +33,7 @@ where A = -M^-1 N and B = M^-1 b are the exact Jacobians of the full plant.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -51,7 +51,7 @@ from workbench.design.linearize import linearize, nomoto_from_plant, straight_ru
 from workbench.design.maneuvers import zigzag
 
 __all__ = ["ReducedModel", "nomoto_model", "fitted_nomoto", "linear_3dof", "departure",
-           "fit_berthing_model"]
+           "fit_berthing_model", "score_along_trajectories"]
 
 Array = NDArray[np.float64]
 
@@ -401,3 +401,90 @@ def fit_berthing_model(plant: Any, w: ArrayLike | None = None, envelope: Sequenc
                          {"source": plant.name, "method": "least-squares fit to the plant RHS",
                           "envelope": list(envelope), "samples": samples, "seed": seed,
                           "fit": errors, "disturbances": wv.tolist()})
+
+
+def _r2(y: Array, yhat: Array) -> tuple[float, float]:
+    resid = y - yhat
+    return (float(1.0 - np.sum(resid**2) / max(float(np.sum((y - np.mean(y)) ** 2)), 1e-300)),
+            float(np.sqrt(np.mean(resid**2))))
+
+
+def score_along_trajectories(model: EmbeddedModel, plant: Plant, logs: Sequence[Any],
+                             label: str = "held_out", forecast: ArrayLike | None = None,
+                             runs: Sequence[str] | None = None) -> dict[str, Any]:
+    """Out-of-sample score of an embedded model along logged runs of the full plant.
+
+    At every tick of every run, the model's accelerations u', v', r' at the true
+    state and the actual (post-actuator) inputs are compared with the full plant's
+    right-hand side there. Two references:
+
+    - ``udot_r2`` ... with the plant's disturbances as logged (the wind the ship
+      actually felt, gusts included): how well the model predicts the motion;
+    - ``udot_r2_forecast`` ... with the disturbances held at ``forecast`` (the
+      model's own wind): the model-form error alone.
+
+    R^2 = 1 - sum (y - y_model)^2 / sum (y - mean y)^2 over all ticks of all runs;
+    RMS in m/s^2 (u', v') and rad/s^2 (r'). The result is stored in
+    ``model.info[label]`` as well, beside the in-sample ``fit``.
+
+    Parameters
+    ----------
+    model : EmbeddedModel
+        With states x, y, psi, u, v, r (in any order) and the plant's inputs.
+    plant : Plant
+        The full plant the runs simulated.
+    logs : sequence of RunLog
+        Closed-loop runs (:attr:`workbench.sim.engine.RunResult.log`) the model
+        was not fitted on.
+    label : str
+        Key in ``model.info``.
+    forecast : array_like, optional
+        Disturbance vector of the model-form reference (default
+        ``model.info["disturbances"]``, else zeros).
+    runs : sequence of str, optional
+        Names of the runs (for instance the seeds), recorded with the score.
+
+    Returns
+    -------
+    dict
+        ``udot_r2``, ``vdot_r2``, ``rdot_r2``, ``udot_rms`` ..., the same with the
+        suffix ``_forecast``, ``samples`` and ``runs``.
+    """
+    if not logs:
+        raise InputError("logs is empty; expected at least one closed-loop run")
+    if list(model.input_names) != list(plant.input_names):
+        raise InputError(f"model inputs {model.input_names} differ from the plant's "
+                         f"{plant.input_names}")
+    if forecast is None:
+        d = model.info.get("disturbances")
+        if isinstance(d, Mapping):
+            d = [d[n] for n in plant.disturbance_names]
+        forecast = np.zeros(plant.nw) if d is None else d
+    wf = np.asarray(forecast, dtype=float)
+    if wf.shape != (plant.nw,):
+        raise InputError(f"forecast has shape {wf.shape}; expected ({plant.nw},)")
+    Xs, Us, Ws = [], [], []
+    for log in logs:
+        n = log.n_valid
+        if list(log.state_names) != list(plant.state_names):
+            raise InputError(f"a log has states {log.state_names}; the plant {plant.state_names}")
+        Xs.append(log.X[:n])
+        Us.append(log.U_act[:n])
+        Ws.append(log.W[:n])
+    X, U, W = np.vstack(Xs), np.vstack(Us), np.vstack(Ws)
+    ns = X.shape[0]
+    fp = plant.f.map(ns)
+    true = np.asarray(fp(X.T, U.T, W.T), dtype=float).T
+    ref_fc = np.asarray(fp(X.T, U.T, np.tile(wf[:, None], (1, ns))), dtype=float).T
+    Xm = np.column_stack([X[:, plant.state_index(n)] for n in model.state_names])
+    pred = np.asarray(model.f.map(ns)(Xm.T, U.T), dtype=float).T
+    out: dict[str, Any] = {}
+    for name in ("u", "v", "r"):
+        ip, im = plant.state_index(name), model.index(name)
+        out[f"{name}dot_r2"], out[f"{name}dot_rms"] = _r2(true[:, ip], pred[:, im])
+        out[f"{name}dot_r2_forecast"], out[f"{name}dot_rms_forecast"] = _r2(ref_fc[:, ip],
+                                                                           pred[:, im])
+    out["samples"] = ns
+    out["runs"] = list(runs) if runs is not None else len(logs)
+    model.info[label] = out
+    return out

@@ -157,6 +157,10 @@ class RunResult:
         Wall time of building the loop (plant compile, noise draws), s.
     files : list of str
         Files written (``out_dir``/``plot``).
+    reproducible : bool
+        False when a component's result depends on the wall clock (a solve-time
+        deadline or an IPOPT ``max_wall_time`` of the NMPC): then the same scenario
+        and seed need not give the same log on another machine or under load.
     """
 
     scenario: str
@@ -171,6 +175,7 @@ class RunResult:
     log: RunLog
     setup_s: float = 0.0
     files: list[str] = field(default_factory=list)
+    reproducible: bool = True
 
     def summary(self) -> dict[str, Any]:
         """The JSON document of ``workbench run --json``.
@@ -201,6 +206,7 @@ class RunResult:
             "message": self.message,
             "setup_s": self.setup_s,
             "files": self.files,
+            "reproducible": self.reproducible,
         }
 
 
@@ -547,7 +553,8 @@ def run(scenario: Scenario | str, seed: int | None = None, out_dir: str | Path |
     Returns
     -------
     RunResult
-        Same scenario and seed give bit-identical logs and metrics.
+        Same scenario and seed give bit-identical logs and metrics (unless a
+        component caps its work by wall time: then ``reproducible`` is False).
     """
     t0 = time.perf_counter()
     cl = build(scenario, seed)
@@ -573,6 +580,8 @@ def run(scenario: Scenario | str, seed: int | None = None, out_dir: str | Path |
         message=message,
         log=log,
         setup_s=t1 - t0,
+        reproducible=all(bool(getattr(c, "reproducible", True))
+                         for c in (cl.controller, cl.observer) if c is not None),
     )
     if plot and out_dir is None:
         raise InputError("plot = True needs out_dir (where to write the plots)")

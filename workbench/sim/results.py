@@ -128,4 +128,5 @@ def load_result(out_dir: str | Path) -> Any:
         real_time_factor=summary["real_time_factor"], metrics=metrics,
         status=summary["status"], message=summary["message"], log=log,
         setup_s=summary.get("setup_s", 0.0), files=summary.get("files", []),
+        reproducible=bool(summary.get("reproducible", True)),
     )

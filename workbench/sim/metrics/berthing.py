@@ -97,8 +97,14 @@ def berthing(log: Any, scenario: Any) -> dict[str, Any]:
         stay within the tolerances to the end; NaN if never), ``min_quay_clearance_m``
         (hull outline to quay over the run), ``contact`` (clearance <= 0 at any
         tick), ``solve_time_ms`` (``median``, ``p95``, ``max`` over the controller
-        samples), ``solver_failures`` (failed or late solves) and the fallback
-        counts ``fallback_shifted``, ``fallback_stop``.
+        samples), ``solver_failures`` (failed or late solves), the fallback
+        counts ``fallback_shifted`` (shifted previous plan applied) and
+        ``fallback_stop`` (safe stop applied), ``inexact_solves_accepted`` (solves
+        stopped short, at an iteration or wall-time cap or by an early-stopped QP,
+        whose feasible iterate was used as the plan) and
+        ``solver_failures_by_reason`` (failed solves by category:
+        ``iteration_cap``, ``wall_time_cap``, ``deadline``, ``infeasible``,
+        ``qp_failed``, ``keep_out_violated``, ``evaluation_error``, ``other``).
     """
     pose, quay = berth_geometry(scenario)
     ship = load_ship(scenario.data["ship"]["name"])
@@ -137,7 +143,18 @@ def berthing(log: Any, scenario: Any) -> dict[str, Any]:
         f = f[np.isfinite(f)]
         out["solver_failures"] = int(f[-1]) if f.size else 0
         for key in ("fallback_shifted", "fallback_stop"):
-            s = log.series(f"diag.{key}")
-            s = s[np.isfinite(s)]
-            out[key] = int(s[-1]) if s.size else 0
+            out[key] = _last_count(log, f"diag.{key}")
+    if log.has("diag.inexact_solves"):
+        out["inexact_solves_accepted"] = _last_count(log, "diag.inexact_solves")
+        prefix = "diag.failures_"
+        out["solver_failures_by_reason"] = {
+            name[len(prefix):]: _last_count(log, name) for name in log.names()
+            if name.startswith(prefix)}
     return out
+
+
+def _last_count(log: Any, name: str) -> int:
+    """Last finite value of a cumulative counter series (0 if none)."""
+    s = log.series(name)
+    s = s[np.isfinite(s)]
+    return int(s[-1]) if s.size else 0

@@ -1,0 +1,62 @@
+"""Benchmark case ``nmpc-berthing``: solve times of the berthing NMPC in its scenario.
+
+Solve times depend on the machine and its load, so they are measured here (and
+reported with the machine in ``docs/benchmarks.md``), never asserted by a test;
+the tests assert the machine-independent work per sample instead (IPOPT
+iterations against the cap, one QP per real-time iteration).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+
+__all__ = ["nmpc_berthing_case"]
+
+#: solve-time targets of the berthing scenario, ms
+TARGETS_MS = {"ipopt": ("p95", 50.0), "rti": ("median", 5.0)}
+
+
+def nmpc_berthing_case(seed: int = 1) -> dict[str, Any]:
+    """Solve-time statistics of ``esso-berthing-nmpc`` with IPOPT and with the RTI.
+
+    One closed-loop run per solver on ``seed``; the statistics are over its
+    controller samples (the first, cold solve included).
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the runs.
+
+    Returns
+    -------
+    dict
+        ``project_s`` (median IPOPT solve, s), per solver ``solve_time_ms``
+        (median, p95, max), the median iteration count, the target statistic and
+        whether this machine met it, and ``cpu_count`` / ``load_average`` (1 min)
+        for the record.
+    """
+    from workbench.sim.engine import run
+    from workbench.sim.scenario import load_scenario
+
+    out: dict[str, Any] = {"name": "nmpc-berthing", "scenario": "esso-berthing-nmpc",
+                           "seed": seed}
+    for solver, (stat, target) in TARGETS_MS.items():
+        sc = load_scenario("esso-berthing-nmpc").with_overrides({"controller.solver": solver})
+        r = run(sc, seed=seed)
+        st = r.metrics["solve_time_ms"]
+        it = r.log.series("diag.iterations")
+        out[solver] = {
+            "solve_time_ms": dict(st),
+            "median_iterations": float(np.median(it[np.isfinite(it)])),
+            "target": f"{stat} <= {target} ms",
+            "target_met": bool(st[stat] <= target),
+            "final_position_error_m": r.metrics["final_position_error_m"],
+        }
+    out["project_s"] = out["ipopt"]["solve_time_ms"]["median"] * 1e-3
+    out["cpu_count"] = os.cpu_count()
+    out["load_average_1min"] = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    out["unit_note"] = "project_s = median IPOPT solve time of the run, s"
+    return out

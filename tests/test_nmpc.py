@@ -125,18 +125,27 @@ def test_nmpc_constraints_hold_at_every_step(nominal_run):
     assert min(clear) > 0.5 * c.cfg.quay.margin
 
 
-def test_rti_reaches_berth_and_is_fast():
+def test_rti_reaches_berth_with_one_qp_per_sample():
     """Real-time iteration (one GN-SQP step per sample, HPIPM): berths within 0.02 L.
 
-    Reference: the same berth pose; the median sample time is bounded loosely (50 ms)
-    so that the test holds on a loaded 2-core machine.
+    Reference: the same berth pose. The cost of a sample is asserted as work, not
+    wall time (which depends on the machine): after the IPOPT initialisation every
+    sample is one QP, and no sample failed.
     """
     c = make_controller("rti")
-    xs, us = closed_loop(c, np.array([-2.0, -4.0, 0.3, 0.2, 0.0, 0.0]), 90)
-    x_end = xs[-1]
-    assert math.hypot(x_end[0] - BERTH[0], x_end[1] - BERTH[1]) < 0.02 * L
-    assert abs(math.degrees(x_end[2])) < 2.0
-    assert np.median(c.solve_times) < 0.05
+    m = c.model
+    F = m.discretize(0.1, 1)
+    x = np.array([-2.0, -4.0, 0.3, 0.2, 0.0, 0.0])
+    iterations = []
+    for k in range(90):
+        cmd = c.step(float(k), dict(zip(m.state_names, x, strict=True)), {})
+        iterations.append(c.diagnostics()["iterations"])
+        u = np.array([cmd[n] for n in m.input_names])
+        for _ in range(10):
+            x = np.asarray(F(x, u), dtype=float).ravel()
+    assert math.hypot(x[0] - BERTH[0], x[1] - BERTH[1]) < 0.02 * L
+    assert abs(math.degrees(x[2])) < 2.0
+    assert c.failures == 0 and iterations[0] > 1 and all(i == 1 for i in iterations[1:])
 
 
 def test_infeasible_start_uses_fallback_and_does_not_crash():

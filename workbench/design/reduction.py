@@ -322,7 +322,9 @@ def fit_berthing_model(plant: Any, w: ArrayLike | None = None, envelope: Sequenc
     every input over its full range; every heading, so that the relative wind
     angle is covered). The kinematics are exact. Absolute values are smoothed
     (sqrt(a^2 + eps^2)), so the model is smooth and its thrust terms keep a
-    gradient at zero rpm. ``info`` records the fit error.
+    gradient at zero rpm. ``info["fit"]`` records the fit error on the fitting
+    points (in sample); :func:`score_along_trajectories` adds the out-of-sample
+    score along closed-loop runs as ``info["held_out"]``.
 
     Parameters
     ----------

@@ -1,8 +1,9 @@
 """Time integration: fixed-step Runge-Kutta with held inputs, adaptive with restarts.
 
-Fixed-step methods are Butcher tableaus (as in scipy's ``_ivp/rk.py``); one step
-of a tableau is built symbolically from the plant's CasADi function and compiled
-once, so a step costs about a microsecond through :class:`plants.core.FastFunction`.
+Fixed-step methods are Butcher tableaus (:mod:`plants.discretize`, the one
+Runge-Kutta definition the embedded models share); one step of a tableau is built
+symbolically from the plant's CasADi function and compiled once, and evaluated
+through :class:`plants.core.FastFunction` without per-call conversion.
 Inputs are held over each step (zero-order hold). The adaptive integrator
 (:func:`simulate_adaptive`) integrates segment by segment between input changes,
 restarting at each, so it never steps across a discontinuity.
@@ -83,7 +84,8 @@ class Stepper:
         Method (default :data:`RK4`).
     compiled : bool
         Evaluate generated C code (:func:`plants.core.compile_function`, cached on
-        disk) instead of CasADi's virtual machine; same results, 3-5x faster.
+        disk) instead of CasADi's virtual machine; same results, faster (see
+        ``workbench bench``).
 
     Examples
     --------

@@ -3,14 +3,16 @@ embedded model against the full low-speed MMG of the Esso Osaka 3 m model, with
 wind, sensor noise, actuator dead time and the model EKF.
 
 Targets: final position within 0.02 L = 0.06 m of the berth pose, heading within
-2 deg, no quay contact, on seeds 1-3. The constraints (input bounds and rate
+2 deg, no quay contact, on seeds 1-3: met by IPOPT and by the SQP with up to three
+QPs per sample (the scenario's ``rti_steps``), not by the real-time iteration proper
+(one QP per sample), which is pinned as falling short. The constraints (input bounds and rate
 limits, quay keep-out) are checked at every step of every run. Each run is made
 once per module and serves every assertion on it.
 
 Solve time is machine-dependent: it is measured by ``workbench bench`` (case
 ``nmpc-berthing``), never asserted here. What bounds it, and is asserted, is the
-work per sample: IPOPT's iteration counts against its cap, and one QP per sample
-for the real-time iteration.
+work per sample: IPOPT's iteration counts against its cap, and the number of QPs
+per sample of the SQP solver.
 
 The reduced model is scored out of sample on seeds 4-6, which nothing else uses.
 """
@@ -42,7 +44,16 @@ def ipopt_runs():
 
 @pytest.fixture(scope="module")
 def rti_runs():
+    """``solver = "rti"`` with the scenario's ``rti_steps = 3`` (up to 3 QPs per sample)."""
     sc = load_scenario(SCENARIO).with_overrides({"controller.solver": "rti"})
+    return {seed: run(sc, seed=seed) for seed in SEEDS}
+
+
+@pytest.fixture(scope="module")
+def rti1_runs():
+    """The real-time iteration proper: one QP per sample (``rti_steps = 1``)."""
+    sc = load_scenario(SCENARIO).with_overrides({"controller.solver": "rti",
+                                                 "controller.rti_steps": 1})
     return {seed: run(sc, seed=seed) for seed in SEEDS}
 
 
@@ -131,18 +142,22 @@ def test_closed_loop_constraints_hold_at_every_step(ipopt_runs, seed):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_rti_commands_hold_the_input_constraints(rti_runs, seed):
-    """The real-time iteration's commands respect the same bounds and rates (every tick)."""
+def test_rti_commands_hold_the_input_constraints(rti_runs, rti1_runs, seed):
+    """The SQP solvers' commands respect the same bounds and rates (every tick)."""
     _check_constraints(rti_runs[seed])
+    _check_constraints(rti1_runs[seed])
 
 
-def test_three_seeds_meet_the_berthing_targets_with_ipopt(ipopt_runs):
-    """IPOPT, seeds 1-3: 0.06 m, 2 deg, no contact, no safe-stop fallback.
+@pytest.mark.parametrize("solver", ["ipopt", "rti"])
+def test_three_seeds_meet_the_berthing_targets(ipopt_runs, rti_runs, solver):
+    """IPOPT, and the SQP with up to 3 QPs per sample, seeds 1-3: 0.06 m, 2 deg, no
+    contact, no safe-stop fallback.
 
-    At most 10 failed solves per seed are allowed (the shifted plan applies): the
-    iteration cap must stay a rare event.
+    At most 10 failed solves per seed are allowed (the shifted plan applies): a
+    failed solve must stay a rare event.
     """
-    for seed, r in ipopt_runs.items():
+    runs = ipopt_runs if solver == "ipopt" else rti_runs
+    for seed, r in runs.items():
         m = r.metrics
         assert r.status == "ok", (seed, r.message)
         assert m["final_position_error_m"] <= 0.06, (seed, m)
@@ -152,7 +167,7 @@ def test_three_seeds_meet_the_berthing_targets_with_ipopt(ipopt_runs):
         assert m["solver_failures"] <= 10, (seed, m)
 
 
-def test_solver_accounting_adds_up(ipopt_runs, rti_runs):
+def test_solver_accounting_adds_up(ipopt_runs, rti_runs, rti1_runs):
     """Every failed solve is counted once by reason and once by the fallback applied;
     every capped IPOPT solve whose iterate was used is counted as inexact.
 
@@ -162,7 +177,7 @@ def test_solver_accounting_adds_up(ipopt_runs, rti_runs):
     15-iteration cap and was used.
     """
     cap = load_scenario(SCENARIO).data["controller"]["max_iter"]
-    for runs in (ipopt_runs, rti_runs):
+    for runs in (ipopt_runs, rti_runs, rti1_runs):
         for seed, r in runs.items():
             m = r.metrics
             by_reason = m["solver_failures_by_reason"]
@@ -183,16 +198,17 @@ def test_solver_accounting_adds_up(ipopt_runs, rti_runs):
             np.sum((it[1:] == cap) & (ok[1:] == 0.0))), seed
 
 
-def test_solve_work_is_bounded_by_iterations(ipopt_runs, rti_runs):
+def test_solve_work_is_bounded_by_iterations(ipopt_runs, rti_runs, rti1_runs):
     """The solve-time claim as machine-independent work per sample.
 
     IPOPT: warm-started solves never exceed the scenario's cap of 15 iterations,
     their median is at most 8, and at most a fifth of them reach the cap (measured:
     median 6-7, 9-18 % at the cap on seeds 1-3). Real-time iteration: every sample
-    is exactly one QP (one SQP step), except the first and those right after a failed
-    sample, which re-initialise with IPOPT (``rti_reinit_after = 1``). References:
-    the scenario's ``max_iter`` and the definition of the real-time iteration
-    (Diehl et al. 2005).
+    is exactly one QP (one SQP step), and with ``rti_steps = 3`` at most three,
+    except the first sample and those right after a failed one, which re-initialise
+    with IPOPT (``rti_reinit_after = 1``). References: the scenario's ``max_iter``
+    and ``rti_steps``, and the definition of the real-time iteration (Diehl et al.
+    2005).
     """
     cap = load_scenario(SCENARIO).data["controller"]["max_iter"]
     for seed, r in ipopt_runs.items():
@@ -201,17 +217,21 @@ def test_solve_work_is_bounded_by_iterations(ipopt_runs, rti_runs):
         assert warm.max() <= cap, seed
         assert np.median(warm) <= 8, (seed, np.median(warm))
         assert np.mean(warm == cap) <= 0.20, (seed, np.mean(warm == cap))
-    for seed, r in rti_runs.items():
-        valid = np.isfinite(r.log.series("diag.iterations"))
-        it = r.log.series("diag.iterations")[valid]
-        ok = r.log.series("diag.solver_ok")[valid]
-        init = np.concatenate([[True], ok[:-1] == 0.0])
-        assert np.all(it[~init] == 1), (seed, it[~init].max())
-        assert np.all(it[init] >= 1), seed
+    steps = load_scenario(SCENARIO).data["controller"]["rti_steps"]
+    for runs, most in ((rti1_runs, 1), (rti_runs, steps)):
+        for seed, r in runs.items():
+            valid = np.isfinite(r.log.series("diag.iterations"))
+            it = r.log.series("diag.iterations")[valid]
+            ok = r.log.series("diag.solver_ok")[valid]
+            init = np.concatenate([[True], ok[:-1] == 0.0])
+            assert np.all((it[~init] >= 1) & (it[~init] <= most)), (seed, it[~init].max())
+            if most == 1:
+                assert np.all(it[~init] == 1), seed
 
 
-def test_real_time_iteration_falls_short_as_documented(rti_runs):
-    """RTI, seeds 1-3: short of the targets, as the README and the scenario file say.
+def test_real_time_iteration_falls_short_as_documented(rti1_runs):
+    """RTI proper (one QP per sample), seeds 1-3: short of the targets, as the README
+    and the scenario file say.
 
     Measured: final position error 0.19 / 0.035 / 1.53 m, heading 2.8 / 0.7 / 8.9 deg,
     and on seed 3 the hull touches the quay (min clearance -0.11 m): the keep-out
@@ -223,12 +243,13 @@ def test_real_time_iteration_falls_short_as_documented(rti_runs):
     so that the documentation is updated with it.
     """
     meets = []
-    for seed, r in rti_runs.items():
+    for seed, r in rti1_runs.items():
         m = r.metrics
         assert r.status == "ok", (seed, r.message)
         meets.append(m["final_position_error_m"] <= 0.06 and m["final_heading_error_deg"] <= 2.0
                      and not m["contact"])
     assert not all(meets), "RTI now meets the targets on seeds 1-3: update README and scenario"
+    assert load_scenario(SCENARIO).data["controller"]["rti_steps"] > 1
 
 
 def test_wall_time_cap_marks_the_run_not_reproducible():

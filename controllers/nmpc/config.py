@@ -92,6 +92,11 @@ class NMPCConfig:
         Consecutive failed real-time iterations after which the next sample
         re-initialises with IPOPT (before that, it retries from the shifted guess).
         Default 1: in the berthing scenario the retries failed more often than not.
+    rti_steps : int
+        Gauss-Newton SQP steps per sample of the ``rti`` solver: 1 (default) is the
+        real-time iteration proper; more steps (each one QP, linearised at the last
+        step's result) are taken until a step changes the decision vector by at
+        most 1e-6 or a step fails (the last accepted step is kept).
     rti_slack_curvature : float
         Curvature added to the slack variables in the real-time-iteration QP.
     hessian : {"exact", "gauss-newton"}
@@ -131,6 +136,7 @@ class NMPCConfig:
     reach: float | None = None
     rti_slack_curvature: float = 0.0
     rti_reinit_after: int = 1
+    rti_steps: int = 1
     margin_weight: float = 10.0
     qp_options: dict[str, Any] = field(default_factory=dict)
     bias_gain: float = 0.0
@@ -159,6 +165,8 @@ class NMPCConfig:
             raise InputError(f"NMPC horizon = {self.horizon!r}; expected an integer >= 2")
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
             raise InputError(f"NMPC substeps = {self.substeps!r}; expected an integer >= 1")
+        if not (isinstance(self.rti_steps, int) and self.rti_steps >= 1):
+            raise InputError(f"NMPC rti_steps = {self.rti_steps!r}; expected an integer >= 1")
         if self.hessian not in ("gauss-newton", "exact"):
             raise InputError(
                 f"NMPC hessian = {self.hessian!r}; expected 'gauss-newton' or 'exact'")

@@ -30,7 +30,7 @@ _FACTORY_KEYS = {
     "embedded", "position_weight", "heading_weight", "velocity_weight", "terminal_weight",
     "input_weight", "rate_weight", "speed_limit", "terminal_tolerance", "slack_weight",
     "delay", "stop_propeller", "stop_speed", "ipopt_options", "hessian", "reach", "bias_gain",
-    "qp_options", "margin_weight",
+    "qp_options", "margin_weight", "rti_steps",
 }
 
 
@@ -95,7 +95,7 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
         ``velocity_weight``, ``terminal_weight``, ``slack_weight``, tables
         ``input_weight``/``rate_weight`` by input), ``speed_limit`` [m/s, m/s,
         deg/s], ``terminal_tolerance`` [m, deg, m/s], ``margin_weight``,
-        ``qp_options``, ``reach`` (m), ``bias_gain``, ``delay`` (s, default: the
+        ``qp_options``, ``rti_steps``, ``reach`` (m), ``bias_gain``, ``delay`` (s, default: the
         largest actuator dead time), ``stop_propeller`` (rps), ``stop_speed`` (m/s),
         ``ipopt_options``.
     scenario : Scenario
@@ -174,6 +174,7 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
         bias_gain=float(section.get("bias_gain", 0.0)),
         qp_options=dict(section.get("qp_options", {})),
         margin_weight=float(section.get("margin_weight", 10.0)),
+        rti_steps=int(section.get("rti_steps", 1)),
     )
     ctl = BerthingNMPC(model, pose, cfg)
     x0, u0 = plant.straight_run(float(data["ship"].get("speed", plant.service_speed)))

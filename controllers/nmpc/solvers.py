@@ -9,7 +9,8 @@
     The real-time iteration (Diehl et al. 2005): one Gauss-Newton SQP step per
     sample, the QP solved by a CasADi conic solver (HPIPM by default, given the
     stage structure), linearised at the shifted previous solution; a cold start is
-    one full IPOPT solve.
+    one full IPOPT solve. With ``rti_steps`` > 1, up to that many SQP steps per
+    sample (an SQP method cut short rather than the real-time iteration proper).
 
 Every solve returns a :class:`SolveOutcome`. A solve cut short (IPOPT at its
 iteration or wall-time cap, an interior-point QP stopped early) is accepted only
@@ -309,14 +310,8 @@ class RTISolver(NLPSolver):
         self._qp_lam = (sol["lam_x"], sol["lam_a"]) if ok else None
         return z + dz, ok, inexact
 
-    def solve(self, z0: Array, p: Array, cold: bool) -> SolveOutcome:
-        """One SQP step from ``z0``; a cold start is a full IPOPT solve."""
-        if cold:
-            # no previous solution to linearise at: initialise with a full IPOPT solve
-            out = self.init.solve(z0, p, cold=True)
-            out.status = f"init {out.status}"
-            self.inexact += int(out.inexact)
-            return out
+    def _step(self, z0: Array, p: Array) -> SolveOutcome:
+        """One Gauss-Newton SQP step from ``z0`` with the keep-out check."""
         z, ok, inexact = self._sqp_step(z0, p)
         if not ok:
             return SolveOutcome(
@@ -331,11 +326,34 @@ class RTISolver(NLPSolver):
             tol = 0.25 * q.margin if q is not None and q.margin else 0.01
             if viol > tol:
                 return SolveOutcome(z, False, 1, "keep-out violated")
-        if inexact:
-            self.inexact += 1
-            self.inexact_qp += 1
         return SolveOutcome(z, True, 1, "QP solved (early-stopped QP used)" if inexact
                             else "QP solved", inexact)
+
+    def solve(self, z0: Array, p: Array, cold: bool) -> SolveOutcome:
+        """``rti_steps`` SQP steps (at most) from ``z0``; a cold start is a full IPOPT solve.
+
+        ``iterations`` of the outcome is the number of accepted SQP steps (a QP each).
+        """
+        if cold:
+            # no previous solution to linearise at: initialise with a full IPOPT solve
+            out = self.init.solve(z0, p, cold=True)
+            out.status = f"init {out.status}"
+            self.inexact += int(out.inexact)
+            return out
+        out = self._step(z0, p)
+        while out.ok and out.iterations < self.cfg.rti_steps:
+            nxt = self._step(out.z, p)
+            if not nxt.ok:
+                break  # keep the last accepted step
+            moved = float(np.max(np.abs(nxt.z - out.z), initial=0.0))
+            out = SolveOutcome(nxt.z, True, out.iterations + 1, nxt.status,
+                               out.inexact or nxt.inexact)
+            if moved <= 1e-6:
+                break
+        if out.ok and out.inexact:
+            self.inexact += 1
+            self.inexact_qp += 1
+        return out
 
     def warm_start_after_failure(self, outcome: SolveOutcome, z0: Array, consecutive: int,
                                  late: bool) -> Array | None | bool:

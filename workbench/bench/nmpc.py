@@ -15,14 +15,19 @@ import numpy as np
 
 __all__ = ["nmpc_berthing_case"]
 
-#: solve-time targets of the berthing scenario, ms
-TARGETS_MS = {"ipopt": ("p95", 50.0), "rti": ("median", 5.0)}
+#: variants (name: overrides of the scenario) and their solve-time targets, ms
+VARIANTS = {
+    "ipopt": ({"controller.solver": "ipopt"}, ("p95", 50.0)),
+    "rti": ({"controller.solver": "rti", "controller.rti_steps": 1}, ("median", 5.0)),
+    "rti-3-steps": ({"controller.solver": "rti", "controller.rti_steps": 3}, ("median", 5.0)),
+}
 
 
 def nmpc_berthing_case(seed: int = 1) -> dict[str, Any]:
-    """Solve-time statistics of ``esso-berthing-nmpc`` with IPOPT and with the RTI.
+    """Solve-time statistics of ``esso-berthing-nmpc`` with IPOPT, the real-time
+    iteration (one QP per sample) and the SQP with up to three QPs per sample.
 
-    One closed-loop run per solver on ``seed``; the statistics are over its
+    One closed-loop run per variant on ``seed``; the statistics are over its
     controller samples (the first, cold solve included).
 
     Parameters
@@ -33,7 +38,7 @@ def nmpc_berthing_case(seed: int = 1) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``project_s`` (median IPOPT solve, s), per solver ``solve_time_ms``
+        ``project_s`` (median IPOPT solve, s), per variant ``solve_time_ms``
         (median, p95, max), the median iteration count, the target statistic and
         whether this machine met it, and ``cpu_count`` / ``load_average`` (1 min)
         for the record.
@@ -43,12 +48,12 @@ def nmpc_berthing_case(seed: int = 1) -> dict[str, Any]:
 
     out: dict[str, Any] = {"name": "nmpc-berthing", "scenario": "esso-berthing-nmpc",
                            "seed": seed}
-    for solver, (stat, target) in TARGETS_MS.items():
-        sc = load_scenario("esso-berthing-nmpc").with_overrides({"controller.solver": solver})
+    for variant, (overrides, (stat, target)) in VARIANTS.items():
+        sc = load_scenario("esso-berthing-nmpc").with_overrides(overrides)
         r = run(sc, seed=seed)
         st = r.metrics["solve_time_ms"]
         it = r.log.series("diag.iterations")
-        out[solver] = {
+        out[variant] = {
             "solve_time_ms": dict(st),
             "median_iterations": float(np.median(it[np.isfinite(it)])),
             "target": f"{stat} <= {target} ms",

@@ -125,18 +125,27 @@ def test_nmpc_constraints_hold_at_every_step(nominal_run):
     assert min(clear) > 0.5 * c.cfg.quay.margin
 
 
-def test_rti_reaches_berth_and_is_fast():
+def test_rti_reaches_berth_with_one_qp_per_sample():
     """Real-time iteration (one GN-SQP step per sample, HPIPM): berths within 0.02 L.
 
-    Reference: the same berth pose; the median sample time is bounded loosely (50 ms)
-    so that the test holds on a loaded 2-core machine.
+    Reference: the same berth pose. The cost of a sample is asserted as work, not
+    wall time (which depends on the machine): after the IPOPT initialisation every
+    sample is one QP, and no sample failed.
     """
     c = make_controller("rti")
-    xs, us = closed_loop(c, np.array([-2.0, -4.0, 0.3, 0.2, 0.0, 0.0]), 90)
-    x_end = xs[-1]
-    assert math.hypot(x_end[0] - BERTH[0], x_end[1] - BERTH[1]) < 0.02 * L
-    assert abs(math.degrees(x_end[2])) < 2.0
-    assert np.median(c.solve_times) < 0.05
+    m = c.model
+    F = m.discretize(0.1, 1)
+    x = np.array([-2.0, -4.0, 0.3, 0.2, 0.0, 0.0])
+    iterations = []
+    for k in range(90):
+        cmd = c.step(float(k), dict(zip(m.state_names, x, strict=True)), {})
+        iterations.append(c.diagnostics()["iterations"])
+        u = np.array([cmd[n] for n in m.input_names])
+        for _ in range(10):
+            x = np.asarray(F(x, u), dtype=float).ravel()
+    assert math.hypot(x[0] - BERTH[0], x[1] - BERTH[1]) < 0.02 * L
+    assert abs(math.degrees(x[2])) < 2.0
+    assert c.failures == 0 and iterations[0] > 1 and all(i == 1 for i in iterations[1:])
 
 
 def test_infeasible_start_uses_fallback_and_does_not_crash():
@@ -187,8 +196,8 @@ def test_wall_time_cap_spares_the_cold_start_and_keeps_only_feasible_iterates():
     assert c.last_status.startswith("Maximum_WallTime_Exceeded")
     if c.diagnostics()["solver_ok"] == 1.0:
         assert c.last_status.endswith("(feasible iterate used)") and c.inexact_nlp == 1
-        g = np.asarray(c._gfun(c._z, c._last_p), dtype=float).ravel()
-        assert np.all(g >= c._lbg - 1e-4) and np.all(g <= c._ubg + 1e-4)
+        g = np.asarray(c.ocp.g_function(c.warm_start, c.last_parameters), dtype=float).ravel()
+        assert np.all(g >= c.ocp.lbg - 1e-4) and np.all(g <= c.ocp.ubg + 1e-4)
     else:
         assert c.failures == 1 and c.fallback_shifted == 1
 

@@ -180,6 +180,13 @@ class RunResult:
         The plant of the run (for the track's outline).
     source : Scenario or None
         The scenario that ran.
+    threads : dict
+        The native thread pools during the run (:func:`workbench.sim.threads.pinned_threads`):
+        ``limit``, ``pinned`` and ``pools``.
+    reproducible : bool
+        False when a component's result depends on the wall clock (a solve-time
+        deadline or an IPOPT ``max_wall_time`` of the NMPC): then the same scenario
+        and seed need not give the same log on another machine or under load.
 
     Examples
     --------
@@ -190,9 +197,6 @@ class RunResult:
     >>> fig = res.plot()  # a matplotlib Figure: heading, yaw rate, rudder, errors
     >>> len(fig.axes) >= 3
     True
-    threads : dict
-        The native thread pools during the run (:func:`workbench.sim.threads.pinned_threads`):
-        ``limit``, ``pinned`` and ``pools``.
     """
 
     scenario: str
@@ -209,6 +213,8 @@ class RunResult:
     files: list[str] = field(default_factory=list)
     plant: Any = field(default=None, repr=False, compare=False)
     source: Any = field(default=None, repr=False, compare=False)
+    threads: dict[str, Any] = field(default_factory=dict)
+    reproducible: bool = True
 
     def plot(self, kind: str = "histories", path: str | Path | None = None) -> Any:
         """A matplotlib Figure of the run; written to ``path`` only when given.
@@ -228,7 +234,6 @@ class RunResult:
         from workbench.plots.run import run_figure
 
         return run_figure(self, kind, self.plant, self.source, path)
-    threads: dict[str, Any] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """The JSON document of ``workbench run --json``.
@@ -260,6 +265,7 @@ class RunResult:
             "setup_s": self.setup_s,
             "files": self.files,
             "threads": self.threads,
+            "reproducible": self.reproducible,
         }
 
 
@@ -700,7 +706,8 @@ def run(scenario: Scenario | str, seed: int | None = None, out_dir: str | Path |
     Returns
     -------
     RunResult
-        Same scenario and seed give bit-identical logs and metrics.
+        Same scenario and seed give bit-identical logs and metrics (unless a
+        component caps its work by wall time: then ``reproducible`` is False).
     """
     from workbench.progress import TickProgress
 
@@ -746,6 +753,8 @@ def run(scenario: Scenario | str, seed: int | None = None, out_dir: str | Path |
         plant=cl.plant,
         source=cl.scenario,
         threads=threads,
+        reproducible=all(bool(getattr(c, "reproducible", True))
+                         for c in (cl.controller, cl.observer) if c is not None),
     )
     if out_dir is not None:
         from workbench.sim.results import save_result

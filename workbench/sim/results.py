@@ -158,4 +158,5 @@ def load_result(out_dir: str | Path) -> Any:
         setup_s=summary.get("setup_s", 0.0), files=summary.get("files", []),
         plant=plant, source=scen,
         threads=summary.get("threads", {}),
+        reproducible=bool(summary.get("reproducible", True)),
     )

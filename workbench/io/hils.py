@@ -47,7 +47,6 @@ from workbench.io.nmea import (
     sentence,
 )
 from workbench.sim import engine
-from workbench.sim.integrate import Stepper
 from workbench.sim.scenario import load_scenario
 from workbench.sim.sensors import period_ticks
 
@@ -333,6 +332,7 @@ class NmeaTap:
         self.counts: dict[str, int] = {}
         self.unsendable = 0
         self.k = 0
+        self.fed_back = -1  # the tick whose feedback was last written
         self.pending: list[tuple[str, Array, float]] = []
         self.inputs = np.zeros(plant.nu)
 
@@ -340,6 +340,7 @@ class NmeaTap:
     def reset(self, initial: Mapping[str, float]) -> None:
         """Reset the inner observer and start the wall clock."""
         self.k = 0
+        self.fed_back = -1
         self.pending = []
         self.inner.reset(initial)
         self.pacer.start()
@@ -369,8 +370,13 @@ class NmeaTap:
                 self.pending.append((channel, np.array(z, dtype=float), t))
 
     def diagnostics(self) -> dict[str, float]:
-        """Write the actuator feedback; the inner observer's diagnostics at its ticks."""
-        if self.k % self.fb_period == 0:
+        """Write the actuator feedback (once per tick); the inner observer's diagnostics.
+
+        The engine reads diagnostics once per tick, and once more after the run for
+        its fault counts: the feedback goes out only the first time for a tick.
+        """
+        if self.k % self.fb_period == 0 and self.k != self.fed_back:
+            self.fed_back = self.k
             self._emit_feedback()
         if self.k % self.p == 0:
             self._flush_pending()
@@ -721,8 +727,7 @@ def run_hils(scenario: Any, link: UdpLink, options: HilsOptions | None = None,
         sc = sc.with_overrides({"scenario.duration": float(duration)})
     t0 = time.perf_counter()
     cl = engine.build(sc, seed)
-    log = engine._new_log(cl)
-    Stepper(cl.plant)  # compile outside the loop
+    log = engine.new_log(cl)
     if opt.control_rate_hz is not None or cl.controller is None:
         rate = opt.control_rate_hz or 10.0
         cl.ctl_period = period_ticks("control_rate_hz", rate, cl.tick)
@@ -732,25 +737,13 @@ def run_hils(scenario: Any, link: UdpLink, options: HilsOptions | None = None,
     proxy = ExternalController(cl.plant, cl.tick, link, opt, cl.controller)
     cl.observer, cl.obs_period, cl.controller = tap, 1, proxy
     cl.controller_type = "external (NMEA)"
-    t1 = time.perf_counter()
     try:
-        status, message = engine._loop(cl, log)
+        res = engine.execute(cl, out_dir, log=log, started=t0)
     finally:
         try:
             link.send(sentence("PWBE", [str(max(log.n_valid - 1, 0))]))
         except OSError:  # pragma: no cover - send errors are counted by the link
             pass
-    wall = time.perf_counter() - t1
-    for key, col in log.data.items():
-        if key.startswith("est."):
-            engine._ffill(col[: log.n_valid])
-    sim = max(0, log.n_valid - 1) * cl.tick
-    metrics = engine.compute_metrics(log, cl.scenario) if log.n_valid > 1 else {
-        "completed": False}
-    res = engine.RunResult(
-        scenario=cl.scenario.name, seed=cl.seed, plant_model=cl.scenario.plant_model,
-        duration_s=sim, wall_s=wall, real_time_factor=sim / wall if wall > 0 else math.inf,
-        metrics=metrics, status=status, message=message, log=log, setup_s=t1 - t0)
     hils = {
         "mode": opt.mode,
         "realtime_factor": opt.factor if opt.mode == "realtime" else None,
@@ -771,9 +764,7 @@ def run_hils(scenario: Any, link: UdpLink, options: HilsOptions | None = None,
     }
     if out_dir is not None:
         from workbench.jsonio import to_jsonable
-        from workbench.sim.results import save_result
 
-        res.files = save_result(res, out_dir, cl.scenario)
         path = Path(out_dir) / "hils.json"
         path.write_text(json.dumps(to_jsonable(hils), indent=1, allow_nan=False) + "\n",
                         encoding="utf-8")

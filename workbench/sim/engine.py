@@ -69,7 +69,7 @@ from workbench.sim.scenario import Scenario, load_scenario
 from workbench.sim.sensors import Sensor, WindSensor, build_sensors, period_ticks
 from workbench.sim.threads import pinned_threads
 
-__all__ = ["RunLog", "RunResult", "run", "build", "ClosedLoop"]
+__all__ = ["RunLog", "RunResult", "run", "build", "execute", "new_log", "ClosedLoop"]
 
 Array = NDArray[np.float64]
 
@@ -645,7 +645,8 @@ def _ffill(a: Array) -> None:
     a[:] = filled
 
 
-def _new_log(cl: ClosedLoop) -> RunLog:
+def new_log(cl: ClosedLoop) -> RunLog:
+    """An empty, preallocated log of a built loop (NaN rows; filled tick by tick)."""
     plant, n = cl.plant, cl.n
     t = np.arange(n + 1) * cl.tick
     log = RunLog(
@@ -709,29 +710,67 @@ def run(scenario: Scenario | str, seed: int | None = None, out_dir: str | Path |
         Same scenario and seed give bit-identical logs and metrics (unless a
         component caps its work by wall time: then ``reproducible`` is False).
     """
-    from workbench.progress import TickProgress
+    _check_outputs(out_dir, plot)
+    t0 = time.perf_counter()
+    threads: dict[str, Any] = {}
+    with pinned_threads(threads):  # BLAS/OpenMP pools: one thread, on every executor
+        cl = build(scenario, seed, parts)
+    return execute(cl, out_dir, plot, progress, threads=threads, started=t0)
 
+
+def _check_outputs(out_dir: str | Path | None, plot: bool) -> None:
     if plot and out_dir is None:
         raise InputError("plot = True needs out_dir (where to write the plots)")
     if out_dir is not None:  # before the simulation, not after it
         from workbench.outputs import check_output_dir
 
         check_output_dir(out_dir, "out_dir")
-    t0 = time.perf_counter()
-    threads: dict[str, Any] = {}
-    with pinned_threads(threads):  # BLAS/OpenMP pools: one thread, on every executor
-        cl = build(scenario, seed, parts)
-        log = _new_log(cl)
+
+
+def execute(cl: ClosedLoop, out_dir: str | Path | None = None, plot: bool = False,
+            progress: bool | None = False, *, log: RunLog | None = None,
+            threads: dict[str, Any] | None = None, started: float | None = None) -> RunResult:
+    """Run a built closed loop to its end: the tick loop, metrics, result files.
+
+    :func:`run` is :func:`build` followed by this. A caller that replaces parts of
+    the built loop (an external controller in the controller's slot, a tap in the
+    observer's) runs it here and gets the same result, metrics and files as a
+    :func:`run` would.
+
+    Parameters
+    ----------
+    cl : ClosedLoop
+        From :func:`build`; run once (the log is new, the parts keep their state).
+    out_dir, plot, progress
+        As in :func:`run`.
+    log : RunLog, optional
+        The run's log, made beforehand by :func:`new_log` when a replaced part must
+        read it as it fills (default: a new one).
+    threads : dict, optional
+        Filled with the native thread pools of the run (``RunResult.threads``).
+    started : float, optional
+        ``time.perf_counter()`` when building began (for ``setup_s``).
+
+    Returns
+    -------
+    RunResult
+    """
+    from workbench.progress import TickProgress
+
+    _check_outputs(out_dir, plot)
+    threads = {} if threads is None else threads
+    t0 = time.perf_counter() if started is None else started
+    with pinned_threads(threads):  # pools the components loaded
+        log = new_log(cl) if log is None else log
         Stepper(cl.plant)  # compile outside the timed loop
         cl.progress = TickProgress.maybe(progress, cl.n, cl.tick, cl.scenario.name)
-        with pinned_threads(threads):  # again: pools the components just loaded
-            t1 = time.perf_counter()
-            try:
-                status, message = _loop(cl, log)
-            finally:
-                if cl.progress is not None:
-                    cl.progress.close(log.n_valid)
-            wall = time.perf_counter() - t1
+        t1 = time.perf_counter()
+        try:
+            status, message = _loop(cl, log)
+        finally:
+            if cl.progress is not None:
+                cl.progress.close(log.n_valid)
+        wall = time.perf_counter() - t1
     for key, col in log.data.items():  # estimates are held between controller samples
         if key.startswith("est."):
             _ffill(col[: log.n_valid])

@@ -181,6 +181,11 @@ REGISTRY: dict[str, dict[str, str]] = {
     "solver_failures": _e("1", "lower", "failed or late solves over the run"),
     "fallback_shifted": _e("1", "lower", "samples that applied the shifted previous plan"),
     "fallback_stop": _e("1", "lower", "samples that applied the stop command"),
+    "inexact_solves_accepted": _e("1", "lower", "solves stopped at the iteration cap whose "
+                                  "iterate was feasible and was applied, over the run"),
+    "solver_failures_by_reason": _e("1", "lower", "failed solves over the run by reason "
+                                    "(iteration_cap, wall_time_cap, deadline, infeasible, "
+                                    "keep_out_violated, qp_failed, evaluation_error, other)"),
     # heading in waves
     "heading_error_lf_rms_deg": _e("deg", "lower", "RMS of wrap(psi - psi_d) with psi the "
                                    f"plant's low-frequency (manoeuvring) heading, {_WHOLE}"),

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from plants.core import Plant
 from plants.errors import InputError
+from workbench.limits import MAX_STEPS, check_size
 from workbench.sim.integrate import Trajectory, auto_step, check_positive, simulate
 
 __all__ = [
@@ -152,7 +153,8 @@ def _turning_run(plant: Plant, x0: Array, u0: Array, rudder: float, T: float, h:
     the first state past the heading change whose yaw rate has settled,
     |r_k - r_{k-1}| / h * L/U < 2e-4 |r_k|.
     """
-    n = int(round(check_positive("duration", T) / h))
+    n = check_size(f"duration = {T:g} s / h = {h:g} s", check_positive("duration", T) / h,
+                   MAX_STEPS, "steps")
     if n < 1:
         raise InputError(f"duration = {T} s is shorter than one step h = {h} s")
     i_d = plant.input_index("delta")
@@ -433,7 +435,8 @@ def crash_stop(
     rate = check_positive("rpm_rate", rate, "rps/s")
     iu = plant.state_index("u")
     T = max_time if max_time is not None else 100.0 * plant.time_scale(U)
-    n_steps = int(round(check_positive("duration", T) / h))
+    n_steps = check_size(f"duration = {T:g} s / h = {h:g} s",
+                         check_positive("duration", T) / h, MAX_STEPS, "steps")
     if n_steps < 1:
         raise InputError(f"duration = {T} s is shorter than one step h = {h} s")
     sched = np.tile(u0, (n_steps, 1))

@@ -42,6 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from plants.core import Plant, casadi_name, compile_function
 from plants.errors import InputError, ShapeError
+from workbench.limits import MAX_STEPS, check_size
 
 __all__ = ["TrajectoryKernel", "default_threads"]
 
@@ -437,4 +438,5 @@ class TrajectoryKernel:
         """Number of steps of ``h`` s that cover ``duration`` s (rounded), >= 1."""
         if not (math.isfinite(h) and h > 0):
             raise InputError(f"h = {h!r} s: expected a finite number > 0")
-        return max(1, int(round(duration / h)))
+        return max(1, check_size(f"duration = {duration:g} s / h = {h:g} s", duration / h,
+                                 MAX_STEPS, "steps"))

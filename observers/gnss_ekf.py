@@ -33,7 +33,9 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from observers._kalman import (
+from observers.base import Observer
+from observers.consistency import _as_matrix
+from observers.kalman import (
     CHANNELS,
     Buffers,
     check_channel,
@@ -43,8 +45,6 @@ from observers._kalman import (
     measurement,
     thread_buffers,
 )
-from observers.base import Observer
-from observers.consistency import _as_matrix
 from plants.angles import wrap_to_pi
 from plants.core import compile_function
 from plants.errors import InputError
@@ -294,8 +294,8 @@ def _keys(section: Mapping[str, object], known: set[str], what: str) -> None:
 #: ``workbench.data.ekf_tuning.TUNING_RECORDS`` (one turning, zig-zag, random and
 #: berthing run), scored on the disjoint ``SCORING_RECORDS``; the same values are
 #: the defaults of ``workbench estimate`` (a test keeps them equal).
-TUNED_Q_ACC_3M = 0.003
-TUNED_Q_RATE_3M = 0.01
+TUNED_Q_ACC_3M = 0.005
+TUNED_Q_RATE_3M = 0.005
 #: length of the model the values were tuned on, m
 TUNED_LENGTH_M = 3.0
 

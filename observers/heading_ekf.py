@@ -23,9 +23,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm
 
-from observers._kalman import check_dt, gate_of, joseph_update, measurement
 from observers.base import Observer
 from observers.consistency import _as_matrix
+from observers.kalman import check_dt, gate_of, joseph_update, measurement
 from plants.angles import wrap_to_pi
 from plants.errors import InputError
 

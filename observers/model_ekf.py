@@ -35,9 +35,9 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from observers._kalman import check_dt, gate_of, joseph_update, measurement
 from observers.base import Observer
 from observers.consistency import _as_matrix, nis
+from observers.kalman import check_dt, gate_of, joseph_update, measurement
 from plants.angles import wrap_to_pi
 from plants.core import FastFunction
 from plants.embedded import EmbeddedModel

@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from observers._kalman import InnovationGate, gate_of
 from observers.gnss_ekf import GNSSEKF, GNSSHeadingObserver
 from observers.heading_ekf import HeadingEKF
+from observers.kalman import InnovationGate, gate_of
 from observers.model_ekf import ModelEKF, ModelUKF
 from plants.embedded import EmbeddedModel
 from plants.errors import InputError

@@ -1,4 +1,4 @@
-"""The compiled Kalman building blocks of ``observers._kalman`` against plain numpy algebra."""
+"""The compiled Kalman building blocks of ``observers.kalman`` against plain numpy algebra."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import threading
 import numpy as np
 import pytest
 
-from observers._kalman import _joseph_numpy, check_dt, joseph_update
 from observers.gnss_ekf import GNSSEKF
+from observers.kalman import _joseph_numpy, check_dt, joseph_update
 from plants.errors import InputError
 
 

@@ -22,8 +22,8 @@ import numpy as np
 
 from plants.errors import InputError
 
-__all__ = ["TUNING_RECORDS", "SCORING_RECORDS", "GRID_Q_ACC", "GRID_Q_RATE", "tuning_cost",
-           "tune_gnss_ekf", "score_gnss_ekf", "finite_difference_errors"]
+__all__ = ["TUNING_RECORDS", "SCORING_RECORDS", "GRID_Q_ACC", "GRID_Q_RATE", "GRID_GATE",
+           "tuning_cost", "tune_gnss_ekf", "score_gnss_ekf", "finite_difference_errors"]
 
 #: records the defaults are tuned on (paths under the FRT-DS-ESSO folder)
 TUNING_RECORDS: tuple[str, ...] = (
@@ -49,6 +49,8 @@ SCORING_RECORDS: tuple[str, ...] = (
 GRID_Q_ACC: tuple[float, ...] = (0.001, 0.002, 0.003, 0.005, 0.01)
 #: grid of the course acceleration noise std, rad/s^2
 GRID_Q_RATE: tuple[float, ...] = (0.001, 0.002, 0.005, 0.01, 0.02)
+#: grid of the innovation-gate probability (1: no gate)
+GRID_GATE: tuple[float, ...] = (0.9999, 0.999999, 1.0)
 
 
 def _records(data_dir: str | Path, names: Sequence[str]) -> list[Any]:
@@ -75,13 +77,14 @@ def finite_difference_errors(rec: Any, mask: Any) -> tuple[float, float]:
             math.degrees(float(np.sqrt(np.mean(ec[mask] ** 2)))))
 
 
-def _errors(records: Sequence[Any], q_acc: float, q_rate: float,
+def _errors(records: Sequence[Any], q_acc: float, q_rate: float, gate: float,
             fd: list[tuple[float, float]] | None = None) -> tuple[list[float], list[float]]:
     from workbench.data.estimate import estimate_record
 
     sog, cog = [], []
     for rec in records:
-        out = estimate_record(rec, "gnss-ekf", q_acc=q_acc, q_rate=q_rate)
+        out = estimate_record(rec, "gnss-ekf", q_acc=q_acc, q_rate=q_rate,
+                              gate_probability=gate)
         if out["sog_rms_error_mps"] is None or out["cog_rms_error_deg"] is None:
             raise InputError(f"record {rec.name}: no samples to compare (the ship never moves "
                              "faster than min_speed after the warm-up)")
@@ -105,8 +108,9 @@ def tuning_cost(sog_mean: Sequence[float], cog_mean: Sequence[float]) -> np.ndar
 
 def tune_gnss_ekf(data_dir: str | Path, records: Sequence[str] = TUNING_RECORDS,
                   grid_q_acc: Sequence[float] = GRID_Q_ACC,
-                  grid_q_rate: Sequence[float] = GRID_Q_RATE) -> dict[str, Any]:
-    """Grid search of ``(q_acc, q_rate)`` on the tuning records.
+                  grid_q_rate: Sequence[float] = GRID_Q_RATE,
+                  grid_gate: Sequence[float] = GRID_GATE) -> dict[str, Any]:
+    """Grid search of ``(q_acc, q_rate, gate_probability)`` on the tuning records.
 
     Parameters
     ----------
@@ -116,11 +120,14 @@ def tune_gnss_ekf(data_dir: str | Path, records: Sequence[str] = TUNING_RECORDS,
         Record paths under it (default :data:`TUNING_RECORDS`).
     grid_q_acc, grid_q_rate : sequence of float
         Candidate stds, m/s^2 and rad/s^2.
+    grid_gate : sequence of float
+        Candidate innovation-gate probabilities (1: no gate).
 
     Returns
     -------
     dict
-        ``q_acc``, ``q_rate`` (the minimiser of :func:`tuning_cost`), ``records`` and
+        ``q_acc``, ``q_rate``, ``gate_probability`` (the minimiser of
+        :func:`tuning_cost`), ``records`` and
         ``grid``: one row per point with the mean SOG (m/s) and COG (deg) errors and
         the cost.
     """
@@ -128,21 +135,25 @@ def tune_gnss_ekf(data_dir: str | Path, records: Sequence[str] = TUNING_RECORDS,
     rows = []
     for qa in grid_q_acc:
         for qr in grid_q_rate:
-            sog, cog = _errors(recs, float(qa), float(qr))
-            rows.append({"q_acc": float(qa), "q_rate": float(qr),
-                         "sog_rms_error_mps": float(np.mean(sog)),
-                         "cog_rms_error_deg": float(np.mean(cog))})
+            for g in grid_gate:
+                sog, cog = _errors(recs, float(qa), float(qr), float(g))
+                rows.append({"q_acc": float(qa), "q_rate": float(qr),
+                             "gate_probability": float(g),
+                             "sog_rms_error_mps": float(np.mean(sog)),
+                             "cog_rms_error_deg": float(np.mean(cog))})
     cost = tuning_cost([r["sog_rms_error_mps"] for r in rows],
                        [r["cog_rms_error_deg"] for r in rows])
     for r, j in zip(rows, cost, strict=True):
         r["cost"] = float(j)
     best = rows[int(np.argmin(cost))]
-    return {"q_acc": best["q_acc"], "q_rate": best["q_rate"], "records": list(records),
+    return {"q_acc": best["q_acc"], "q_rate": best["q_rate"],
+            "gate_probability": best["gate_probability"], "records": list(records),
             "grid": rows}
 
 
 def score_gnss_ekf(data_dir: str | Path, q_acc: float, q_rate: float,
-                   records: Sequence[str] = SCORING_RECORDS) -> dict[str, Any]:
+                   records: Sequence[str] = SCORING_RECORDS,
+                   gate_probability: float | None = None) -> dict[str, Any]:
     """SOG and COG errors of the GNSS EKF on the scoring records.
 
     Parameters
@@ -153,6 +164,8 @@ def score_gnss_ekf(data_dir: str | Path, q_acc: float, q_rate: float,
         Process-noise stds, m/s^2 and rad/s^2.
     records : sequence of str
         Default :data:`SCORING_RECORDS`.
+    gate_probability : float, optional
+        Innovation gate (default: the tuned one of ``workbench estimate``).
 
     Returns
     -------
@@ -164,8 +177,11 @@ def score_gnss_ekf(data_dir: str | Path, q_acc: float, q_rate: float,
     for n, v in (("q_acc", q_acc), ("q_rate", q_rate)):
         if not (math.isfinite(v) and v > 0):
             raise InputError(f"{n} = {v!r}: expected a finite number > 0")
+    from workbench.data.estimate import TUNED_GATE_PROBABILITY
+
+    gate = TUNED_GATE_PROBABILITY if gate_probability is None else float(gate_probability)
     fd: list[tuple[float, float]] = []
-    sog, cog = _errors(_records(data_dir, records), q_acc, q_rate, fd)
+    sog, cog = _errors(_records(data_dir, records), q_acc, q_rate, gate, fd)
     return {"per_record": [{"record": n, "sog_rms_error_mps": s, "cog_rms_error_deg": c,
                             "sog_fd_mps": f[0], "cog_fd_deg": f[1]}
                            for n, s, c, f in zip(records, sog, cog, fd, strict=True)],

@@ -33,11 +33,17 @@ from typing import Any
 import numpy as np
 
 from observers.base import Observer
+from observers.kalman import InnovationGate
 from plants.angles import wrap_to_pi
 from plants.errors import InputError
 from workbench.data.records import Record
 
-__all__ = ["OBSERVER_NAMES", "make_observer", "plant_embedded_model", "estimate_record"]
+__all__ = ["OBSERVER_NAMES", "TUNED_GATE_PROBABILITY", "make_observer", "plant_embedded_model",
+           "estimate_record"]
+
+#: innovation-gate probability of ``estimate_record``, tuned on the tuning records
+#: together with the process noise (:func:`workbench.data.ekf_tuning.tune_gnss_ekf`)
+TUNED_GATE_PROBABILITY = 0.9999
 
 OBSERVER_NAMES = ("gnss-ekf", "heading-ekf", "model-ekf", "model-ukf")
 
@@ -114,9 +120,10 @@ def make_observer(name: str, rec: Record, r_pos: float, q_acc: float, q_rate: fl
 
 
 def estimate_record(rec: Record, observer: str = "gnss-ekf", gnss_rate_hz: float | None = None,
-                    r_pos: float = 0.01, q_acc: float = 0.003, q_rate: float = 0.01,
+                    r_pos: float = 0.01, q_acc: float = 0.005, q_rate: float = 0.005,
                     min_speed: float = 0.1, warmup: float = 20.0,
-                    ship: str | None = None) -> dict[str, Any]:
+                    ship: str | None = None,
+                    gate_probability: float = TUNED_GATE_PROBABILITY) -> dict[str, Any]:
     """Run an observer over a record and compare with the record's own motion.
 
     Parameters
@@ -142,6 +149,10 @@ def estimate_record(rec: Record, observer: str = "gnss-ekf", gnss_rate_hz: float
         Seconds from the start not compared (filter convergence).
     ship : str, optional
         Full-plant embedded model for the model-based filters.
+    gate_probability : float
+        Chi-square innovation gate of the filter's updates
+        (:class:`observers.kalman.InnovationGate`), in (0, 1]; 1 disables it. The
+        default is tuned with ``q_acc`` and ``q_rate`` on the tuning records.
 
     Returns
     -------
@@ -163,6 +174,7 @@ def estimate_record(rec: Record, observer: str = "gnss-ekf", gnss_rate_hz: float
             raise InputError(f"--gnss-rate = {gnss_rate_hz!r}: expected a number > 0 Hz")
         every = max(1, int(round(1.0 / (gnss_rate_hz * rec.dt))))
     obs = make_observer(observer, rec, r_pos, q_acc, q_rate, ship)
+    obs.innovation_gate = InnovationGate(gate_probability)  # type: ignore[attr-defined]
     sog_ref = np.hypot(rec.u, rec.v)
     cog_ref = np.asarray(wrap_to_pi(rec.psi + np.arctan2(rec.v, rec.u)))
     init = {"x": rec.x[0], "y": rec.y[0], "psi": rec.psi[0], "u": rec.u[0], "v": rec.v[0],

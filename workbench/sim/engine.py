@@ -23,7 +23,7 @@ Per tick ``k`` (time ``t_k = k h`` from the integer index):
    a yaw rate above 2 rad/s plus 20 U/L) stops the run with a diagnostic.
 
 ``[observer] gate_probability`` (a probability in (0, 1]; 1 disables) sets the
-chi-square innovation gate of the Kalman observers (:mod:`observers._kalman`);
+chi-square innovation gate of the Kalman observers (:mod:`observers.kalman`);
 their counts of rejected and gated measurements are the run metrics
 ``meas_rejected_nonfinite`` and ``meas_gated``. The BLAS/OpenMP thread pools are
 pinned to one thread during the run (:mod:`workbench.sim.threads`).
@@ -397,7 +397,7 @@ def build(scenario: Scenario | str, seed: int | None = None,
         observer = resolve(OBSERVERS, "observer.type", obs_type)(plant, obs_sec, sc)
         obs_rate = float(obs_sec.get("rate_hz", ctl_rate))
     if gate_p is not None:
-        from observers._kalman import InnovationGate
+        from observers.kalman import InnovationGate
 
         if isinstance(gate_p, bool) or not isinstance(gate_p, int | float):
             raise InputError(f"observer.gate_probability = {gate_p!r}: expected a number in (0, 1]")

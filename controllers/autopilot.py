@@ -48,6 +48,7 @@ from controllers.pid import (
     PIDStructure,
     gains_from_section,
     pole_placement,
+    require_positive,
 )
 from plants.angles import wrap_to_pi
 from plants.errors import InputError
@@ -60,13 +61,6 @@ __all__ = [
     "autopilot_kwargs",
     "make_heading_autopilot",
 ]
-
-
-def _positive(name: str, value: float) -> float:
-    v = float(value)
-    if not math.isfinite(v) or v <= 0.0:
-        raise InputError(f"{name} = {value!r}: expected a finite number > 0")
-    return v
 
 
 def _limit(name: str, value: float) -> float:
@@ -109,8 +103,8 @@ class ReferenceModel3:
 
     def __init__(self, wn: float, zeta: float = 1.0, rate_max: float = math.inf,
                  acc_max: float = math.inf) -> None:
-        self.wn = _positive("wn", wn)
-        self.zeta = _positive("zeta", zeta)
+        self.wn = require_positive("wn", wn)
+        self.zeta = require_positive("zeta", zeta)
         self.rate_max = _limit("rate_max", rate_max)
         self.acc_max = _limit("acc_max", acc_max)
         self.x = 0.0
@@ -181,8 +175,8 @@ class _NomotoPID(Controller):
                              "given directly do not have; give K and T or feedforward = False")
         self.gains = gains
         self.integral_band = _limit("integral_band", integral_band)
-        self.delta_max = _positive("delta_max", delta_max)
-        self.h = _positive("h", h)
+        self.delta_max = require_positive("delta_max", delta_max)
+        self.h = require_positive("h", h)
         self.feedforward = bool(feedforward)
         self.command_filter_T = _nonneg("command_filter_T", command_filter_T)
         self.reference = (None if reference_wn is None else
@@ -366,7 +360,8 @@ class CourseAutopilot(_NomotoPID):
     _ref_rate_key = "chi_d_rate"
 
 
-_AP_KEYS = {"limit", "feedforward", "integral", "reference_wn", "reference_rate_max",
+#: the ``[controller]`` keys of the autopilots (shared with the LOS factory)
+AUTOPILOT_KEYS = {"limit", "feedforward", "integral", "reference_wn", "reference_rate_max",
             "command_filter_T", "integral_band"} | DESIGN_KEYS
 
 
@@ -421,10 +416,11 @@ def make_heading_autopilot(plant: Any, section: Mapping[str, Any], scenario: Any
     default a reference model of ``reference_wn = wn`` smooths its steps.
     ``nomoto`` supplies K and T when the table gives neither them nor the gains.
     """
-    unknown = set(section) - _AP_KEYS - {"type", "rate_hz"}
+    unknown = set(section) - AUTOPILOT_KEYS - {"type", "rate_hz"}
     if unknown:
+        known = ", ".join(sorted(AUTOPILOT_KEYS))
         raise InputError(f"controller (heading-autopilot): unknown key(s) "
-                         f"{', '.join(sorted(unknown))}; known: {', '.join(sorted(_AP_KEYS))}")
+                         f"{', '.join(sorted(unknown))}; known: {known}")
     kw = autopilot_kwargs(plant, section, scenario, nomoto)
     if kw["reference_wn"] is None:
         kw["reference_wn"] = kw["wn"]

@@ -58,8 +58,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from controllers.autopilot import CourseAutopilot, HeadingAutopilot, _positive
+from controllers.autopilot import CourseAutopilot, HeadingAutopilot
 from controllers.base import Controller
+from controllers.pid import require_positive
 from plants.angles import wrap_to_pi
 from plants.errors import InputError, ShapeError
 
@@ -181,7 +182,7 @@ class WaypointManager:
         pts = wp.tolist()
         self._segments = [_Segment(*pts[i], *pts[i + 1]) for i in range(len(pts) - 1)]
         self._lengths = seg.tolist()
-        self.radius = _positive("radius", radius)
+        self.radius = require_positive("radius", radius)
         self.switching = switching
         self.reset()
 
@@ -281,7 +282,7 @@ class FilletWaypointManager(WaypointManager):
     def __init__(self, waypoints: ArrayLike, radius: float, turn_radius: float,
                  lead: float = 0.0, ramp: float = 0.0) -> None:
         super().__init__(waypoints, radius, "along-track")
-        self.turn_radius = _positive("turn_radius", turn_radius)
+        self.turn_radius = require_positive("turn_radius", turn_radius)
         lead = float(lead)
         if not (math.isfinite(lead) and lead >= 0.0):
             raise InputError(f"lead = {lead!r}: expected a finite distance >= 0 m")
@@ -411,7 +412,7 @@ class LOSGuidance:
     output = "chi_d"
 
     def __init__(self, delta: float) -> None:
-        self.delta = _positive("delta", delta)
+        self.delta = require_positive("delta", delta)
 
     def reset(self) -> None:
         """No internal state."""
@@ -458,7 +459,7 @@ class ILOSGuidance(_StatefulLOS):
 
     def __init__(self, delta: float, kappa: float) -> None:
         super().__init__(delta)
-        self.kappa = _positive("kappa", kappa)
+        self.kappa = require_positive("kappa", kappa)
         self.y_int = 0.0
 
     def command(self, pi_p: float, y_e: float, h: float) -> float:
@@ -489,7 +490,7 @@ class ALOSGuidance(_StatefulLOS):
 
     def __init__(self, delta: float, gamma: float = 0.001) -> None:
         super().__init__(delta)
-        self.gamma = _positive("gamma", gamma)
+        self.gamma = require_positive("gamma", gamma)
         self.beta_hat = 0.0
 
     def command(self, pi_p: float, y_e: float, h: float) -> float:
@@ -519,9 +520,9 @@ class LOSObserver:
 
     def __init__(self, K_f: float = 0.2, T_f: float | None = None,
                  rate_max: float = math.radians(1.0)) -> None:
-        self.K_f = _positive("K_f", K_f)
-        self.T_f = 1.0 / self.K_f if T_f is None else _positive("T_f", T_f)
-        self.rate_max = _positive("rate_max", rate_max)
+        self.K_f = require_positive("K_f", K_f)
+        self.T_f = 1.0 / self.K_f if T_f is None else require_positive("T_f", T_f)
+        self.rate_max = require_positive("rate_max", rate_max)
         self.angle = 0.0
         self.rate = 0.0
         self._xi = 0.0
@@ -586,7 +587,7 @@ class PathFollower(Controller):
         self.guidance = guidance
         self.autopilot = autopilot
         self.observer = observer
-        self.h = _positive("h", h)
+        self.h = require_positive("h", h)
         self.commands = autopilot.commands
         self.reset()
 
@@ -708,12 +709,12 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any,
     supplies K and T when the table gives neither them nor the gains). The waypoints are
     ``[reference] waypoints`` (m, [north, east]).
     """
-    from controllers.autopilot import _AP_KEYS, autopilot_kwargs
+    from controllers.autopilot import AUTOPILOT_KEYS, autopilot_kwargs
 
-    unknown = set(section) - _LOS_KEYS - _AP_KEYS - {"type", "rate_hz"}
+    unknown = set(section) - _LOS_KEYS - AUTOPILOT_KEYS - {"type", "rate_hz"}
     if unknown:
         raise InputError(f"controller (los): unknown key(s) {', '.join(sorted(unknown))}; "
-                         f"known: {', '.join(sorted(_LOS_KEYS | _AP_KEYS))}")
+                         f"known: {', '.join(sorted(_LOS_KEYS | AUTOPILOT_KEYS))}")
     ref = getattr(scenario, "data", {}).get("reference", {})
     if "waypoints" not in ref:
         raise InputError("controller (los): the scenario needs [reference] waypoints "
@@ -739,7 +740,7 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any,
     guidance = make_guidance(kind, float(section.get("lookahead", 3.1 * L)),
                              None if "kappa" not in section else float(section["kappa"]),
                              None if "gamma" not in section else float(section["gamma"]))
-    ap_kw = autopilot_kwargs(plant, {k: v for k, v in section.items() if k in _AP_KEYS
+    ap_kw = autopilot_kwargs(plant, {k: v for k, v in section.items() if k in AUTOPILOT_KEYS
                                      or k == "rate_hz"}, scenario, nomoto)
     ap = CourseAutopilot(**ap_kw) if guidance.output == "chi_d" else HeadingAutopilot(**ap_kw)
     obs = None

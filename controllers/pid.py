@@ -68,7 +68,14 @@ def _finite(name: str, value: Any, unit: str = "") -> float:
     return v
 
 
-def _positive(name: str, value: Any, unit: str = "") -> float:
+def require_positive(name: str, value: Any, unit: str = "") -> float:
+    """``value`` as a float, or an InputError naming ``name``, the value and ``> 0``.
+
+    Examples
+    --------
+    >>> require_positive("wn", 0.05)
+    0.05
+    """
     v = _finite(name, value, unit)
     if v <= 0.0:
         raise InputError(f"{name} = {value!r}: expected a finite number > 0{unit}")
@@ -203,9 +210,9 @@ def pole_placement(K: float, T: float, wn: float, zeta: float = 1.0, *, integral
             f"K = {K!r} 1/s and T = {T!r} s have opposite signs: expected both > 0 (course "
             "stable) or both < 0 (course unstable); K/T, the yaw acceleration per rudder angle, "
             "is > 0 when positive rudder turns to starboard")
-    wn = _positive("wn", wn, " (rad/s)")
-    zeta = _positive("zeta", zeta)
-    ratio = _positive("integral_ratio", integral_ratio)
+    wn = require_positive("wn", wn, " (rad/s)")
+    zeta = require_positive("zeta", zeta)
+    ratio = require_positive("integral_ratio", integral_ratio)
     p = ratio * wn
     if exact and integral:
         Kp = Tf * (wn**2 + 2.0 * zeta * wn * p) / Kf
@@ -337,8 +344,8 @@ def gains_from_section(section: Mapping[str, Any], who: str, wn_default: float,
             raise InputError(f"controller ({who}): integral = false with Ki = "
                              f"{section['Ki']!r}; expected Ki = 0 or integral = true")
         return PIDGains.given(section["Kp"], section["Kd"], section["Ki"], K, T)
-    wn = _positive("wn", section.get("wn", wn_default), " (rad/s)")
-    zeta = _positive("zeta", section.get("zeta", zeta_default))
+    wn = require_positive("wn", section.get("wn", wn_default), " (rad/s)")
+    zeta = require_positive("zeta", section.get("zeta", zeta_default))
     if model:
         if policy:
             raise InputError(f"controller ({who}): {', '.join(policy)} has no effect with K "

@@ -126,7 +126,7 @@ def consistency(values: ArrayLike, dof: int, confidence: float = 0.95) -> Consis
                              dof=int(dof), n=int(v.size))
 
 
-def _as_matrix(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
+def as_matrix(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
     """A (n, n) covariance from a scalar, a length-n diagonal or a matrix."""
     a = np.asarray(value, dtype=float)
     if a.ndim == 0:

@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from observers.base import Observer
-from observers.consistency import _as_matrix
+from observers.consistency import as_matrix
 from observers.kalman import (
     CHANNELS,
     Buffers,
@@ -132,15 +132,15 @@ class GNSSEKF(Observer):
     def __init__(self, Q: ArrayLike = (10.0, 10.0), R: ArrayLike = (1000.0, 1000.0),
                  alpha1: float = 1e-5, alpha2: float = 1e-5, h: float = 0.05,
                  P0: ArrayLike = (100.0, 100.0, 1.0, 1.0, 0.01)) -> None:
-        self.Qd = _as_matrix("Q", Q, 2)
-        self.Rd = _as_matrix("R", R, 2)
+        self.Qd = as_matrix("Q", Q, 2)
+        self.Rd = as_matrix("R", R, 2)
         for n, a in (("alpha1", alpha1), ("alpha2", alpha2)):
             if not math.isfinite(float(a)) or float(a) < 0:
                 raise InputError(f"{n} = {a!r}: expected a finite number >= 0")
         self.alpha1 = float(alpha1)
         self.alpha2 = float(alpha2)
         self.h = _finite_pos("h", h)
-        self.P0 = _as_matrix("P0", P0, 5)
+        self.P0 = as_matrix("P0", P0, 5)
         self._H = np.zeros((2, 5))
         self._H[0, 0] = self._H[1, 1] = 1.0
         self.reset({})

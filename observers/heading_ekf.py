@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm
 
 from observers.base import Observer
-from observers.consistency import _as_matrix
+from observers.consistency import as_matrix
 from observers.kalman import check_dt, gate_of, joseph_update, measurement
 from plants.angles import wrap_to_pi
 from plants.errors import InputError
@@ -76,7 +76,7 @@ class HeadingEKF(Observer):
         self.q_r, self.q_b = float(q_r), float(q_b)
         self.R_heading = np.array([[float(R_heading)]])
         self.R_rot = np.array([[float(R_rot)]])
-        self.P0 = _as_matrix("P0", P0, 3)
+        self.P0 = as_matrix("P0", P0, 3)
         self.input_name = input_name
         self._A = np.array([[0.0, 1.0, 0.0], [0.0, -1.0 / self.T, 0.0], [0.0, 0.0, 0.0]])
         self._B = np.array([0.0, self.K / self.T, 0.0])

@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from observers.base import Observer
-from observers.consistency import _as_matrix, nis
+from observers.consistency import as_matrix, nis
 from observers.kalman import check_dt, gate_of, joseph_update, measurement
 from plants.angles import wrap_to_pi
 from plants.core import FastFunction
@@ -89,15 +89,15 @@ class _ModelFilter(Observer):
         self.model = augment_kinematics(model)
         n = self.model.nx
         self.idx = {k: self.model.index(k) for k in _NAV}
-        self.Q = _as_matrix("Q", Q, n)
-        self.P0 = _as_matrix("P0", P0, n)
+        self.Q = as_matrix("Q", Q, n)
+        self.P0 = as_matrix("P0", P0, n)
         defaults = {"gnss": (4.0, 4.0), "heading": math.radians(0.5) ** 2,
                     "rot": math.radians(0.1) ** 2, "log": 0.01}
         sizes = {"gnss": 2, "heading": 1, "rot": 1, "log": 1}
         unknown = set(R) - set(sizes)
         if unknown:
             raise InputError(f"R: unknown channels {sorted(unknown)}; expected {sorted(sizes)}")
-        self.R = {c: _as_matrix(f"R[{c!r}]", R.get(c, defaults[c]), sizes[c]) for c in sizes}
+        self.R = {c: as_matrix(f"R[{c!r}]", R.get(c, defaults[c]), sizes[c]) for c in sizes}
         la = np.asarray(lever_arm, dtype=float)
         if la.shape != (2,):
             raise ShapeError(f"lever_arm: expected shape (2,), got {la.shape}")

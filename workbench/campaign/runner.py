@@ -277,7 +277,8 @@ def _load_cached(source: str) -> Any:
     return load_scenario(source)
 
 
-def _scenario_of(source: Any) -> Any:
+def scenario_of(source: Any) -> Any:
+    """The scenario object of a campaign source (a name or path is loaded once, cached)."""
     if isinstance(source, str | os.PathLike):
         return _load_cached(str(source))
     return source
@@ -299,7 +300,8 @@ def _track(log: Any, points: int) -> dict[str, list[float]] | None:
     return out
 
 
-def _clean_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
+def clean_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
+    """The metrics as a run record keeps them: booleans, finite numbers, nested dicts."""
     out: dict[str, Any] = {}
     for k, v in metrics.items():
         if isinstance(v, bool | np.bool_):
@@ -376,13 +378,13 @@ def run_one(
     try:
         from workbench.sim.engine import run as engine_run
 
-        scen = _scenario_of(scenario)
+        scen = scenario_of(scenario)
         if overrides:
             scen = scen.with_overrides(dict(overrides))
         res = engine_run(scen, seed=int(seed), parts=parts)
         record["status"] = str(res.status)
         record["message"] = str(getattr(res, "message", "") or "")
-        record["metrics"] = _clean_metrics(res.metrics)
+        record["metrics"] = clean_metrics(res.metrics)
         record["duration_s"] = float(res.duration_s)
         record["threads"] = dict(getattr(res, "threads", {}) or {})
         log = getattr(res, "log", None)
@@ -1049,7 +1051,7 @@ def run_campaign(
     if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(
             chunk_size, int | np.integer) or chunk_size < 1):
         raise InputError(f"chunk_size = {chunk_size!r}: expected an integer >= 1")
-    scen = _scenario_of(scenario) if isinstance(scenario, str | os.PathLike) else scenario
+    scen = scenario_of(scenario) if isinstance(scenario, str | os.PathLike) else scenario
     axes = [(str(k), list(v)) for k, v in axes]
     variants = expand_variants(axes)
     for v in variants:  # a variant the scenario rejects fails the campaign at once

@@ -81,7 +81,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     sub.required = True
     for name, (module, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
-        p.set_defaults(_module=module)
+        p.set_defaults(command_module=module)
         if only is None or name == only:
             importlib.import_module(module).register(p)
     return parser
@@ -110,7 +110,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return fail(str(exc), "ArgumentError", exc.usage)
     as_json = bool(getattr(args, "json", False))
     try:
-        module = importlib.import_module(args._module)
+        module = importlib.import_module(args.command_module)
         return int(module.run(args) or 0)
     except ArgumentError as exc:
         return fail(str(exc), "ArgumentError", exc.usage)

@@ -487,9 +487,10 @@ class FitProblem:
         rep = lambda a: np.concatenate([a] * P, axis=0)  # noqa: E731
         TH = np.repeat(thetas, nW, axis=0)
         X = self.kernel.simulate(rep(self.X0), rep(self.U), rep(self.H), rep(self.W), TH)
-        return self._nav(X).reshape(P, nW, *X.shape[1:2], 6)
+        return self.nav(X).reshape(P, nW, *X.shape[1:2], 6)
 
-    def _nav(self, X: Array) -> Array:
+    def nav(self, X: Array) -> Array:
+        """The (x, y, psi, u, v, r) columns of simulated states ``X`` (zeros where absent)."""
         out = np.zeros((*X.shape[:-1], 6))
         for j, col in enumerate(self.nav_cols):
             if col >= 0:
@@ -543,7 +544,7 @@ class FitProblem:
             B = self.X0[sl].shape[0]
             X, S = self.kernel.sensitivities(self.X0[sl], self.U[sl], self.H[sl], self.W[sl],
                                              np.tile(theta, (B, 1)))
-            nav = self._nav(X)
+            nav = self.nav(X)
             r = self.residuals_of(nav, self.T[sl])[..., active]
             Sn = np.zeros((*S.shape[:-2], 6, npar))
             for j, col in enumerate(self.nav_cols):
@@ -589,7 +590,7 @@ def window_errors(problem: FitProblem, theta: Array,
                                 np.array([w.h for w in wins]),
                                 np.array([w.disturbances for w in wins]),
                                 np.tile(theta, (len(wins), 1)))
-    nav = problem._nav(X)
+    nav = problem.nav(X)
     out = []
     for w, p in zip(wins, nav, strict=True):
         dpos = float(np.hypot(p[-1, 0] - w.target[-1, 0], p[-1, 1] - w.target[-1, 1]))

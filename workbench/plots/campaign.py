@@ -223,16 +223,16 @@ def plot_worst_run(scenario: Any, record: Mapping[str, Any],
         ``identical`` (its metrics equal the stored ones: the run is
         deterministic).
     """
-    from workbench.campaign.runner import _clean_metrics, _scenario_of
+    from workbench.campaign.runner import clean_metrics, scenario_of
     from workbench.sim.engine import run as engine_run
 
-    scen = _scenario_of(scenario)
+    scen = scenario_of(scenario)
     if record.get("variant"):
         scen = scen.with_overrides(dict(record["variant"]))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     res = engine_run(scen, seed=int(record["seed"]), out_dir=out, plot=True)
-    metrics = _clean_metrics(res.metrics)
+    metrics = clean_metrics(res.metrics)
     return {"out_dir": str(out), "seed": record["seed"], "variant": record.get("variant"),
             "metrics": metrics, "identical": metrics == record.get("metrics")}
 

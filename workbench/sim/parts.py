@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-from workbench.sim.scenario import SCHEMA, ScenarioError, _validate_table
+from workbench.sim.scenario import SCHEMA, ScenarioError, validate_table
 
 __all__ = ["Sensor", "Actuator", "Wind", "Current", "Environment", "sensor_tables",
            "actuator_tables", "environment_tables"]
@@ -31,7 +31,7 @@ class _Table:
             known = sorted(p.partition(".")[2] for p in SCHEMA if p.startswith(self.group + "."))
             raise ScenarioError(f"{type(self).__name__}({kind!r}): expected one of "
                                 f"{', '.join(known)}")
-        _validate_table(type(self).__name__, path, dict(params), SCHEMA[path] or {})
+        validate_table(type(self).__name__, path, dict(params), SCHEMA[path] or {})
         self.kind = kind
         self.params = dict(params)
 

@@ -309,7 +309,9 @@ _TOP = {"scenario", "ship", "environment", "actuators", "sensors", "observer", "
 _GROUPS = {"environment", "actuators", "sensors"}
 
 
-def _validate_table(src: str, path: str, raw: Any, specs: dict[str, _F]) -> dict[str, Any]:
+def validate_table(src: str, path: str, raw: Any, specs: dict[str, _F]) -> dict[str, Any]:
+    """The table ``[path]`` of ``src`` checked key by key against ``specs`` (unknown keys,
+    types and ranges), as a scenario file's tables are; a ScenarioError names the key."""
     if not isinstance(raw, dict):
         raise ScenarioError(f"{src}: [{path}] = {raw!r}: expected a table")
     unknown = sorted(set(raw) - set(specs))
@@ -432,12 +434,12 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>",
                 )
             if sub not in group:
                 continue
-            data.setdefault(head, {})[sub] = _validate_table(src, path, group[sub], specs or {})
+            data.setdefault(head, {})[sub] = validate_table(src, path, group[sub], specs or {})
         elif head in raw:
             if specs is None:
                 data[head] = _free_table(src, head, raw[head], head in ("observer", "controller"))
             else:
-                data[head] = _validate_table(src, head, raw[head], specs)
+                data[head] = validate_table(src, head, raw[head], specs)
     for g in _GROUPS:
         data.setdefault(g, {})
     sc = data["scenario"]

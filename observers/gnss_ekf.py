@@ -324,8 +324,8 @@ def froude_scaled_q(length: float, h: float) -> tuple[float, float]:
     Examples
     --------
     >>> q = froude_scaled_q(3.0, 0.1)        # the model itself: q^2 / h
-    >>> round(q[0], 9), round(q[1], 9)
-    (9e-05, 0.001)
+    >>> round(q[0], 9), round(q[1], 9)       # 0.005^2 / 0.1 each
+    (0.00025, 0.00025)
     """
     if not (math.isfinite(length) and length > 0 and math.isfinite(h) and h > 0):
         raise InputError(f"length = {length!r} m, h = {h!r} s: expected finite numbers > 0")

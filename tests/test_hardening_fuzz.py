@@ -64,16 +64,16 @@ def csv_text(draw) -> bytes:
     for _ in range(draw(st.sampled_from([0, 0, 1, 1, 2]))):
         kind = draw(st.sampled_from(["cell", "time", "drop", "extra", "header", "blank"]))
         k = draw(st.integers(0, n - 1))
-        if kind == "cell":
-            rows[k][draw(st.integers(0, len(header) - 1))] = draw(cell)
-        elif kind == "time":
+        if kind == "cell" and rows[k]:
+            rows[k][draw(st.integers(0, len(rows[k]) - 1))] = draw(cell)
+        elif kind == "time" and "t [s]" in header[: len(rows[k])]:
             rows[k][header.index("t [s]")] = repr(draw(st.sampled_from([0.0, -1.0, 0.1, 1e300])))
         elif kind == "drop":
             rows[k] = rows[k][:-1]
         elif kind == "extra":
             rows[k] = [*rows[k], "1.0"]
-        elif kind == "header":
-            header = header[: draw(st.integers(0, len(header) - 1))]
+        elif kind == "header" and len(header) > 1:
+            header = header[: draw(st.integers(1, len(header) - 1))]
         else:
             rows.insert(k, [""] * len(header))
     text = "\n".join([",".join(header), *(",".join(r) for r in rows)]) + "\n"

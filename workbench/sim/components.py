@@ -26,7 +26,7 @@ CONTROLLERS: dict[str, str] = {
     "heading-pid": "workbench.design.factories:make_heading_pid",
     "heading-autopilot": "workbench.design.factories:make_heading_autopilot",
     "los": "workbench.design.factories:make_path_follower",
-    "nmpc-berthing": "workbench.sim.berthing_nmpc:make_berthing_nmpc",
+    "nmpc-berthing": "workbench.design.berthing_nmpc:make_berthing_nmpc",
     "dp-pid": "controllers.dp:make_dp_pid",
 }
 

@@ -741,8 +741,12 @@ def execute(cl: ClosedLoop, out_dir: str | Path | None = None, plot: bool = Fals
     ----------
     cl : ClosedLoop
         From :func:`build`; run once (the log is new, the parts keep their state).
-    out_dir, plot, progress
-        As in :func:`run`.
+    out_dir : str or Path, optional
+        Write the results there, as :func:`run` does.
+    plot : bool
+        Also write plots to ``out_dir``.
+    progress : bool or None
+        Progress bar of the simulated time, as in :func:`run`.
     log : RunLog, optional
         The run's log, made beforehand by :func:`new_log` when a replaced part must
         read it as it fills (default: a new one).

@@ -379,3 +379,18 @@ def test_api_md_lists_every_public_name_with_a_runnable_example():
         for t in tests:
             runner.run(t)
     assert runner.failures == 0
+
+
+def test_readme_design_path_example_runs():
+    """The README's design-path block, executed as written: the KVLCC2 (course
+    unstable, K and T < 0) design gives a peaked 10 deg response with a small
+    overshoot (a few per cent; tests/test_design_path.py checks it against the
+    nonlinear closed loop)."""
+    text = (ROOT / "README.md").read_text()
+    start = text.index("## Design path: Nomoto to heading PID")
+    block = text[start:].split("```python\n", 1)[1].split("```", 1)[0]
+    ns: dict = {"__name__": "__main__"}
+    exec(compile(block, "README.md", "exec"), ns)
+    assert ns["nom"].K < 0 and ns["nom"].T < 0
+    peak = ns["step_peak"](ns["t"], ns["pred"]["psi"], math.radians(10.0))
+    assert 0.0 < peak["overshoot_fraction"] < 0.1

@@ -35,7 +35,7 @@ from typing import Any, Literal
 
 from plants.errors import ParameterError
 
-__all__ = ["ParamSpec", "ParameterSet", "load_parameter_file", "validate_parameters"]
+__all__ = ["ParamSpec", "ParameterSet", "load_parameter_file", "validate_parameters", "read_toml"]
 
 Check = Literal["any", "positive", "nonnegative", "negative", "nonpositive", "fraction", "nonzero"]
 
@@ -209,6 +209,43 @@ def validate_parameters(
     return out
 
 
+def read_toml(path: str | Path, what: str,
+              error: type[Exception] = ParameterError) -> dict[str, Any]:
+    """The TOML document in ``path``, or ``error`` naming the file and what is wrong.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    what : str
+        What the file should be, for the message (``"a TOML scenario"``).
+    error : exception class
+        Raised for a file that cannot be read, is not UTF-8 or is not TOML.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "x.toml"
+    >>> _ = f.write_bytes(b"a = [")
+    >>> try:
+    ...     read_toml(f, "a TOML file")
+    ... except ParameterError as exc:
+    ...     print("not valid TOML" in str(exc))
+    True
+    """
+    p = Path(path)
+    try:
+        with p.open("rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{p}: not valid TOML: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise error(f"{p}: not UTF-8 text (byte {exc.start}: {exc.reason}); "
+                    f"expected {what}") from None
+    except OSError as exc:
+        raise error(f"{p}: cannot be read ({exc.strerror or exc})") from None
+
+
 def read_ship_file(path: str | Path) -> dict[str, Any]:
     """Read a ship TOML file and check its table structure (not the values).
 
@@ -218,16 +255,7 @@ def read_ship_file(path: str | Path) -> dict[str, Any]:
         Unreadable TOML or a missing ``[ship]`` name/model/family.
     """
     p = Path(path)
-    try:
-        with p.open("rb") as fh:
-            doc = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{p}: not valid TOML: {exc}") from exc
-    except UnicodeDecodeError as exc:
-        raise ParameterError(f"{p}: not UTF-8 text (byte {exc.start}: {exc.reason}); "
-                             "expected a TOML parameter file") from None
-    except OSError as exc:
-        raise ParameterError(f"{p}: cannot be read: {exc}") from exc
+    doc = read_toml(p, "a TOML parameter file")
     ship = doc.get("ship")
     if not isinstance(ship, dict):
         raise ParameterError(f"{p}: table [ship] is missing")

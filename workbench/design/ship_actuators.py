@@ -20,11 +20,11 @@ figure the ship's data do not give; checks that need it fail with that reason.
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 from typing import Any
 
 from plants.errors import ParameterError
+from plants.parameters import read_toml
 
 __all__ = ["ACTUATOR_KEYS", "ship_actuator_data", "missing_reason"]
 
@@ -70,8 +70,7 @@ def ship_actuator_data(plant: Any) -> dict[str, dict[str, Any]]:
     path = Path(params.source_file) if params.source_file else None
     if path is None or not path.is_file():
         return out
-    with open(path, "rb") as fh:
-        doc = tomllib.load(fh)
+    doc = read_toml(path, "a TOML parameter file")
     table = doc.get("actuators", {})
     if not isinstance(table, dict):
         raise ParameterError(f"{path}: [actuators] must be a table")

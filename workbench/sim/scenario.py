@@ -85,13 +85,13 @@ from __future__ import annotations
 
 import copy
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from plants.errors import InputError, WorkbenchError
+from plants.parameters import read_toml
 
 __all__ = [
     "Scenario",
@@ -686,16 +686,7 @@ def load_scenario(name_or_path: str | Path | Scenario) -> Scenario:
     if isinstance(name_or_path, Scenario):
         return name_or_path
     path = scenario_path(name_or_path)
-    try:
-        with path.open("rb") as fh:
-            raw = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from exc
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason}); "
-                            "expected a TOML scenario") from None
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    raw = read_toml(path, "a TOML scenario", ScenarioError)
     data = validate_scenario(raw, str(path))
     sc = data["scenario"]
     return Scenario(sc["name"], data["ship"]["_family"], sc["description"], data, path)

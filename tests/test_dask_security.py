@@ -8,6 +8,8 @@ submit anything; the HTTP servers Dask starts publish nothing (every route 404).
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import urllib.error
 import urllib.request
 
@@ -16,8 +18,6 @@ import pytest
 pytest.importorskip("distributed")
 pytest.importorskip("cryptography")
 
-from distributed import Client  # noqa: E402
-from distributed.security import Security  # noqa: E402
 
 from workbench.campaign.dask_local import local_cluster  # noqa: E402
 
@@ -47,19 +47,44 @@ def _targets(cl, client):
     return [cl.scheduler_address, workers[0]]
 
 
-@pytest.mark.parametrize("how", ["no credentials", "plain tcp", "another cluster's certificate"])
-@pytest.mark.parametrize("target", ["scheduler", "worker"])
-def test_a_client_without_the_cluster_credentials_cannot_connect(cluster, how, target):
+#: one intrusion attempt, in a fresh process (its own event loop: a refused
+#: connection that leaves a Dask IO loop behind cannot disturb the next attempt)
+INTRUDER = """
+import sys
+from distributed import Client
+from distributed.security import Security
+address, how = sys.argv[1], sys.argv[2]
+kwargs = {"security": Security.temporary()} if how == "cert" else {}
+try:
+    client = Client(address, timeout="3s", **kwargs)
+    value = client.submit(pow, 3, 4).result(timeout=5)
+except Exception as exc:
+    print("REFUSED", type(exc).__name__)
+    sys.exit(3)
+print("ADMITTED", value)
+"""
+
+HOWS = {"no credentials": "none", "plain tcp": "tcp", "another cluster's certificate": "cert"}
+
+
+def test_a_client_without_the_cluster_credentials_cannot_connect(cluster):
+    """Each of the three intruders, at the scheduler and at a worker, is refused:
+    its process cannot open a client, let alone run ``pow(3, 4)`` in the cluster."""
     cl, client = cluster
-    address = dict(zip(["scheduler", "worker"], _targets(cl, client), strict=True))[target]
-    kwargs = {}
-    if how == "plain tcp":
-        address = address.replace("tls://", "tcp://")
-    elif how == "another cluster's certificate":
-        kwargs["security"] = Security.temporary()
-    with pytest.raises((OSError, TypeError, TimeoutError)):
-        intruder = Client(address, timeout="3s", **kwargs)
-        intruder.close()  # pragma: no cover - only reached if the cluster let it in
+    procs = {}
+    for target, address in zip(["scheduler", "worker"], _targets(cl, client), strict=True):
+        for how, code in HOWS.items():
+            addr = address.replace("tls://", "tcp://") if code == "tcp" else address
+            procs[(target, how)] = subprocess.Popen(
+                [sys.executable, "-c", INTRUDER, addr, code], stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL, text=True)
+    for (target, how), proc in procs.items():
+        try:
+            out, _ = proc.communicate(timeout=90)
+        except subprocess.TimeoutExpired:  # pragma: no cover - a hang is a failure too
+            proc.kill()
+            pytest.fail(f"{how} at the {target}: the attempt did not finish")
+        assert proc.returncode == 3 and out.startswith("REFUSED"), (target, how, out)
 
 
 @pytest.mark.parametrize("route", ["/health", "/info/main/workers.html", "/json/identity.json",

@@ -373,6 +373,13 @@ def make_gnss_heading_ekf(plant: object, section: Mapping[str, object],
     """Factory of ``gnss-heading-ekf``: :func:`make_gnss_ekf` keys plus the heading
     EKF's ``K`` (1/s), ``T`` (s), ``q_r``, ``q_b``, ``R_heading`` (rad^2),
     ``R_rot`` ((rad/s)^2). K and T default to 0 and 30 s (no rudder model).
+
+    ``R_heading`` defaults to the compass's whole error variance, as ``R`` of the
+    GNSS does (``noise^2 + drift^2``): white noise, bias and slow oscillation,
+    ``noise^2 + bias^2 + oscillation^2 / 2`` (deg, the scenario's
+    ``[sensors.heading]``, with the sensor model's defaults 0.1, 0.75 and 1.0 deg).
+    A filter that assumed the white noise alone would see the bias as an outlier
+    at every fix and its innovation gate would drop most of them.
     """
     from observers.heading_ekf import HeadingEKF
 
@@ -381,7 +388,9 @@ def make_gnss_heading_ekf(plant: object, section: Mapping[str, object],
     g = _gnss_from_section({k: v for k, v in section.items() if k not in hk}, scenario,
                            _length(plant))
     sensors = getattr(scenario, "data", {}).get("sensors", {})
-    hn = math.radians(float(sensors.get("heading", {}).get("noise", 0.1)))
+    hs = sensors.get("heading", {})
+    hn = math.radians(math.sqrt(float(hs.get("noise", 0.1)) ** 2 + float(hs.get("bias", 0.75)) ** 2
+                                + float(hs.get("oscillation", 1.0)) ** 2 / 2.0))
     rn = math.radians(float(sensors.get("rot", {}).get("noise", 0.5 / 60.0)))
     he = HeadingEKF(K=float(section.get("K", 0.0)), T=float(section.get("T", 30.0)),  # type: ignore[arg-type]
                     q_r=float(section.get("q_r", 1e-8)),  # type: ignore[arg-type]

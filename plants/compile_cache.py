@@ -15,6 +15,13 @@ library runs its code, so the cache trusts nothing it did not write itself:
   library; if that fails too the CasADi virtual machine evaluates the function.
   Each such event gives exactly one warning.
 
+The libraries are compiled with :data:`CFLAGS`: ``-O3`` and flags that change
+speed, never values (no ``-ffast-math``, no ``-march=native``, so a library is
+valid on any machine of the same architecture, and ``-ffp-contract=off`` so that
+no multiply-add is fused where the processor has FMA: the results are those of
+CasADi's virtual machine). The compiler and the flags are part of each
+library's key (:func:`build_key`).
+
 Files are replaced atomically (``os.replace``) and never rewritten in place, so
 a library already mapped by a running process is never truncated under it.
 """
@@ -32,7 +39,20 @@ from pathlib import Path
 
 import casadi as ca
 
-__all__ = ["CompileCacheWarning", "cache_dir", "check_private", "load_or_build"]
+__all__ = ["CFLAGS", "CompileCacheWarning", "build_key", "cache_dir", "check_private",
+           "load_or_build"]
+
+#: Flags of every compiled library. ``-fno-semantic-interposition`` lets the
+#: compiler inline the generated helpers (``casadi_sq``, ``casadi_fabs``, ...)
+#: instead of calling them through the PLT; ``-fno-math-errno`` lets it emit the
+#: square-root instruction without the errno fallback; ``-ffp-contract=off``
+#: forbids fused multiply-adds (they would change results on FMA targets).
+#: None of them is meant to change a value (no reassociation, no fast-math).
+CFLAGS: tuple[str, ...] = ("-O3", "-fPIC", "-shared", "-fno-semantic-interposition",
+                           "-fno-math-errno", "-ffp-contract=off")
+#: Linked after the source: binds ``exp``/``pow`` to libm's current symbol
+#: versions (not the compatibility wrappers an unlinked library falls back to).
+LDLIBS: tuple[str, ...] = ("-lm",)
 
 
 class CompileCacheWarning(UserWarning):
@@ -153,8 +173,8 @@ def _build(function: ca.Function, folder: Path, stem: str, cc: str) -> Path:
         gen.add(function)
         gen.generate(tmp + os.sep)
         tmp_lib = Path(tmp) / "lib.so"
-        subprocess.run([cc, "-O2", "-fPIC", "-shared", str(Path(tmp) / cfile), "-o",
-                        str(tmp_lib)], check=True, capture_output=True)
+        subprocess.run([cc, *CFLAGS, str(Path(tmp) / cfile), "-o", str(tmp_lib), *LDLIBS],
+                       check=True, capture_output=True)
         os.chmod(tmp_lib, 0o700)
         digest = hashlib.sha256(tmp_lib.read_bytes()).hexdigest()
         lib = folder / f"{stem}-{digest[:16]}.so"
@@ -165,6 +185,26 @@ def _build(function: ca.Function, folder: Path, stem: str, cc: str) -> Path:
         os.replace(tmp_lib, lib)
         os.replace(tmp_ptr, folder / f"{stem}.sha256")
     return lib
+
+
+def build_key(key: str, cc: str) -> str:
+    """The key of a library: ``key`` of the function with the compiler and flags.
+
+    Parameters
+    ----------
+    key : str
+        Hex key of the function.
+    cc : str
+        Path of the C compiler.
+
+    Returns
+    -------
+    str
+        20 hex digits; a change of compiler or of :data:`CFLAGS`/:data:`LDLIBS`
+        gives a new key, so a library built otherwise is never loaded for it.
+    """
+    text = "\0".join([key, os.path.realpath(cc), *CFLAGS, "|", *LDLIBS])
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
 _WARNED: set[str] = set()
@@ -201,7 +241,7 @@ def load_or_build(function: ca.Function, key: str) -> ca.Function:
     if problem is not None:
         _warn_once(f"compile cache refused: {problem}; evaluating with CasADi's VM")
         return function
-    stem = f"{name}_{key}"
+    stem = f"{name}_{build_key(key, cc)}"
     reason = None
     try:
         return ca.external(name, str(_verified(folder, stem)))

@@ -164,9 +164,11 @@ def as_finite_vector(value: ArrayLike | None, n: int, name: str) -> Array:
 def compile_function(function: ca.Function) -> ca.Function:
     """The same CasADi Function as generated C, compiled and loaded (cached on disk).
 
-    The generated C code compiled with ``-O2`` replaces CasADi's virtual machine
+    The generated C code compiled with :data:`plants.compile_cache.CFLAGS` (``-O3``,
+    no fast-math) replaces CasADi's virtual machine
     (``workbench bench`` measures both; figures in ``docs/benchmarks.md``). The
-    shared library is keyed by a hash of the serialised function and kept in
+    shared library is keyed by a hash of the serialised function, the compiler and
+    its flags, and kept in
     ``$WORKBENCH_CACHE`` (default ``~/.cache/ship-workbench``), so each distinct
     function compiles once per machine. The cache is private and verified
     (:mod:`plants.compile_cache`): a folder or file not owned by the user or

@@ -135,6 +135,7 @@ class TrajectoryKernel:
         self.nc = self.nu + self.nw + 1
         self.theta0 = np.array([plant.p[f] for f in self.free], dtype=float)
         self._maps: dict[tuple[str, int], ca.Function] = {}
+        self._buffers: dict[tuple[str, int], Any] = {}
 
     # ------------------------------------------------------------ building
     @cached_property
@@ -254,6 +255,43 @@ class TrajectoryKernel:
                                    else base.map(batch))
         return self._maps[key]
 
+    def _eval(self, kind: str, batch: int, args: Sequence[Array]) -> list[Array]:
+        """Evaluate the mapped function through CasADi's buffer interface.
+
+        ``args`` hold each input's entries in column-major order (any shape, C
+        contiguous); the outputs are returned the same way, as flat dense arrays
+        (structural zeros of a sparse output filled in). This skips the conversion
+        of arguments and results to and from ``DM``, which costs as much as the
+        compiled steps for large batches.
+        """
+        key = (kind, batch)
+        f = self._mapped(kind, batch)
+        if key not in self._buffers:
+            buf, run = f.buffer()
+            where = [None if f.sparsity_out(i).is_dense()
+                     else np.asarray(f.sparsity_out(i).find(), dtype=np.intp)
+                     for i in range(f.n_out())]
+            self._buffers[key] = (buf, run, where)
+        buf, run, where = self._buffers[key]
+        flat = []
+        for i, a in enumerate(args):
+            a = np.ascontiguousarray(a, dtype=float).reshape(-1)
+            if a.size != f.nnz_in(i):
+                raise ShapeError(f"{f.name()}: input {i} has {a.size} entries, "
+                                 f"expected {f.nnz_in(i)}")
+            buf.set_arg(i, memoryview(a))
+            flat.append(a)  # keep alive during the call
+        outs = [np.empty(f.nnz_out(i)) for i in range(f.n_out())]
+        for i, o in enumerate(outs):
+            buf.set_res(i, memoryview(o))
+        run()
+        for i, idx in enumerate(where):
+            if idx is not None:
+                dense = np.zeros(f.numel_out(i))
+                dense[idx] = outs[i]
+                outs[i] = dense
+        return outs
+
     # ------------------------------------------------------------ checks
     def _schedule(self, x0: ArrayLike, inputs: ArrayLike, h: ArrayLike,
                   disturbances: ArrayLike | None, theta: ArrayLike | None
@@ -346,16 +384,14 @@ class TrajectoryKernel:
         K = self.chunk
         if self.lanes > 1 and B >= self.lanes and until is None:
             return self._simulate_lanes(X0, C, TH, N)
-        f = self._mapped("chunk", B)
         out = np.empty((B, Np + 1, self.nx))
         out[:, 0] = X0
-        xk = X0.T.copy()
-        thT = TH.T.copy()
+        xk = X0  # (B, nx): column-major (nx, B); trajectory b in columns b K .. b K + K - 1
         for j in range(Np // K):
-            Cj = C[:, j * K:(j + 1) * K, :].transpose(2, 0, 1).reshape(self.nc, B * K)
-            Xj = np.asarray(f(xk, Cj, thT)).reshape(self.nx, B, K)
-            out[:, 1 + j * K: 1 + (j + 1) * K] = Xj.transpose(1, 2, 0)
-            xk = np.ascontiguousarray(Xj[:, :, -1])
+            (Xj,) = self._eval("chunk", B, [xk, C[:, j * K:(j + 1) * K, :], TH])
+            Xj = Xj.reshape(B, K, self.nx)
+            out[:, 1 + j * K: 1 + (j + 1) * K] = Xj
+            xk = Xj[:, -1]
             if until is not None:
                 if not single:
                     raise InputError("until: only for one trajectory (x0 of shape (nx,))")
@@ -376,16 +412,16 @@ class TrajectoryKernel:
             TH = np.concatenate([TH, np.repeat(TH[-1:], pad, axis=0)])
         Bp = B + pad
         M = Bp // L
-        f = self._mapped("lanes", M)
         out = np.empty((Bp, Np + 1, nx))
         out[:, 0] = X0
-        xk = X0.T.copy()
-        thT = np.ascontiguousarray(TH.T)
+        xk = X0  # column-major (nx, L) per group: lane l of group m in column m L + l
         for j in range(Np // K):
-            Cj = C[:, j * K:(j + 1) * K, :].reshape(M, L, K, nc).transpose(3, 0, 2, 1)
-            Xj = np.asarray(f(xk, Cj.reshape(nc, M * K * L), thT)).reshape(nx, M, K, L)
-            out[:, 1 + j * K: 1 + (j + 1) * K] = Xj.transpose(1, 3, 2, 0).reshape(Bp, K, nx)
-            xk = np.ascontiguousarray(Xj[:, :, -1, :].reshape(nx, Bp))
+            # column m K L + k L + l holds step k of lane l of group m
+            Cj = C[:, j * K:(j + 1) * K, :].reshape(M, L, K, nc).transpose(0, 2, 1, 3)
+            (Xj,) = self._eval("lanes", M, [xk, Cj, TH])
+            Xj = Xj.reshape(M, K, L, nx).transpose(0, 2, 1, 3)  # (M, L, K, nx)
+            out[:, 1 + j * K: 1 + (j + 1) * K] = Xj.reshape(Bp, K, nx)
+            xk = Xj[:, :, -1].reshape(Bp, nx)
         return out[:B, : N + 1]
 
     def sensitivities(
@@ -412,25 +448,22 @@ class TrajectoryKernel:
         X0, C, TH, single = self._schedule(x0, inputs, h, disturbances, theta)
         B, Np = X0.shape[0], C.shape[1]
         N = np.shape(inputs)[-2]
-        f = self._mapped("jac", B)
         K, nx, npar = self.chunk, self.nx, self.np
         X = np.empty((B, Np + 1, nx))
         S = np.zeros((B, Np + 1, nx, npar))
         X[:, 0] = X0
-        xk = X0.T.copy()
-        thT = TH.T.copy()
+        xk = X0
         for j in range(Np // K):
-            Cj = C[:, j * K:(j + 1) * K, :].transpose(2, 0, 1).reshape(self.nc, B * K)
-            Xj, Jx, Jp = f(xk, Cj, thT)
-            Xj = np.asarray(Xj).reshape(nx, B, K)
-            # mapped Jacobians are concatenated horizontally per trajectory
-            Jx = np.asarray(Jx).reshape(nx * K, B, nx).transpose(1, 0, 2)
-            Jp = np.asarray(Jp).reshape(nx * K, B, npar).transpose(1, 0, 2)
+            Xj, Jx, Jp = self._eval("jac", B, [xk, C[:, j * K:(j + 1) * K, :], TH])
+            Xj = Xj.reshape(B, K, nx)
+            # mapped Jacobians are concatenated horizontally per trajectory (column-major)
+            Jx = Jx.reshape(B, nx, nx * K).transpose(0, 2, 1)
+            Jp = Jp.reshape(B, npar, nx * K).transpose(0, 2, 1)
             S0 = S[:, j * K]  # (B, nx, np)
             Sj = np.einsum("bij,bjk->bik", Jx, S0) + Jp  # (B, nx*K, np); vec is column-major
             S[:, 1 + j * K: 1 + (j + 1) * K] = Sj.reshape(B, K, nx, npar)
-            X[:, 1 + j * K: 1 + (j + 1) * K] = Xj.transpose(1, 2, 0)
-            xk = np.ascontiguousarray(Xj[:, :, -1])
+            X[:, 1 + j * K: 1 + (j + 1) * K] = Xj
+            xk = Xj[:, -1]
         X, S = X[:, : N + 1], S[:, : N + 1]
         return (X[0], S[0]) if single else (X, S)
 

@@ -80,8 +80,12 @@ def _ssqrt(x: Any, eps: float = _EPS_SQRT) -> Any:
 
 
 def _sgnsqrt(s: Any, eps: float = _EPS_SGN) -> Any:
-    """sgn(s) sqrt(|s|) with a finite slope 1/eps at 0."""
-    return s / (s**2 + eps**4) ** 0.25
+    """sgn(s) sqrt(|s|) with a finite slope 1/eps at 0: s / (s^2 + eps^4)^(1/4).
+
+    The fourth root is taken as two square roots (a hardware instruction each,
+    several times cheaper than ``pow`` in compiled code; equal to round-off).
+    """
+    return s / ca.sqrt(ca.sqrt(s**2 + eps**4))
 
 
 def crossflow_integrals(a: Any, c_Y: Any, c_N: Any, L: Any) -> tuple[Any, Any]:

@@ -257,10 +257,13 @@ def apparent_wind_components(u: Any, v: Any, psi: Any, U_T: Any, dir_T: Any) -> 
     cs = _is_casadi(u, v, psi, U_T, dir_T)
     cos, sin = (ca.cos, ca.sin) if cs else (np.cos, np.sin)
     # air velocity relative to the ship, body frame: true air velocity (towards
-    # dir_T + pi) rotated into the body frame, minus the ship's own velocity
-    rel = dir_T - psi
-    wx = -U_T * cos(rel) - u
-    wy = -U_T * sin(rel) - v
+    # dir_T + pi) rotated into the body frame, minus the ship's own velocity.
+    # cos/sin(dir_T - psi) by the difference formulas: cos psi and sin psi are the
+    # ones of the kinematics, and those of dir_T stay the same over a held step,
+    # so compiled code evaluates no trigonometric function here per RK4 stage.
+    cd, sd, cp, sp = cos(dir_T), sin(dir_T), cos(psi), sin(psi)
+    wx = -U_T * (cd * cp + sd * sp) - u
+    wy = -U_T * (sd * cp - cd * sp) - v
     return -wx, -wy
 
 

@@ -163,7 +163,10 @@ class TrajectoryKernel:
         k3 = rhs(x + 0.5 * h * k2, c, th)
         k4 = rhs(x + h * k3, c, th)
         xn = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        return ca.Function(self._name("ksub"), [x, c, th], [xn], ["x", "c", "theta"], ["xn"])
+        # cse: one node per distinct subexpression (shared by the four stages where
+        # they agree, e.g. terms of the held input); the same values, shorter code
+        return ca.Function(self._name("ksub"), [x, c, th], [xn], ["x", "c", "theta"], ["xn"],
+                           {"cse": True})
 
     @cached_property
     def step_function(self) -> ca.Function:
@@ -214,7 +217,7 @@ class TrajectoryKernel:
                 xi = sub(xi, c[:, i], th[:, i])
             cols.append(xi)
         xn = ca.horzcat(*cols)
-        lanes = ca.Function(self._name(f"lanes{L}"), [x, c, th], [xn])
+        lanes = ca.Function(self._name(f"lanes{L}"), [x, c, th], [xn], {"cse": True})
         acc = lanes.mapaccum("acc", K)
         x0 = ca.MX.sym("x0", self.nx, L)
         C = ca.MX.sym("C", self.nc, L * K)

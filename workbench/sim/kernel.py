@@ -41,6 +41,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from plants.core import Plant, casadi_name, compile_function
+from plants.discretize import rk_step
 from plants.errors import InputError, ShapeError
 from workbench.limits import MAX_STEPS, check_size
 
@@ -158,11 +159,7 @@ class TrajectoryKernel:
                 f"the dynamics of {plant.name} cannot take parameters {list(self.free)} as "
                 f"symbols ({exc}); free only coefficients of the equations of motion"
             ) from exc
-        k1 = rhs(x, c, th)
-        k2 = rhs(x + 0.5 * h * k1, c, th)
-        k3 = rhs(x + 0.5 * h * k2, c, th)
-        k4 = rhs(x + h * k3, c, th)
-        xn = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        xn = rk_step(lambda xi: rhs(xi, c, th), x, h)  # the one RK4 definition
         # cse: one node per distinct subexpression (shared by the four stages where
         # they agree, e.g. terms of the held input); the same values, shorter code
         return ca.Function(self._name("ksub"), [x, c, th], [xn], ["x", "c", "theta"], ["xn"],

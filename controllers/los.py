@@ -42,6 +42,13 @@ wheel-over run before the arc, minus the distance still to go over ``R``), so
 the commanded course turns continuously from the wheel-over point on and the
 turn is begun and ended ``lead`` m early.
 
+Turning within the ship's means (``min_turn_radius`` of :class:`PathFollower`): the
+command handed to the autopilot may be limited to the rate of turn ``U / R_min`` of a
+steady turn of radius ``R_min`` at the present speed ``U`` (the turning radius at a
+rudder well below the limit), so that a path the ship cannot follow at its present
+speed leaves a cross-track error for LOS to correct rather than a course error that
+holds the rudder at its limit.
+
 The LOS observer (:class:`LOSObserver`) smooths the commanded angle and gives
 its rate: ``chi_hat+ = chi_hat + h (rate_hat + K_f wrap(chi_cmd - chi_hat))``,
 with ``rate_hat`` from the dirty derivative ``s / (T_f s + 1)`` of ``chi_hat``
@@ -572,11 +579,20 @@ class PathFollower(Controller):
         Smoothing of the command; None passes it through with zero rate.
     h : float
         Nominal sample time, s.
+    min_turn_radius : float or None
+        With a value (m, > 0) the command handed to the autopilot turns no faster than
+        ``U / min_turn_radius`` (``U``: the estimate's ``sog``, m/s), and its rate is
+        clipped to that: the path is then asked only for turning that the ship makes
+        with the rudder whose steady turning radius this is, leaving the rest of the
+        rudder to the feedback. None: no limit.
     """
 
     def __init__(self, waypoints: WaypointManager, guidance: LOSGuidance,
                  autopilot: HeadingAutopilot | CourseAutopilot,
-                 observer: LOSObserver | None = None, h: float = 0.1) -> None:
+                 observer: LOSObserver | None = None, h: float = 0.1,
+                 min_turn_radius: float | None = None) -> None:
+        self.min_turn_radius = (None if min_turn_radius is None
+                                else require_positive("min_turn_radius", min_turn_radius))
         want = "chi_d" if isinstance(autopilot, CourseAutopilot) else "psi_d"
         if guidance.output != want:
             raise InputError(
@@ -600,6 +616,7 @@ class PathFollower(Controller):
         self._obs_started = False
         self._diag: dict[str, float] = {}
         self._ap_names: dict[str, str] = {}  # autopilot diagnostic -> "ap_" name
+        self._limited: float | None = None
 
     def step(self, t: float, estimate: Mapping[str, float],
              reference: Mapping[str, Any] | None = None) -> dict[str, float]:
@@ -640,6 +657,8 @@ class PathFollower(Controller):
             else:
                 a, w = self.observer.step(cmd, h)
             ref = {key: a, rate_key: w}
+        if self.min_turn_radius is not None:
+            ref = self._rate_limited(ref, key, rate_key, estimate, h)
         out = self.autopilot.step(t, estimate, ref)
         self._diag = {
             "cross_track": ye,
@@ -661,6 +680,31 @@ class PathFollower(Controller):
                 name = names[k] = "ap_" + k
             self._diag[name] = v
         return out
+
+    def _rate_limited(self, ref: dict[str, float], key: str, rate_key: str,
+                      estimate: Mapping[str, float], h: float) -> dict[str, float]:
+        """The command with its rate of turn limited to ``U / min_turn_radius``, rad, rad/s.
+
+        The limited angle moves towards the smoothed command by at most ``h U / R_min``
+        per step (``U``: the estimated speed over ground), and the rate fed forward is
+        clipped to ``U / R_min``.
+        """
+        assert self.min_turn_radius is not None
+        try:
+            U = float(estimate["sog"])
+        except KeyError:
+            raise InputError("min_turn_radius needs the speed over ground 'sog' (m/s) in the "
+                             f"estimate; keys: {sorted(estimate)}") from None
+        if not math.isfinite(U):
+            raise InputError(f"estimate sog = {U!r}: expected a finite speed, m/s")
+        r_max = abs(U) / self.min_turn_radius
+        prev = self._limited
+        if prev is None:
+            self._limited = ref[key]
+            return {key: ref[key], rate_key: max(-r_max, min(r_max, ref[rate_key]))}
+        step = max(-r_max * h, min(r_max * h, float(wrap_to_pi(ref[key] - prev))))
+        self._limited = float(wrap_to_pi(prev + step))
+        return {key: self._limited, rate_key: max(-r_max, min(r_max, ref[rate_key]))}
 
     def diagnostics(self) -> dict[str, float]:
         """Cross-track and along-track distance (m), path angle, commands (rad), segment."""
@@ -688,7 +732,8 @@ def waypoints_from(seq: Sequence[Sequence[float]]) -> NDArray[np.float64]:
 
 
 _LOS_KEYS = {"guidance", "lookahead", "kappa", "gamma", "radius", "switching", "K_f", "T_f",
-             "los_rate_max", "observer", "turn_radius", "wheel_over_lead", "turn_rate_ramp"}
+             "los_rate_max", "observer", "turn_radius", "wheel_over_lead", "turn_rate_ramp",
+             "min_turn_radius"}
 
 
 def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any,
@@ -704,7 +749,10 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any,
     ``los_rate_max`` (deg/s, default 1), ``turn_radius`` (m: with it the corners
     become arcs of that radius, :class:`FilletWaypointManager`, and ``radius``
     only marks the final waypoint as reached), ``wheel_over_lead`` (m, default 0,
-    with ``turn_radius``), ``turn_rate_ramp`` (m, default 0, at most the lead), and
+    with ``turn_radius``), ``turn_rate_ramp`` (m, default 0, at most the lead),
+    ``min_turn_radius`` (m: the
+    command's rate of turn limited to ``sog / min_turn_radius``, see
+    :class:`PathFollower`), and
     the autopilot keys of :func:`controllers.autopilot.autopilot_kwargs` (``nomoto``
     supplies K and T when the table gives neither them nor the gains). The waypoints are
     ``[reference] waypoints`` (m, [north, east]).
@@ -748,4 +796,6 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any,
         obs = LOSObserver(float(section.get("K_f", 0.2)),
                           None if "T_f" not in section else float(section["T_f"]),
                           math.radians(float(section.get("los_rate_max", 1.0))))
-    return PathFollower(wpm, guidance, ap, obs, h=ap_kw["h"])
+    return PathFollower(wpm, guidance, ap, obs, h=ap_kw["h"],
+                        min_turn_radius=None if "min_turn_radius" not in section
+                        else float(section["min_turn_radius"]))

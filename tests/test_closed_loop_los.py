@@ -14,11 +14,11 @@ Bounds come from the design requirement, not from a recorded run:
 - rudder rate RMS <= half the SOLAS steering-gear rate (2.32 deg/s): the gear
   is not driven at its rate limit by sensor noise;
 - every waypoint reached within the scenario duration;
-- rudder at its limit: the target is <= 10 % of the run, NOT reached (seeds 1-3:
-  11.9, 8.6 and 12.9 %; mostly the 90 deg turn, where the fillet's rate of turn
-  at the approach speed needs more than the usable rudder, and the counter-rudder
-  after it). The bound asserted is that achieved level, <= 14 %, a regression
-  check that fails if the turns saturate the rudder more than they do now.
+- rudder at its limit: the target is <= 10 % of the run, reached on seeds 1 and 2
+  but NOT on seed 3 (seeds 1-3: 8.3, 6.9 and 10.4 %, with the command's rate of turn
+  limited to U/887 m; 11.9, 8.6 and 12.9 % without the limit). The bound asserted is
+  that achieved level, <= 11 %, a regression check that fails if the turns saturate
+  the rudder more than they do now (12.9 % without the limit fails it).
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ def _check_kvlcc2(res) -> None:
     assert m["sog_rms_error_mps"] <= 0.02 * 7.97
     assert m["cog_rms_error_deg"] <= math.degrees(math.atan(0.05 * KVLCC2_L / lookahead))
     assert m["rudder_rate_rms_deg_s"] <= 0.5 * 2.32
-    assert m["rudder_saturated_fraction"] <= 0.14  # achieved level; the 0.10 target is not met
+    assert m["rudder_saturated_fraction"] <= 0.11  # achieved level; 0.10 not met on seed 3
 
 
 def test_kvlcc2_los_gnss_ekf_meets_the_cross_track_target(kvlcc2_seed1) -> None:

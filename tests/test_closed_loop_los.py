@@ -15,10 +15,10 @@ Bounds come from the design requirement, not from a recorded run:
   is not driven at its rate limit by sensor noise;
 - every waypoint reached within the scenario duration;
 - rudder at its limit: the target is <= 10 % of the run, reached on seeds 1 and 2
-  but NOT on seed 3 (seeds 1-3: 8.3, 6.9 and 10.4 %, with the command's rate of turn
-  limited to U/887 m; 11.9, 8.6 and 12.9 % without the limit). The bound asserted is
+  but NOT on seed 3 (seeds 1-3: 9.6, 6.9 and 10.2 %, with the command's rate of turn
+  limited to U/887 m; 10.6, 8.4 and 12.3 % without the limit). The bound asserted is
   that achieved level, <= 11 %, a regression check that fails if the turns saturate
-  the rudder more than they do now (12.9 % without the limit fails it).
+  the rudder more than they do now (12.3 % without the limit fails it).
 """
 
 from __future__ import annotations

@@ -183,14 +183,18 @@ class TrajectoryKernel:
             xn = sub(xn, c, th)
         return ca.Function(self._name("kstep"), [x, c, th], [xn], ["x", "c", "theta"], ["xn"])
 
-    @cached_property
-    def chunk_function(self) -> ca.Function:
-        """``(x0, C, theta) -> X``: ``chunk`` steps, X of shape (nx, chunk), compiled."""
+    def _chunk_expression(self) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:
+        """Symbols ``x0, C, theta`` and ``X``: ``chunk`` steps of :attr:`step_function`."""
         acc = self.step_function.mapaccum("acc", self.chunk)
         x0 = ca.MX.sym("x0", self.nx)
         C = ca.MX.sym("C", self.nc, self.chunk)
         th = ca.MX.sym("theta", self.np)
-        X = acc(x0, C, ca.repmat(th, 1, self.chunk))
+        return x0, C, th, acc(x0, C, ca.repmat(th, 1, self.chunk))
+
+    @cached_property
+    def chunk_function(self) -> ca.Function:
+        """``(x0, C, theta) -> X``: ``chunk`` steps, X of shape (nx, chunk), compiled."""
+        x0, C, th, X = self._chunk_expression()
         f = ca.Function(self._name("chunk"), [x0, C, th], [X], ["x0", "C", "theta"], ["X"])
         return compile_function(f) if self.compiled else f
 
@@ -227,11 +231,7 @@ class TrajectoryKernel:
     @cached_property
     def chunk_jacobian(self) -> ca.Function:
         """``(x0, C, theta) -> (X, dvec(X)/dx0, dvec(X)/dtheta)``, compiled."""
-        acc = self.step_function.mapaccum("acc", self.chunk)
-        x0 = ca.MX.sym("x0", self.nx)
-        C = ca.MX.sym("C", self.nc, self.chunk)
-        th = ca.MX.sym("theta", self.np)
-        X = acc(x0, C, ca.repmat(th, 1, self.chunk))
+        x0, C, th, X = self._chunk_expression()
         v = ca.vec(X)
         f = ca.Function(self._name("chunkjac"), [x0, C, th],
                         [X, ca.jacobian(v, x0), ca.jacobian(v, th)],

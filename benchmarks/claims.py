@@ -17,9 +17,10 @@ chosen on a seed of 100 or more. Each study lists ``chosen_on`` and ``looked_at`
 
 Studies (``--studies``, default all):
 
-- ``windup``: 40 deg heading steps (KVLCC2 +-40, cargo-nomoto2 +40) with the
-  wind off and no compass bias: time to settle within 1 deg, target 3 T (T the
-  Nomoto T of the design); seeds 101-110 of the sensor noise.
+- ``windup``: 40 deg heading steps (KVLCC2 +-40, cargo-nomoto2 +40, container +40)
+  with the wind off and no compass bias: time to settle within 1 deg, target 3 T (T
+  the Nomoto T of the design); seeds 101-110 of the sensor noise. The container's
+  peak heel is scored against its scenario's roll limit (10 deg).
 - ``los``: ``kvlcc2-los-gnss-ekf`` on seeds 101-110 (parameters chosen on seeds
   1-3 and 11-13): path deviation RMS (target 0.1 L = 32 m), rudder saturated
   fraction (target 10 %), steady cross-track RMS (target 0.05 L = 16 m).
@@ -164,20 +165,28 @@ def _windup_one(args: tuple[str, float, int, float]) -> dict[str, Any]:
     psi = res.log.state("psi")
     ts = settle_time(res.log.time, psi, math.radians(step), math.radians(1.0))
     over_deg = math.degrees(float(np.max(np.sign(step) * (psi - math.radians(step)))))
-    return {"scenario": name, "step_deg": step, "seed": seed, "T_s": T, "settle_s": ts,
-            "overshoot_deg": over_deg, "status": res.status,
-            "settled_by_end": bool(ts < duration - STEP_AT - 1.0)}
+    out = {"scenario": name, "step_deg": step, "seed": seed, "T_s": T, "settle_s": ts,
+           "overshoot_deg": over_deg, "status": res.status,
+           "settled_by_end": bool(ts < duration - STEP_AT - 1.0)}
+    if "roll_max_deg" in res.metrics:   # a ship with roll: its heel and the run's limit
+        out["heel_max_deg"] = float(res.metrics["roll_max_deg"])
+        out["heel_limit_deg"] = float(res.metrics["roll_max_deg"]
+                                      + res.metrics["roll_margin_deg"])
+    return out
 
 
 def study_windup(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
     cases = [("kvlcc2-heading-autopilot", -40.0, 1500.0), ("kvlcc2-heading-autopilot", 40.0,
                                                              1500.0),
-             ("cargo-nomoto2-heading", 40.0, 800.0)]
+             ("cargo-nomoto2-heading", 40.0, 800.0), ("container-heading-roll", 40.0, 300.0)]
     items = [(n, s, seed, d) for n, s, d in cases for seed in seeds]
     rows = _pool_map(_windup_one, items, jobs)
     out: dict[str, Any] = {"seeds": list(seeds), "chosen_on": [],
                            "note": "integral band limit/Kp and tracking time sqrt(Ti Td) "
-                                   "are derived from the design, no seed chose them",
+                                   "are derived from the design, no seed chose them; the "
+                                   "container's wn is the ship's bang-bang 40 deg turn at its "
+                                   "15 deg rudder limit (no seed), though seeds 101-110 were "
+                                   "in view while the design route was explored",
                            "cases": {}}
     for n, s, _ in cases:
         sel = [r for r in rows if r["scenario"] == n and r["step_deg"] == s]
@@ -185,6 +194,9 @@ def study_windup(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
         out["cases"][f"{n} {s:+.0f} deg"] = {
             "T_s": T, "settle_s": stats([r["settle_s"] for r in sel], 3.0 * T),
             "overshoot_deg": stats([r["overshoot_deg"] for r in sel])}
+        if "heel_max_deg" in sel[0]:
+            out["cases"][f"{n} {s:+.0f} deg"]["heel_max_deg"] = stats(
+                [r["heel_max_deg"] for r in sel], sel[0]["heel_limit_deg"])
     return out
 
 
@@ -525,7 +537,9 @@ def render(doc: Mapping[str, Any]) -> str:
                   ""]
         for case, c in w["cases"].items():
             lines.append(f"- {case} (T = {c['T_s']:.1f} s): settle {_fmt(c['settle_s'], 's', 0)}"
-                         f"; overshoot {_fmt(c['overshoot_deg'], 'deg', 2)}")
+                         f"; overshoot {_fmt(c['overshoot_deg'], 'deg', 2)}"
+                         + (f"; peak heel {_fmt(c['heel_max_deg'], 'deg', 2)}"
+                            if "heel_max_deg" in c else ""))
         lines.append("")
     if "los" in st:
         s = st["los"]
@@ -568,7 +582,12 @@ def readme_blocks(doc: Mapping[str, Any]) -> dict[str, str]:
         for case, c in st["windup"]["cases"].items():
             v = c["settle_s"]
             parts.append(f"{case}: {v['min']:.0f}-{v['max']:.0f} s against 3 T = "
-                         f"{v['target']:.0f} s ({'met' if v['met'] else 'NOT met'})")
+                         f"{v['target']:.0f} s ({'met' if v['met'] else 'NOT met'})"
+                         + (f", peak heel {c['heel_max_deg']['min']:.1f}-"
+                            f"{c['heel_max_deg']['max']:.1f} deg against "
+                            f"{c['heel_max_deg']['target']:.0f} deg "
+                            f"({'met' if c['heel_max_deg']['met'] else 'NOT met'})"
+                            if "heel_max_deg" in c else ""))
         out["windup"] = ("After a 40 deg heading step (wind off, no compass bias, seeds "
                          f"{st['windup']['seeds'][0]}-{st['windup']['seeds'][-1]}) the "
                          "heading-pid settles within 1 deg in " + "; ".join(parts) + ".")

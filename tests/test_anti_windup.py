@@ -15,6 +15,7 @@ integrator, so those runs are the linear loop's, bit for bit.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -35,6 +36,13 @@ def settle_time(t: np.ndarray, psi: np.ndarray, target: float, tol: float) -> fl
 def step_run(name: str, step_deg: float, duration: float,
              band_deg: float | None = None) -> tuple[float, float]:
     """Settling time (s) of a ``step_deg`` step and the design T (s) of the loop's PID."""
+    ts, T, _ = step_result(name, step_deg, duration, band_deg)
+    return ts, T
+
+
+def step_result(name: str, step_deg: float, duration: float,
+                band_deg: float | None = None) -> tuple[float, float, Any]:
+    """:func:`step_run` and the run's result (its metrics and log)."""
     over = {"reference.heading": [[0.0, 0.0], [STEP_AT, step_deg]],
             "scenario.duration": duration, "sensors.heading.bias": 0.0}
     if name.startswith("kvlcc2"):
@@ -48,7 +56,7 @@ def step_run(name: str, step_deg: float, duration: float,
     assert res.status == "ok"
     ts = settle_time(res.log.time, res.log.state("psi"), math.radians(step_deg),
                      math.radians(1.0))
-    return ts, T
+    return ts, T, res
 
 
 def test_integrator_step_clamps_and_tracks() -> None:
@@ -92,16 +100,76 @@ def test_cargo_40deg_step_settles_within_3T(step_deg: float) -> None:
     assert ts <= 3.0 * T, f"settled {ts:.0f} s after the step, target 3 T = {3 * T:.0f} s"
 
 
-def test_container_40deg_step_settling_falls_short_of_3T() -> None:
-    """container (heading-autopilot, T = 34 s, rudder limited to 15 deg for the heel):
-    target 3 T = 102 s NOT met; pinned at the honest level, 133 s on seed 1 (<= 140 s).
+#: 2.5 % (1 deg of a 40 deg step) band of the critically damped third-order reference:
+#: ``(1 + x + x^2 / 2) exp(-x) = 0.025``
+X_REF3 = 7.224687667723961
 
-    Not windup: the integrator stays within 0.4 deg of rudder through the step, with or
-    without the hold. The design itself is too slow for the target: the critically
-    damped PD loop (zeta = 1, wn = 0.05 rad/s) comes within 1 deg of a 40 deg step
-    (2.5 %) after ``x / wn`` with ``(1 + x) exp(-x) = 0.025``, x = 5.57: 111 s > 3 T,
-    before the 15 deg rudder limit slows the turn further.
+
+def bang_bang_turn(plant: Any, change: float, rudder: float, h: float = 0.05,
+                   duration: float = 200.0) -> tuple[float, float]:
+    """Rest-to-rest bang-bang heading change of ``plant`` from its straight run, s and deg.
+
+    Full ``rudder`` (rad) to starboard, then full opposite rudder from the switch step that
+    brings the yaw rate to 0 at ``change`` (rad) (bisection on the switch step, held inputs
+    of step ``h`` s over ``duration`` s, the plant's own steering gear); returns the arrival
+    time (s) and the peak heel up to it (deg).
     """
-    ts, T = step_run("container-heading-roll", 40.0, STEP_AT + 250.0)
-    assert 3.0 * T < 5.57 / 0.05  # the linear design's own settling exceeds the target
-    assert ts <= 140.0
+    from workbench.dynamics.kernel import TrajectoryKernel
+
+    x0, u0 = plant.straight_run(plant.service_speed)
+    kern = TrajectoryKernel(plant, chunk=400)
+    ipsi, ir, iphi = (plant.state_index(k) for k in ("psi", "r", "phi"))
+    n = int(round(duration / h))
+
+    def arrival(k: int) -> tuple[int, np.ndarray]:
+        u = np.tile(u0, (n, 1))
+        u[:k, 0], u[k:, 0] = rudder, -rudder
+        x = kern.simulate(x0, u, h)
+        return k + int(np.flatnonzero(x[k:, ir] <= 0.0)[0]), x
+
+    lo, hi = 1, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        j, x = arrival(mid)
+        lo, hi = (mid, hi) if x[j, ipsi] < change else (lo, mid)
+    j, x = arrival(hi)
+    return j * h, math.degrees(float(np.max(np.abs(x[: j + 1, iphi]))))
+
+
+def test_container_design_bandwidth_is_the_rudder_limited_turn() -> None:
+    """The container autopilot's design (scenario comments): K, T are the ship's Nomoto fit
+    at 0.05 rad/s and wn = 7.225 / t_bb, t_bb the bang-bang 40 deg turn at the 15 deg
+    rudder limit computed on the plant itself (83.1 s; heel 7.5 deg). The same turn is the
+    bound of any autopilot with that rudder: it is below 3 T = 102 s, so the target is
+    physically reachable, with 19 s to spare.
+    """
+    from plants.registry import load_ship
+    from workbench.design.nomoto import nomoto_source
+
+    sec = load_scenario("container-heading-roll").data["controller"]
+    plant = load_ship("container")
+    K, T, _ = nomoto_source(plant)(0.05)
+    assert (sec["K"], sec["T"]) == (pytest.approx(K, rel=1e-3), pytest.approx(T, rel=1e-3))
+    t_bb, heel = bang_bang_turn(plant, math.radians(40.0), math.radians(sec["limit"]))
+    assert t_bb == pytest.approx(83.1, abs=0.2)
+    assert heel < 10.0  # the turn itself keeps the IS Code heel limit
+    assert t_bb < 3.0 * sec["T"]
+    assert sec["wn"] == pytest.approx(X_REF3 / t_bb, rel=2e-3)
+
+
+def test_container_40deg_step_settles_within_3T() -> None:
+    """container (heading-autopilot, T = 34.05 s, rudder limited to 15 deg for the heel):
+    the 40 deg step settles within 1 deg in <= 3 T = 102 s with the heel under 10 deg.
+
+    With the earlier wn = 0.05 rad/s (3 T below the linear design's own 5.57 / wn = 111 s
+    and the reference model's 7.225 / wn = 144 s) it took 133 s. With wn = 0.0869 rad/s
+    (:func:`test_container_design_bandwidth_is_the_rudder_limited_turn`): 95 s on seed 1,
+    heel 7.7 deg; 95-98 s on the scored seeds 101-110 (docs/claims.md), 96-99 s on seeds
+    111-120; the bang-bang turn's 83 s is the floor.
+    """
+    ts, T, res = step_result("container-heading-roll", 40.0, STEP_AT + 250.0)
+    assert T == pytest.approx(34.05)
+    assert ts <= 3.0 * T, f"settled {ts:.0f} s after the step, target 3 T = {3 * T:.0f} s"
+    # the scenario's heel limit (IMO IS Code, [metrics] roll_limit = 10 deg) is kept
+    assert res.metrics["roll_max_deg"] + res.metrics["roll_margin_deg"] == pytest.approx(10.0)
+    assert res.metrics["roll_margin_deg"] > 0.0

@@ -170,12 +170,14 @@ def test_a_campaign_with_a_failed_run_exits_non_zero(tmp_path, capsys):
     p = tmp_path / "s.toml"
     # a swept damping of -1 passes the sweep's parsing and fails when the run builds its
     # controller: the run is stored as an error (an initial state beyond the physics is
-    # refused by the scenario check before any run, so it cannot serve here)
+    # refused by the scenario check before any run, so it cannot serve here); the damping
+    # of 1 builds (a campaign none of whose variants builds is refused before any run)
+    # and its run fails at its first step (the table gives the PID no heading to read)
     p.write_text('[scenario]\nname = "spin"\nduration = 2.0\ntick = 0.1\n\n'
                  '[ship]\nname = "cargo-nomoto1"\n\n[controller]\ntype = "heading-pid"\n\n'
                  '[reference]\nheading = 10.0\n')
     rc = main(["campaign", str(p), "--runs", "1", "--executor", "serial",
-               "--out", str(tmp_path / "c"), "--json", "--vary", "controller.zeta=-1"])
+               "--out", str(tmp_path / "c"), "--json", "--vary", "controller.zeta=-1,1"])
     doc = json.loads(capsys.readouterr().out)
     assert doc["runs"][0]["status"] != "ok"
     assert rc == 1

@@ -93,6 +93,7 @@ __all__ = [
     "status_counts",
     "scenario_fingerprint",
     "default_out_dir",
+    "check_some_variant_builds",
 ]
 
 
@@ -177,7 +178,8 @@ def run_campaign(
     ------
     InputError
         Unknown executor, bad runs/workers/seed, a variant the scenario rejects,
-        or a store holding another campaign.
+        no variant that builds (:func:`check_some_variant_builds`), or a store
+        holding another campaign.
     KeyboardInterrupt
         After marking the manifest ``interrupted``; stored runs stay valid and
         the same call resumes.
@@ -207,6 +209,7 @@ def run_campaign(
     if base_seed is None:
         base_seed = int((getattr(scen, "data", {}) or {}).get("scenario", {}).get("seed", 0) or 0)
     specs = plan_runs(variants, runs, base_seed)
+    check_some_variant_builds(scen, variants, base_seed, worker)
     fp = scenario_fingerprint(scen)
     if parts_identity:
         fp = hashlib.sha256(f"{fp}:{parts_identity}".encode()).hexdigest()[:16]
@@ -232,6 +235,63 @@ def run_campaign(
                              retry_errors=retry_errors, worker=worker, on_record=on_record,
                              higher_is_better=higher_is_better, chunk_size=chunk_size,
                              pool=pool, axes=axes)
+
+
+#: variants named (with their build errors) in the refusal of a campaign none of whose
+#: variants builds; the others are counted
+MAX_NAMED_VARIANTS = 5
+
+
+def check_some_variant_builds(scen: Any, variants: Sequence[dict[str, Any]], seed: int,
+                              worker: Worker = run_one) -> None:
+    """Refuse a campaign in which no variant builds (every run would be an error).
+
+    The variants are built (:func:`workbench.sim.engine.build`, at the campaign's first
+    seed, with the worker's object parts) in order until one builds; then the campaign
+    runs as planned, a variant that fails to build giving error records as before. Only
+    the default worker and the object worker of ``wb.campaign`` (a ``parts()`` method)
+    are checked: another worker may run anything.
+
+    Parameters
+    ----------
+    scen : Scenario
+        The campaign's scenario.
+    variants : sequence of dict
+        Its variants (dotted overrides; ``{}`` the scenario as written).
+    seed : int
+        The plan's first seed (the seed each build is given).
+    worker : callable
+        The campaign's per-run function.
+
+    Raises
+    ------
+    InputError
+        No variant builds: the first :data:`MAX_NAMED_VARIANTS` variants with their
+        overrides, ids and build errors, and the count of the others.
+    """
+    parts_of = getattr(worker, "parts", None)
+    if worker is not run_one and not callable(parts_of):
+        return
+    from workbench.sim.engine import build
+
+    parts = parts_of() if callable(parts_of) else None
+    failures: list[str] = []
+    for v in variants:
+        try:
+            build(scen.with_overrides(dict(v)) if v else scen, seed=int(seed), parts=parts)
+        except Exception as exc:  # the reason of this variant, reported below
+            what = ("the scenario as written" if not v else
+                    ", ".join(f"{k} = {x!r}" for k, x in v.items()))
+            failures.append(f"variant {variant_id(v)} ({what}): {type(exc).__name__}: {exc}")
+        else:
+            return
+    shown = failures[:MAX_NAMED_VARIANTS]
+    more = len(failures) - len(shown)
+    raise InputError(
+        f"campaign of {getattr(scen, 'name', scen)!r}: none of its {len(variants)} "
+        f"variant(s) builds at seed {int(seed)}, so every run would be an error; "
+        + "; ".join(shown) + (f"; and {more} more variant(s)" if more else "")
+        + "; expected at least one variant that builds (check the --vary values)")
 
 
 def _run_in_store(store: CampaignStore, manifest: dict[str, Any], specs: list[RunSpec],

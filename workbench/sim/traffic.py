@@ -55,6 +55,7 @@ and beam unless given) going straight.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -429,8 +430,11 @@ def build_traffic(tables: Sequence[Mapping[str, Any]], scenario: Any, t: Array,
         if "colav" in tab:
             doc["colav"] = dict(tab["colav"])
         sub = Scenario.from_dict(doc, f"{scenario.source or scenario.name}: traffic[{i}]")
-        controller = resolve(CONTROLLERS, f"traffic[{i}].controller.type", ctl["type"])(
-            plant, sub.data["controller"], sub)
+        make = resolve(CONTROLLERS, f"traffic[{i}].controller.type", ctl["type"])
+        try:
+            controller = make(plant, sub.data["controller"], sub)
+        except (ValueError, TypeError) as exc:  # InputError is a ValueError
+            raise target_controller_error(i, name, ctl, exc) from exc
         for c in controller.commands:
             plant.input_index(c)
         reference: dict[str, Any] = {"psi_d": psi0}
@@ -442,6 +446,62 @@ def build_traffic(tables: Sequence[Mapping[str, Any]], scenario: Any, t: Array,
         tg.acting = "colav" in tab
         out.append(tg)
     return out
+
+
+#: argument names of the controllers' messages -> the ``[controller]`` key they come from
+#: (in other units: the value in the message is converted)
+_ARGUMENT_KEYS = {"delta_max": "limit"}
+
+
+def _value_token(value: Any) -> re.Pattern[str]:
+    """``repr(value)`` as a whole token of a message."""
+    return re.compile(r"(?<![\w.])" + re.escape(repr(value)) + r"(?![\w.])")
+
+
+def target_controller_error(index: int, name: str, table: Mapping[str, Any],
+                            exc: Exception) -> InputError:
+    """The error of a target's controller factory, naming ``traffic[index].controller.key``.
+
+    The factories name their own arguments (``wn = -1.0: expected ...``); the key of
+    the target's table is the argument's name when the table has it, the key it is
+    converted from (``delta_max`` <- ``limit``), or else the one key whose value the
+    message quotes; without one the message names the table.
+
+    Parameters
+    ----------
+    index : int
+        Position of the target in ``[[traffic]]``.
+    name : str
+        The target's name.
+    table : mapping
+        Its controller table (TOML units).
+    exc : Exception
+        What the factory raised.
+
+    Returns
+    -------
+    InputError
+        ``traffic[<index>].controller.<key> = <value> (target '<name>'): <expectation>``.
+    """
+    msg = str(exc)
+    keys = [k for k in table if k != "type"]
+    quoted = [k for k in keys if _value_token(table[k]).search(msg)]
+    m = re.match(r"(\w+) = (.+?): ", msg)
+    lead = m.group(1) if m else None
+    key = None
+    if lead in table and lead != "type" and (lead in quoted or not quoted):
+        key = lead
+    elif lead in _ARGUMENT_KEYS and _ARGUMENT_KEYS[lead] in table and not quoted:
+        key = _ARGUMENT_KEYS[lead]
+    elif len(quoted) == 1:
+        key = quoted[0]
+    if key is None:
+        return InputError(f"traffic[{index}].controller (target {name!r}, type "
+                          f"{table.get('type')!r}): {msg}")
+    if m is not None and key == lead and key in quoted:
+        msg = msg[m.end():]  # "key = value: " is said once, with the table's name
+    return InputError(f"traffic[{index}].controller.{key} = {table[key]!r} (target "
+                      f"{name!r}): {msg}")
 
 
 def ship_tracks(t: float, me: tuple[float, float, float, float], others: Sequence[Any],

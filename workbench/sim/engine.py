@@ -359,6 +359,9 @@ class ClosedLoop:
     traffic: list[Any] = field(default_factory=list)
     traffic_runtime: Any = None
     parts: dict[str, Any] = field(default_factory=dict)
+    #: the path the tick loop took: ``compiled`` (:mod:`workbench.sim.compiled_tick`),
+    #: ``fast`` (the own parts in Python) or ``objects``; empty before the loop ran
+    tick_path: str = ""
 
 
 def build(scenario: Scenario | str, seed: int | None = None,
@@ -641,6 +644,14 @@ def ticks(cl: ClosedLoop, log: RunLog) -> Any:
     external = isinstance(controller, ExternalPolicy)
     own_obs = cl.parts.get("observer") is None and _builtin(observer)
     own_ctl = cl.parts.get("controller") is None and _builtin(controller) and not external
+    if own_obs and own_ctl:  # many ticks per call in compiled code, when it covers the loop
+        from workbench.sim import compiled_tick
+
+        done = compiled_tick.run(cl, log)
+        if done is not None:
+            cl.tick_path = "compiled"
+            return done
+    cl.tick_path = "fast" if own_obs and own_ctl else "objects"
     # readings as tuples of floats: only to the workbench's observers that take them
     tuple_z = own_obs and type(observer).__name__ in _TUPLE_OBSERVERS
     # delivery schedule: tick -> [(sensor, sample index, columns, channel, latency, fast)]
@@ -1151,6 +1162,9 @@ def execute(cl: ClosedLoop, out_dir: str | Path | None = None, plot: bool = Fals
     with pinned_threads(threads):  # pools the components loaded
         log = new_log(cl) if log is None else log
         Stepper(cl.plant)  # compile outside the timed loop
+        from workbench.sim import compiled_tick
+
+        compiled_tick.prepare(cl)
         cl.progress = TickProgress.maybe(progress, cl.n, cl.tick, cl.scenario.name)
         t1 = time.perf_counter()
         try:

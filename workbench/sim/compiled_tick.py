@@ -1,0 +1,447 @@
+"""The closed-loop tick in compiled code: many ticks per call for the built-in heading loop.
+
+When every part of a run is one the workbench knows the law of, the tick loop of
+:func:`workbench.sim.engine.ticks` need not call Python per tick. This module writes
+one whole tick as a CasADi SX function (the heading and rate-of-turn readings, the
+direct observer, the heading PID, the actuators, the plant's RK4 step), maps it over
+a chunk of :data:`CHUNK` ticks (``mapaccum``) and compiles the chunk once per plant
+and actuator layout (:func:`plants.core.compile_function`, cached on disk: no compile
+per run). Sensor noise is the noise each sensor drew from the run's generator at
+build (nothing is drawn here), so the run stays reproducible.
+
+Covered (:func:`not_covered` names the first feature that is not, and the engine
+then runs its ordinary path):
+
+- controller: the built-in ``heading-pid`` (:class:`controllers.heading_pid.HeadingPID`,
+  built by the scenario's factory; any gains, filter, band, tracking time, rate);
+- observer: the built-in ``direct`` (:class:`observers.direct.DirectObserver`) at the
+  base tick (``rate_hz`` = 1 / tick);
+- sensors: the built-in ``heading`` and ``rot`` (both required, no latency) are read
+  in the compiled tick; ``gnss``, ``log`` and ``wind`` (what the direct observer
+  estimates from them, ``x``, ``y``, ``u``, is logged but never read by the heading
+  PID) are read afterwards from the logged true states with their own ``read``;
+  outages are honoured; no wave-frequency motion;
+- actuators: the built-in ones (dead time, saturation, lag, rate limit, any input);
+- no waves, no target ships, a heading reference (``ref.psi_d``).
+
+Not covered: objects given as parts (``wb.run(sc, controller=obj)``, HILS taps, an
+:class:`~workbench.sim.engine.ExternalPolicy`), other controllers and observers (LOS,
+the EKFs, DP), a heading or rate-of-turn latency, an observer slower than the tick,
+waves, traffic, and a machine without a C compiler (``WORKBENCH_NO_COMPILE``).
+
+Exactness: the tick is the same arithmetic in the same order as the Python parts
+(every branch an ``if_else``), so the logs agree with the ordinary path to the last
+bit except where a branch selects a negative zero (``if_else`` adds the unselected
+branch's zero: ``-0.0`` becomes ``+0.0``, equal as a number); the reference scenarios
+are pinned by ``tests/test_compiled_tick.py``. A run that reaches a non-finite or
+unphysical state, or a non-finite estimate or command, is not finished here: it is
+run again on the ordinary path, which stops it with its own diagnostic.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping
+from functools import lru_cache
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from plants.core import Plant, casadi_name, compile_function
+from workbench.dynamics.actuators import Actuators
+from workbench.dynamics.integrate import Stepper
+from workbench.sim.sensors import GnssSensor, HeadingSensor, LogSensor, RotSensor, WindSensor
+from workbench.sim.series import forward_fill
+
+__all__ = ["CHUNK", "not_covered", "prepare", "run"]
+
+Array = NDArray[np.float64]
+
+#: ticks per call of the compiled chunk
+CHUNK = 500
+
+#: per-tick input rows (after the nw disturbances)
+_INPUTS = ("psi_d", "h_err", "h_flag", "r_noise", "r_flag", "ctl", "first", "dt", "af")
+#: parameters (then lo, hi, step_max, alpha per plant input)
+_PARAMS = ("h", "q_h", "rot_gain", "rot_bias", "Kp", "Kd", "Ki", "limit", "tf_on", "band",
+           "Ti", "tt_finite", "Tt", "ki_pos", "r_d")
+#: scalar states of the accumulator (after x, a, uc and the dead-time registers)
+_SCALARS = ("z", "hold", "rf", "ef", "e", "est_psi", "est_r", "z_h", "z_r")
+_OTHER_SENSORS = (GnssSensor, LogSensor, WindSensor)
+
+
+def _wrap(a: Any) -> Any:
+    """:func:`plants.angles.wrap_to_pi` of a float, as Python computes it
+    (``(a + pi) % (2 pi) - pi``, the remainder of Python's float ``%``)."""
+    w = 2.0 * math.pi
+    m = ca.fmod(a + math.pi, w)
+    return ca.if_else(m < 0, m + w, m) - math.pi
+
+
+def _quantise(v: Any, q: Any) -> Any:
+    return ca.if_else(q > 0, q * ca.floor(v / q + 0.5), v)
+
+
+def _tick_function(step: ca.Function, nx: int, nu: int, nw: int, dead: tuple[int, ...],
+                   i_delta: int, ipsi: int, ir: int) -> ca.Function:
+    """One tick ``(acc_k, in_k, p) -> acc_{k+1}`` as an SX function."""
+    D = sum(dead)
+    na = nx + 2 * nu + D + len(_SCALARS)
+    acc = ca.SX.sym("acc", na)
+    inp = ca.SX.sym("in", nw + len(_INPUTS))
+    p = ca.SX.sym("p", len(_PARAMS) + 4 * nu)
+    P = {name: p[i] for i, name in enumerate(_PARAMS)}
+    I = {name: inp[nw + i] for i, name in enumerate(_INPUTS)}  # noqa: E741
+    x = acc[:nx]
+    a_prev = [acc[nx + i] for i in range(nu)]
+    uc_prev = [acc[nx + nu + i] for i in range(nu)]
+    regs = acc[nx + 2 * nu: nx + 2 * nu + D]
+    S = {name: acc[nx + 2 * nu + D + i] for i, name in enumerate(_SCALARS)}
+    w = inp[:nw]
+    # 1. readings of the heading and rate-of-turn sensors (state at tick k, no latency)
+    z_h = _wrap(_quantise(x[ipsi] + I["h_err"], P["q_h"]))
+    z_r = P["rot_gain"] * x[ir] + P["rot_bias"] + I["r_noise"]
+    # 2. the direct observer: the latest reading
+    est_psi = ca.if_else(I["h_flag"], z_h, S["est_psi"])
+    est_r = ca.if_else(I["r_flag"], z_r, S["est_r"])
+    # 3. the heading PID (controllers.heading_pid.HeadingPID.step), at controller ticks
+    first, dt, af = I["first"], I["dt"], I["af"]
+    e_raw = _wrap(est_psi - I["psi_d"])
+    rf1 = ca.if_else(first, est_r, S["rf"] + (est_r - S["rf"]) * af)
+    ef1 = ca.if_else(first, e_raw, S["ef"] + _wrap(e_raw - S["ef"]) * af)
+    r_use = ca.if_else(P["tf_on"], rf1, est_r)
+    e_use = ca.if_else(P["tf_on"], ef1, e_raw)
+    r_e = r_use - P["r_d"]
+    z = S["z"]
+    u = -(P["Kp"] * e_use + P["Kd"] * r_e + P["Ki"] * z)
+    lim = P["limit"]
+    m = ca.if_else(-lim > u, -lim, u)
+    sat = ca.if_else(lim < m, lim, m)
+    band = P["band"]
+    hold1 = ca.logic_or(ca.fabs(e_raw) >= band,
+                        ca.logic_and(ca.logic_and(S["hold"], e_raw * r_e < 0.0),
+                                     ca.fabs(e_raw) < ca.fabs(r_e) * P["Ti"]))
+    inside = ca.if_else(ca.fabs(e_use) < band, e_use, 0.0)
+    z_track = z + dt * (inside - (sat - u) / (P["Ki"] * P["Tt"]))
+    z_clamp = ca.if_else(ca.logic_or(u == sat, -e_use * (u - sat) < 0.0), z + dt * inside, z)
+    z_step = ca.if_else(P["ki_pos"], ca.if_else(P["tt_finite"], z_track, z_clamp), z)
+    z1 = ca.if_else(first, z, ca.if_else(hold1, z, z_step))
+    hold2 = ca.if_else(first, S["hold"], hold1)
+    ctl = I["ctl"]
+    z_new = ca.if_else(ctl, z1, z)
+    hold_new = ca.if_else(ctl, hold2, S["hold"])
+    rf_new = ca.if_else(ctl, ca.if_else(P["tf_on"], rf1, S["rf"]), S["rf"])
+    ef_new = ca.if_else(ctl, ca.if_else(P["tf_on"], ef1, S["ef"]), S["ef"])
+    e_new = ca.if_else(ctl, e_use, S["e"])
+    uc = list(uc_prev)
+    uc[i_delta] = ca.if_else(ctl, sat, uc_prev[i_delta])
+    # 4. actuators (workbench.dynamics.actuators.Actuators.update_rows)
+    a_new, regs_new, off = [], [], 0
+    base = len(_PARAMS)
+    for i in range(nu):
+        lo, hi, sm, al = (p[base + 4 * i + j] for j in range(4))
+        d = dead[i]
+        c = uc[i] if d == 0 else regs[off + d - 1]
+        regs_new += [uc[i]] + [regs[off + j] for j in range(d - 1)] if d else []
+        off += d
+        c = ca.if_else(c < lo, lo, ca.if_else(c > hi, hi, c))
+        a = a_prev[i]
+        target = ca.if_else(al == 1.0, c, a + al * (c - a))
+        stp = target - a
+        a_new.append(ca.if_else(stp > sm, a + sm, ca.if_else(stp < -sm, a - sm, target)))
+    ua = ca.vertcat(*a_new)
+    # 5. the plant's RK4 step over the tick, inputs and disturbances held
+    xn = step(x, ua, w, P["h"])
+    out = ca.vertcat(xn, ua, *uc, *regs_new, z_new, hold_new, rf_new, ef_new, e_new,
+                     est_psi, est_r, z_h, z_r)
+    return ca.Function("tick", [acc, inp, p], [out])
+
+
+@lru_cache(maxsize=16)
+def _chunk(plant: Plant, dead: tuple[int, ...], i_delta: int) -> ca.Function | None:
+    """The compiled chunk of :data:`CHUNK` ticks for ``plant`` (None: not compiled)."""
+    if os.environ.get("WORKBENCH_NO_COMPILE"):
+        return None
+    nav = plant.nav_indices()
+    step = Stepper(plant, compiled=False).function
+    tick = _tick_function(step, plant.nx, plant.nu, plant.nw, dead, i_delta, nav["psi"],
+                          nav["r"])
+    acc = tick.mapaccum("acc", CHUNK)
+    a0 = ca.MX.sym("acc0", tick.nnz_in(0))
+    inp = ca.MX.sym("inputs", tick.nnz_in(1), CHUNK)
+    p = ca.MX.sym("p", tick.nnz_in(2))
+    out = acc(a0, inp, ca.repmat(p, 1, CHUNK))
+    f = ca.Function(casadi_name("ctick", plant.name), [a0, inp, p], [out])
+    compiled = compile_function(f)
+    return None if compiled is f else compiled
+
+
+def not_covered(cl: Any) -> str | None:
+    """The first feature of a built loop the compiled tick does not cover, or None.
+
+    Parameters
+    ----------
+    cl : workbench.sim.engine.ClosedLoop
+
+    Returns
+    -------
+    str or None
+    """
+    from controllers.heading_pid import HeadingPID
+    from observers.direct import DirectObserver
+
+    if cl.parts.get("controller") is not None or cl.parts.get("observer") is not None:
+        return "a controller or observer given as an object"
+    if type(cl.controller) is not HeadingPID:
+        return f"controller {cl.controller_type!r}"
+    if type(cl.observer) is not DirectObserver or cl.obs_period != 1:
+        return f"observer {cl.observer_type!r} (or not at the base tick)"
+    if type(cl.actuators) is not Actuators:
+        return "actuators of another type"
+    if cl.traffic_runtime is not None or cl.env.waves is not None:
+        return "target ships or waves"
+    if cl.psi_d is None or "delta" not in cl.plant.input_names:
+        return "no heading reference or no rudder"
+    r_d = cl.reference.get("r_d", 0.0)
+    if type(r_d) is not float:
+        return "reference r_d not a number"
+    kinds = [type(s) for s in cl.sensors]
+    if kinds.count(HeadingSensor) != 1 or kinds.count(RotSensor) != 1:
+        return "not exactly one heading and one rate-of-turn sensor"
+    for s in cl.sensors:
+        if s.waves is not None:
+            return "sensors with wave-frequency motion"
+        if isinstance(s, HeadingSensor | RotSensor):
+            if s.latency != 0:
+                return f"a {s.channel} latency"
+        elif type(s) not in _OTHER_SENSORS:
+            return f"sensor {s.channel!r}"
+    if GnssSensor in kinds and kinds.index(GnssSensor) > kinds.index(HeadingSensor):
+        return "a GNSS reading queued after the heading"
+    if not set(cl.observer.outputs) <= {"x", "y", "psi", "u", "r"}:
+        return "observer outputs beyond x, y, psi, u, r"
+    if tuple(cl.controller.commands) != ("delta",):
+        return "controller commands other than delta"
+    return None
+
+
+def _layout(cl: Any) -> tuple[tuple[int, ...], int]:
+    return tuple(r[1] for r in cl.actuators._rows), cl.plant.input_index("delta")
+
+
+def prepare(cl: Any) -> bool:
+    """Build (or load from the disk cache) the compiled chunk of a covered loop.
+
+    :func:`workbench.sim.engine.execute` calls it before the timed loop, as it builds
+    the plant's step function there.
+
+    Parameters
+    ----------
+    cl : workbench.sim.engine.ClosedLoop
+
+    Returns
+    -------
+    bool
+        Whether the loop is covered and its chunk is compiled.
+    """
+    if not_covered(cl) is not None:
+        return False
+    return _chunk(cl.plant, *_layout(cl)) is not None
+
+
+def _params(cl: Any) -> Array:
+    pid, acts = cl.controller, cl.actuators
+    hs = next(s for s in cl.sensors if isinstance(s, HeadingSensor))
+    rs = next(s for s in cl.sensors if isinstance(s, RotSensor))
+    vals = {"h": cl.tick, "q_h": hs.q, "rot_gain": rs.gain, "rot_bias": rs.bias,
+            "Kp": pid.Kp, "Kd": pid.Kd, "Ki": pid.Ki, "limit": pid.limit,
+            "tf_on": float(pid.Tf > 0.0), "band": pid.integral_band, "Ti": pid.gains.Ti,
+            "tt_finite": float(math.isfinite(pid.tracking_time)), "Tt": pid.tracking_time,
+            "ki_pos": float(pid.Ki > 0.0), "r_d": cl.reference.get("r_d", 0.0)}
+    out = [float(vals[k]) for k in _PARAMS]
+    for _i, _d, lo, hi, sm, al, _a0 in acts._rows:
+        out += [lo, hi, sm, al]
+    return np.array(out, dtype=float)
+
+
+def run(cl: Any, log: Any) -> tuple[str, str] | None:
+    """Run the ticks of ``cl`` in compiled chunks and fill ``log``.
+
+    Parameters
+    ----------
+    cl : workbench.sim.engine.ClosedLoop
+    log : workbench.sim.engine.RunLog
+
+    Returns
+    -------
+    tuple of str, or None
+        ``(status, message)`` of a complete run; None when the loop is not covered
+        (:func:`not_covered`), nothing could be compiled, or the run met a non-finite
+        or unphysical value: then nothing was written and the ordinary path must run.
+    """
+    if not_covered(cl) is not None:
+        return None
+    plant, acts, n, h = cl.plant, cl.actuators, cl.n, cl.tick
+    dead, i_delta = _layout(cl)
+    fn = _chunk(plant, dead, i_delta)
+    if fn is None:
+        return None
+    from workbench.sim.engine import _state_limits
+
+    pid, obs = cl.controller, cl.observer
+    nav = plant.nav_indices()
+    initial = {k: float(cl.x0[i]) for k, i in nav.items()}
+    if "u" not in initial:
+        initial["u"] = plant.nav(cl.x0)[3]
+        initial["v"] = 0.0
+    obs.reset(initial)
+    pid.reset()
+    nx, nu, nw = plant.nx, plant.nu, plant.nw
+    D = sum(dead)
+    na = nx + 2 * nu + D + len(_SCALARS)
+    N = n + 1
+    K = CHUNK
+    chunks = -(-N // K)
+    # per-tick inputs, one row per tick (a column of the chunk's input matrix)
+    ni = nw + len(_INPUTS)
+    inp = np.zeros((chunks * K, ni))
+    inp[:N, :nw] = cl.env.W[:N]
+    inp[N:, :nw] = cl.env.W[n]
+    col = {name: nw + i for i, name in enumerate(_INPUTS)}
+    inp[:N, col["psi_d"]] = cl.psi_d[:N]
+    for s, flag, val in ((next(s for s in cl.sensors if isinstance(s, HeadingSensor)),
+                          "h_flag", "h_err"),
+                         (next(s for s in cl.sensors if isinstance(s, RotSensor)),
+                          "r_flag", "r_noise")):
+        pairs = s.delivery_ticks(n)
+        kd = np.array([q[0] for q in pairs], dtype=np.int64)
+        js = np.array([q[1] for q in pairs], dtype=np.int64)
+        noise = s.error if isinstance(s, HeadingSensor) else s.white
+        inp[kd, col[flag]] = 1.0
+        inp[kd, col[val]] = noise[js]
+        if flag == "h_flag":
+            h_ticks = kd
+        else:
+            r_ticks = kd
+    kc = np.arange(0, N, cl.ctl_period)
+    tc = [k * h for k in kc.tolist()]
+    dts = [0.0] + [b - a for a, b in zip(tc[:-1], tc[1:], strict=True)]
+    memo: dict[float, float] = {}
+    afs = [0.0 if pid.Tf <= 0.0 or dt <= 0.0 else
+           memo.setdefault(dt, -math.expm1(-dt / pid.Tf)) for dt in dts]
+    inp[kc, col["ctl"]] = 1.0
+    inp[kc[0], col["first"]] = 1.0
+    inp[kc, col["dt"]] = dts
+    inp[kc, col["af"]] = afs
+    p = _params(cl)
+    acc0 = np.zeros(na)
+    acc0[:nx] = cl.x0
+    acc0[nx: nx + nu] = acts._a
+    acc0[nx + nu: nx + 2 * nu] = cl.u0
+    off = nx + 2 * nu
+    for _i, d, _lo, _hi, _sm, _al, a0 in acts._rows:
+        acc0[off: off + d] = a0
+        off += d
+    s0 = off
+    acc0[s0 + _SCALARS.index("est_psi")] = obs._est["psi"]
+    acc0[s0 + _SCALARS.index("est_r")] = obs._est["r"]
+    out = np.empty((chunks * K, na))
+    buf, evaluate = fn.buffer()
+    lo, hi = _state_limits(plant)
+    if not ((cl.x0 >= lo) & (cl.x0 <= hi)).all():
+        return None
+    report = cl.progress
+    buf.set_arg(2, memoryview(p))
+    for c in range(chunks):
+        a, b = c * K, (c + 1) * K
+        buf.set_arg(0, memoryview(acc0 if c == 0 else out[a - 1]))
+        buf.set_arg(1, memoryview(inp[a:b]))
+        buf.set_res(0, memoryview(out[a:b]))
+        evaluate()
+        rows = out[a: min(b, n)]  # X[k + 1] of the valid ticks
+        xs = rows[:, :nx]
+        if not ((xs >= lo) & (xs <= hi)).all():
+            return None  # the ordinary path stops the run with its diagnostic
+        if report is not None and b < N:
+            report.tick(b)
+    out = out[:N]
+    if not np.isfinite(out[:, nx:]).all():
+        return None
+    # everything else the direct observer estimates, from the logged true states
+    X = log.X
+    X[0] = cl.x0
+    X[1:N] = out[: n, :nx]
+    xrows = None
+    est_psi = out[:, s0 + _SCALARS.index("est_psi")]
+    psi_before = np.concatenate(([initial["psi"]], est_psi[:-1]))
+    held = {"x": [], "y": [], "u": []}
+    meas: list[tuple[Any, list[Array], np.ndarray, Array]] = []
+    for s in cl.sensors:
+        cols = ([log.new_series(f"meas.{s.channel}")] if len(s.names) == 1 else
+                [log.new_series(f"meas.{s.channel}.{nm}") for nm in s.names])
+        if isinstance(s, HeadingSensor):
+            meas.append((s, cols, h_ticks, out[h_ticks, s0 + _SCALARS.index("z_h")][:, None]))
+            continue
+        if isinstance(s, RotSensor):
+            meas.append((s, cols, r_ticks, out[r_ticks, s0 + _SCALARS.index("z_r")][:, None]))
+            continue
+        if xrows is None:
+            xrows = X[:N].tolist()
+        pairs = s.delivery_ticks(n)
+        kd = np.array([q[0] for q in pairs], dtype=np.int64)
+        zs = [s.read(j, xrows[k - s.latency], k - s.latency) for k, j in pairs]
+        meas.append((s, cols, kd, np.array(zs, dtype=float).reshape(len(pairs), len(s.names))))
+        if isinstance(s, GnssSensor):
+            for (k, _j), z in zip(pairs, zs, strict=True):
+                psi = float(psi_before[k])
+                cs, sn = math.cos(psi), math.sin(psi)
+                held["x"].append((k, float(z[0]) - (obs.lx * cs - obs.ly * sn)))
+                held["y"].append((k, float(z[1]) - (obs.lx * sn + obs.ly * cs)))
+        elif isinstance(s, LogSensor):
+            held["u"].extend((k, float(z[0])) for (k, _j), z in zip(pairs, zs, strict=True))
+    per_tick = {"psi": est_psi, "r": out[:, s0 + _SCALARS.index("est_r")]}
+    for name, events in held.items():
+        arr = np.full(N, np.nan)
+        arr[0] = obs._est[name]
+        if events:
+            arr[[q[0] for q in events]] = [q[1] for q in events]
+        forward_fill(arr)
+        per_tick[name] = arr
+    outputs = tuple(obs.outputs)
+    if not all(np.isfinite(per_tick[nm][kc]).all() for nm in outputs):
+        return None  # a non-finite estimate: the ordinary path holds the command
+    # the log, in the order the ordinary path writes it
+    for _s, cols, kd, vals in meas:
+        for c, colv in enumerate(cols):
+            colv[kd] = vals[:, c]
+    for nm in outputs:
+        log.new_series(f"est.{nm}")[kc] = per_tick[nm][kc]
+    log.new_series("diag.heading_error")[kc] = out[kc, s0 + _SCALARS.index("e")]
+    log.new_series("diag.integrator")[kc] = out[kc, s0 + _SCALARS.index("z")]
+    log.U_act[:N] = out[:, nx: nx + nu]
+    log.U_cmd[:N] = out[:, nx + nu: nx + 2 * nu]
+    _leave_parts(cl, out[-1], s0, per_tick, kc, tc, dts, afs)
+    log.n_valid = N
+    return "ok", ""
+
+
+def _leave_parts(cl: Any, last: Array, s0: int, per_tick: Mapping[str, Array],
+                 kc: np.ndarray, tc: list[float], dts: list[float], afs: list[float]) -> None:
+    """Leave the controller, observer and actuators in their state after the last tick."""
+    plant, pid, obs = cl.plant, cl.controller, cl.observer
+    nx, nu = plant.nx, plant.nu
+    S = {name: float(last[s0 + i]) for i, name in enumerate(_SCALARS)}
+    cl.actuators._a = [float(v) for v in last[nx: nx + nu]]
+    for name, arr in per_tick.items():
+        obs._est[name] = float(arr[-1])
+    k_last = int(kc[-1])
+    pid.z, pid._hold, pid._e = S["z"], bool(S["hold"]), S["e"]
+    pid._t, pid._psi = tc[-1], float(per_tick["psi"][k_last])
+    pid._cmd = float(last[nx + nu + plant.input_index("delta")])  # held since the last sample
+    if pid.Tf > 0.0:
+        pid._rf, pid._ef = S["rf"], S["ef"]
+    if len(dts) > 1 and pid.Tf > 0.0:
+        pid._a_dt, pid._a = dts[-1], afs[-1]

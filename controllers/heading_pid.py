@@ -169,6 +169,28 @@ class HeadingPID(Controller):
         self._t, self._psi, self._e, self._cmd = t, psi, e, sat
         return {"delta": sat}
 
+    def restore(self, z: float, hold: bool, t: float, psi: float, e: float, command: float,
+                r_filtered: float | None, e_filtered: float | None) -> None:
+        """Set the memory of the last sample (a loop that ran this law elsewhere, the
+        workbench's compiled tick, leaves the state it reached).
+
+        Parameters
+        ----------
+        z : float
+            Integrator, rad s.
+        hold : bool
+            Integrator hold.
+        t : float
+            Time of the last sample, s.
+        psi, e, command : float
+            Its heading (rad), heading error (filtered, rad) and command (rad).
+        r_filtered, e_filtered : float or None
+            The low-pass states (rad/s, rad; None: no sample yet or no filter).
+        """
+        self.z, self._hold, self._t = float(z), bool(hold), float(t)
+        self._psi, self._e, self._cmd = float(psi), float(e), float(command)
+        self._rf, self._ef = r_filtered, e_filtered
+
     def diagnostics(self) -> dict[str, float]:
         """Heading error e (rad) and integrator state (rad s)."""
         return {"heading_error": self._e, "integrator": self.z}

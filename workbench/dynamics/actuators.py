@@ -110,6 +110,11 @@ class Actuators:
         """The actual values of the last update (the initial ones before any), a copy."""
         return np.array(self._a, dtype=float)
 
+    @a.setter
+    def a(self, values: ArrayLike) -> None:
+        """Set the actual values (a loop run elsewhere leaves the state it reached)."""
+        self._a = [float(v) for v in np.asarray(values, dtype=float)]
+
     def reset(self) -> None:
         """Back to the initial actual values."""
         self._a = [float(v) for v in self.initial]

@@ -71,6 +71,7 @@ _PARAMS = ("h", "q_h", "rot_gain", "rot_bias", "Kp", "Kd", "Ki", "limit", "tf_on
 #: scalar states of the accumulator (after x, a, uc and the dead-time registers)
 _SCALARS = ("z", "hold", "rf", "ef", "e", "est_psi", "est_r", "z_h", "z_r")
 _OTHER_SENSORS = (GnssSensor, LogSensor, WindSensor)
+_NAV = ("x", "y", "psi", "u", "v", "r")
 
 
 def _wrap(a: Any) -> Any:
@@ -229,7 +230,7 @@ def not_covered(cl: Any) -> str | None:
 
 
 def _layout(cl: Any) -> tuple[tuple[int, ...], int]:
-    return tuple(r[1] for r in cl.actuators._rows), cl.plant.input_index("delta")
+    return tuple(int(d) for d in cl.actuators.d), cl.plant.input_index("delta")
 
 
 def prepare(cl: Any) -> bool:
@@ -262,18 +263,20 @@ def _params(cl: Any) -> Array:
             "tt_finite": float(math.isfinite(pid.tracking_time)), "Tt": pid.tracking_time,
             "ki_pos": float(pid.Ki > 0.0), "r_d": cl.reference.get("r_d", 0.0)}
     out = [float(vals[k]) for k in _PARAMS]
-    for _i, _d, lo, hi, sm, al, _a0 in acts._rows:
-        out += [lo, hi, sm, al]
+    for lo, hi, sm, al in zip(acts.lower, acts.upper, acts.step_max, acts.alpha, strict=True):
+        out += [float(lo), float(hi), float(sm), float(al)]
     return np.array(out, dtype=float)
 
 
-def run(cl: Any, log: Any) -> tuple[str, str] | None:
+def run(cl: Any, log: Any, limits: tuple[Array, Array]) -> tuple[str, str] | None:
     """Run the ticks of ``cl`` in compiled chunks and fill ``log``.
 
     Parameters
     ----------
     cl : workbench.sim.engine.ClosedLoop
     log : workbench.sim.engine.RunLog
+    limits : tuple of ndarray
+        Lower and upper bounds of a physical state (the engine's divergence test).
 
     Returns
     -------
@@ -289,8 +292,6 @@ def run(cl: Any, log: Any) -> tuple[str, str] | None:
     fn = _chunk(plant, dead, i_delta)
     if fn is None:
         return None
-    from workbench.sim.engine import _state_limits
-
     pid, obs = cl.controller, cl.observer
     nav = plant.nav_indices()
     initial = {k: float(cl.x0[i]) for k, i in nav.items()}
@@ -339,18 +340,19 @@ def run(cl: Any, log: Any) -> tuple[str, str] | None:
     p = _params(cl)
     acc0 = np.zeros(na)
     acc0[:nx] = cl.x0
-    acc0[nx: nx + nu] = acts._a
+    acc0[nx: nx + nu] = acts.a
     acc0[nx + nu: nx + 2 * nu] = cl.u0
     off = nx + 2 * nu
-    for _i, d, _lo, _hi, _sm, _al, a0 in acts._rows:
+    for d, a0 in zip(dead, acts.initial, strict=True):
         acc0[off: off + d] = a0
         off += d
     s0 = off
-    acc0[s0 + _SCALARS.index("est_psi")] = obs._est["psi"]
-    acc0[s0 + _SCALARS.index("est_r")] = obs._est["r"]
+    start = {k: float(initial.get(k, 0.0)) for k in _NAV}  # DirectObserver.reset
+    acc0[s0 + _SCALARS.index("est_psi")] = start["psi"]
+    acc0[s0 + _SCALARS.index("est_r")] = start["r"]
     out = np.empty((chunks * K, na))
     buf, evaluate = fn.buffer()
-    lo, hi = _state_limits(plant)
+    lo, hi = limits
     if not ((cl.x0 >= lo) & (cl.x0 <= hi)).all():
         return None
     report = cl.progress
@@ -374,7 +376,6 @@ def run(cl: Any, log: Any) -> tuple[str, str] | None:
     X = log.X
     X[0] = cl.x0
     X[1:N] = out[: n, :nx]
-    xrows = None
     est_psi = out[:, s0 + _SCALARS.index("est_psi")]
     psi_before = np.concatenate(([initial["psi"]], est_psi[:-1]))
     held = {"x": [], "y": [], "u": []}
@@ -388,11 +389,10 @@ def run(cl: Any, log: Any) -> tuple[str, str] | None:
         if isinstance(s, RotSensor):
             meas.append((s, cols, r_ticks, out[r_ticks, s0 + _SCALARS.index("z_r")][:, None]))
             continue
-        if xrows is None:
-            xrows = X[:N].tolist()
         pairs = s.delivery_ticks(n)
         kd = np.array([q[0] for q in pairs], dtype=np.int64)
-        zs = [s.read(j, xrows[k - s.latency], k - s.latency) for k, j in pairs]
+        xrows = X[kd - s.latency].tolist()  # the states as lists, as the Python path reads
+        zs = [s.read(j, xr, k - s.latency) for (k, j), xr in zip(pairs, xrows, strict=True)]
         meas.append((s, cols, kd, np.array(zs, dtype=float).reshape(len(pairs), len(s.names))))
         if isinstance(s, GnssSensor):
             for (k, _j), z in zip(pairs, zs, strict=True):
@@ -405,7 +405,7 @@ def run(cl: Any, log: Any) -> tuple[str, str] | None:
     per_tick = {"psi": est_psi, "r": out[:, s0 + _SCALARS.index("est_r")]}
     for name, events in held.items():
         arr = np.full(N, np.nan)
-        arr[0] = obs._est[name]
+        arr[0] = start[name]
         if events:
             arr[[q[0] for q in events]] = [q[1] for q in events]
         forward_fill(arr)
@@ -423,25 +423,22 @@ def run(cl: Any, log: Any) -> tuple[str, str] | None:
     log.new_series("diag.integrator")[kc] = out[kc, s0 + _SCALARS.index("z")]
     log.U_act[:N] = out[:, nx: nx + nu]
     log.U_cmd[:N] = out[:, nx + nu: nx + 2 * nu]
-    _leave_parts(cl, out[-1], s0, per_tick, kc, tc, dts, afs)
+    _leave_parts(cl, out[-1], s0, per_tick, start, kc, tc)
     log.n_valid = N
     return "ok", ""
 
 
 def _leave_parts(cl: Any, last: Array, s0: int, per_tick: Mapping[str, Array],
-                 kc: np.ndarray, tc: list[float], dts: list[float], afs: list[float]) -> None:
+                 start: Mapping[str, float], kc: np.ndarray, tc: list[float]) -> None:
     """Leave the controller, observer and actuators in their state after the last tick."""
-    plant, pid, obs = cl.plant, cl.controller, cl.observer
+    plant, pid = cl.plant, cl.controller
     nx, nu = plant.nx, plant.nu
     S = {name: float(last[s0 + i]) for i, name in enumerate(_SCALARS)}
-    cl.actuators._a = [float(v) for v in last[nx: nx + nu]]
-    for name, arr in per_tick.items():
-        obs._est[name] = float(arr[-1])
-    k_last = int(kc[-1])
-    pid.z, pid._hold, pid._e = S["z"], bool(S["hold"]), S["e"]
-    pid._t, pid._psi = tc[-1], float(per_tick["psi"][k_last])
-    pid._cmd = float(last[nx + nu + plant.input_index("delta")])  # held since the last sample
-    if pid.Tf > 0.0:
-        pid._rf, pid._ef = S["rf"], S["ef"]
-    if len(dts) > 1 and pid.Tf > 0.0:
-        pid._a_dt, pid._a = dts[-1], afs[-1]
+    cl.actuators.a = last[nx: nx + nu]
+    cl.observer.reset({**start, **{name: float(arr[-1]) for name, arr in per_tick.items()}})
+    filtered = pid.Tf > 0.0
+    pid.restore(z=S["z"], hold=bool(S["hold"]), t=tc[-1],
+                psi=float(per_tick["psi"][int(kc[-1])]), e=S["e"],
+                command=float(last[nx + nu + plant.input_index("delta")]),
+                r_filtered=S["rf"] if filtered else None,
+                e_filtered=S["ef"] if filtered else None)

@@ -632,7 +632,10 @@ def ticks(cl: ClosedLoop, log: RunLog) -> Any:
     written into the log in blocks (:class:`_Rows`), the actuators on plain floats,
     the cyclic garbage collector paused; objects given as parts (and an
     :class:`ExternalPolicy`) are called exactly as before, every row written as the
-    tick runs.
+    tick runs. When every part is a built-in one whose law
+    :mod:`workbench.sim.compiled_tick` covers (the heading PID on the direct observer,
+    see :func:`~workbench.sim.compiled_tick.not_covered`), the ticks run in compiled
+    chunks instead, with the same logs (``ClosedLoop.tick_path`` names the path taken).
     """
     plant, n, h = cl.plant, cl.n, cl.tick
     X, Uc, Ua, W = log.X, log.U_cmd, log.U_act, cl.env.W
@@ -647,7 +650,7 @@ def ticks(cl: ClosedLoop, log: RunLog) -> Any:
     if own_obs and own_ctl:  # many ticks per call in compiled code, when it covers the loop
         from workbench.sim import compiled_tick
 
-        done = compiled_tick.run(cl, log)
+        done = compiled_tick.run(cl, log, _state_limits(plant))
         if done is not None:
             cl.tick_path = "compiled"
             return done

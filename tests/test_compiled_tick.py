@@ -55,10 +55,12 @@ def _identical(fast: Any, slow: Any) -> None:
     # Nomoto cargo ship, heading and rate-of-turn only
     ("cargo-nomoto2-heading", {"scenario.duration": 120.0}),
     # a controller slower than the tick (the observer at the tick), no filter, a rudder
-    # lag, a slower steering gear
+    # lag, a slower steering gear, a quantised heading with an outage
     ("cargo-nomoto2-heading", {"scenario.duration": 90.0, "controller.rate_hz": 2.0,
                                "observer.rate_hz": 10.0, "controller.Tf": 0.0,
-                               "actuators.rudder.lag": 1.5, "actuators.rudder.rate": 1.0}),
+                               "actuators.rudder.lag": 1.5, "actuators.rudder.rate": 1.0,
+                               "sensors.heading.quantisation": 0.1,
+                               "sensors.heading.outages": [[20.0, 30.0]]}),
 ])
 def test_compiled_equals_objects_path(scenario: str, overrides: dict[str, Any]) -> None:
     """Invariant: the compiled tick and the object path give identical logs and metrics,

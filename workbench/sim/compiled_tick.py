@@ -372,28 +372,27 @@ def run(cl: Any, log: Any, limits: tuple[Array, Array]) -> tuple[str, str] | Non
     out = out[:N]
     if not np.isfinite(out[:, nx:]).all():
         return None
-    # everything else the direct observer estimates, from the logged true states
-    X = log.X
+    # everything else the direct observer estimates, from the true states (nothing is
+    # written into the log before every value is known to be finite)
+    X = np.empty((N, nx))
     X[0] = cl.x0
     X[1:N] = out[: n, :nx]
     est_psi = out[:, s0 + _SCALARS.index("est_psi")]
     psi_before = np.concatenate(([initial["psi"]], est_psi[:-1]))
-    held = {"x": [], "y": [], "u": []}
-    meas: list[tuple[Any, list[Array], np.ndarray, Array]] = []
+    held: dict[str, list[tuple[int, float]]] = {"x": [], "y": [], "u": []}
+    meas: list[tuple[Any, NDArray[np.int64], Array]] = []
     for s in cl.sensors:
-        cols = ([log.new_series(f"meas.{s.channel}")] if len(s.names) == 1 else
-                [log.new_series(f"meas.{s.channel}.{nm}") for nm in s.names])
         if isinstance(s, HeadingSensor):
-            meas.append((s, cols, h_ticks, out[h_ticks, s0 + _SCALARS.index("z_h")][:, None]))
+            meas.append((s, h_ticks, out[h_ticks, s0 + _SCALARS.index("z_h")][:, None]))
             continue
         if isinstance(s, RotSensor):
-            meas.append((s, cols, r_ticks, out[r_ticks, s0 + _SCALARS.index("z_r")][:, None]))
+            meas.append((s, r_ticks, out[r_ticks, s0 + _SCALARS.index("z_r")][:, None]))
             continue
         pairs = s.delivery_ticks(n)
         kd = np.array([q[0] for q in pairs], dtype=np.int64)
         xrows = X[kd - s.latency].tolist()  # the states as lists, as the Python path reads
         zs = [s.read(j, xr, k - s.latency) for (k, j), xr in zip(pairs, xrows, strict=True)]
-        meas.append((s, cols, kd, np.array(zs, dtype=float).reshape(len(pairs), len(s.names))))
+        meas.append((s, kd, np.array(zs, dtype=float).reshape(len(pairs), len(s.names))))
         if isinstance(s, GnssSensor):
             for (k, _j), z in zip(pairs, zs, strict=True):
                 psi = float(psi_before[k])
@@ -411,10 +410,14 @@ def run(cl: Any, log: Any, limits: tuple[Array, Array]) -> tuple[str, str] | Non
         forward_fill(arr)
         per_tick[name] = arr
     outputs = tuple(obs.outputs)
-    if not all(np.isfinite(per_tick[nm][kc]).all() for nm in outputs):
+    if not all(np.isfinite(per_tick[nm][kc]).all() for nm in outputs) or not all(
+            np.isfinite(vals).all() for _s, _kd, vals in meas):
         return None  # a non-finite estimate: the ordinary path holds the command
     # the log, in the order the ordinary path writes it
-    for _s, cols, kd, vals in meas:
+    log.X[:N] = X
+    for s, kd, vals in meas:
+        cols = ([log.new_series(f"meas.{s.channel}")] if len(s.names) == 1 else
+                [log.new_series(f"meas.{s.channel}.{nm}") for nm in s.names])
         for c, colv in enumerate(cols):
             colv[kd] = vals[:, c]
     for nm in outputs:

@@ -43,7 +43,6 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping
-from functools import lru_cache
 from typing import Any
 
 import casadi as ca
@@ -161,15 +160,31 @@ def _tick_function(step: ca.Function, nx: int, nu: int, nw: int, dead: tuple[int
     return ca.Function("tick", [acc, inp, p], [out])
 
 
-@lru_cache(maxsize=16)
 def _chunk(plant: Plant, dead: tuple[int, ...], i_delta: int) -> ca.Function | None:
-    """The compiled chunk of :data:`CHUNK` ticks for ``plant`` (None: not compiled)."""
+    """The compiled chunk of :data:`CHUNK` ticks for ``plant`` (None: not compiled).
+
+    Kept per process by the plant's own function (its serialisation: every run builds
+    a new plant object of the same ship) and the actuator layout.
+    """
     if os.environ.get("WORKBENCH_NO_COMPILE"):
         return None
     nav = plant.nav_indices()
+    key = (plant.f.serialize(), dead, i_delta, nav["psi"], nav["r"])
+    if key not in _CHUNKS:
+        if len(_CHUNKS) >= 16:
+            _CHUNKS.pop(next(iter(_CHUNKS)))
+        _CHUNKS[key] = _build_chunk(plant, dead, i_delta, nav["psi"], nav["r"])
+    return _CHUNKS[key]
+
+
+#: compiled chunks of this process by plant function and layout (at most 16)
+_CHUNKS: dict[tuple[Any, ...], ca.Function | None] = {}
+
+
+def _build_chunk(plant: Plant, dead: tuple[int, ...], i_delta: int, ipsi: int, ir: int
+                 ) -> ca.Function | None:
     step = Stepper(plant, compiled=False).function
-    tick = _tick_function(step, plant.nx, plant.nu, plant.nw, dead, i_delta, nav["psi"],
-                          nav["r"])
+    tick = _tick_function(step, plant.nx, plant.nu, plant.nw, dead, i_delta, ipsi, ir)
     acc = tick.mapaccum("acc", CHUNK)
     a0 = ca.MX.sym("acc0", tick.nnz_in(0))
     inp = ca.MX.sym("inputs", tick.nnz_in(1), CHUNK)

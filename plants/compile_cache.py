@@ -39,7 +39,8 @@ from pathlib import Path
 
 import casadi as ca
 
-__all__ = ["CFLAGS", "CompileCacheWarning", "build_key", "cache_dir", "check_private",
+__all__ = ["CFLAGS", "OPT_LEVELS", "CompileCacheWarning", "build_key", "cache_dir",
+           "check_private", "flags",
            "load_or_build"]
 
 #: Flags of every compiled library. ``-fno-semantic-interposition`` lets the
@@ -53,6 +54,21 @@ CFLAGS: tuple[str, ...] = ("-O3", "-fPIC", "-shared", "-fno-semantic-interpositi
 #: Linked after the source: binds ``exp``/``pow`` to libm's current symbol
 #: versions (not the compatibility wrappers an unlinked library falls back to).
 LDLIBS: tuple[str, ...] = ("-lm",)
+#: optimisation levels a library may be built at instead of CFLAGS' ``-O3`` (a large
+#: generated function builds several times faster at ``-O1``)
+OPT_LEVELS: tuple[str, ...] = ("-O1", "-O2", "-O3")
+
+
+def flags(optimisation: str | None = None) -> tuple[str, ...]:
+    """:data:`CFLAGS` with ``-O3`` replaced by ``optimisation`` (one of
+    :data:`OPT_LEVELS`; None: :data:`CFLAGS` unchanged)."""
+    if optimisation is None:
+        return CFLAGS
+    if optimisation not in OPT_LEVELS:
+        from plants.errors import InputError
+
+        raise InputError(f"optimisation = {optimisation!r}; expected one of {OPT_LEVELS}")
+    return tuple(optimisation if f == "-O3" else f for f in CFLAGS)
 
 
 class CompileCacheWarning(UserWarning):
@@ -165,7 +181,8 @@ def _verified(folder: Path, stem: str) -> Path:
     return lib
 
 
-def _build(function: ca.Function, folder: Path, stem: str, cc: str) -> Path:
+def _build(function: ca.Function, folder: Path, stem: str, cc: str,
+           cflags: tuple[str, ...]) -> Path:
     """Generate, compile and record the library of ``function``; returns its path."""
     with tempfile.TemporaryDirectory(dir=folder) as tmp:  # created 0700
         cfile = f"{stem}.c"
@@ -173,7 +190,7 @@ def _build(function: ca.Function, folder: Path, stem: str, cc: str) -> Path:
         gen.add(function)
         gen.generate(tmp + os.sep)
         tmp_lib = Path(tmp) / "lib.so"
-        subprocess.run([cc, *CFLAGS, str(Path(tmp) / cfile), "-o", str(tmp_lib), *LDLIBS],
+        subprocess.run([cc, *cflags, str(Path(tmp) / cfile), "-o", str(tmp_lib), *LDLIBS],
                        check=True, capture_output=True)
         os.chmod(tmp_lib, 0o700)
         digest = hashlib.sha256(tmp_lib.read_bytes()).hexdigest()
@@ -187,7 +204,7 @@ def _build(function: ca.Function, folder: Path, stem: str, cc: str) -> Path:
     return lib
 
 
-def build_key(key: str, cc: str) -> str:
+def build_key(key: str, cc: str, optimisation: str | None = None) -> str:
     """The key of a library: ``key`` of the function with the compiler and flags.
 
     Parameters
@@ -196,6 +213,8 @@ def build_key(key: str, cc: str) -> str:
         Hex key of the function.
     cc : str
         Path of the C compiler.
+    optimisation : str or None
+        Optimisation level replacing ``-O3`` (:func:`flags`).
 
     Returns
     -------
@@ -203,7 +222,7 @@ def build_key(key: str, cc: str) -> str:
         20 hex digits; a change of compiler or of :data:`CFLAGS`/:data:`LDLIBS`
         gives a new key, so a library built otherwise is never loaded for it.
     """
-    text = "\0".join([key, os.path.realpath(cc), *CFLAGS, "|", *LDLIBS])
+    text = "\0".join([key, os.path.realpath(cc), *flags(optimisation), "|", *LDLIBS])
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
@@ -216,7 +235,8 @@ def _warn_once(message: str) -> None:
         warnings.warn(message, CompileCacheWarning, stacklevel=4)
 
 
-def load_or_build(function: ca.Function, key: str) -> ca.Function:
+def load_or_build(function: ca.Function, key: str,
+                  optimisation: str | None = None) -> ca.Function:
     """The compiled, verified library of ``function``; ``function`` itself on failure.
 
     Parameters
@@ -225,6 +245,8 @@ def load_or_build(function: ca.Function, key: str) -> ca.Function:
         An SX function.
     key : str
         Hex key of the function (hash of its serialisation and CasADi version).
+    optimisation : str or None
+        Optimisation level replacing ``-O3`` (:func:`flags`; part of the key).
 
     Returns
     -------
@@ -241,7 +263,7 @@ def load_or_build(function: ca.Function, key: str) -> ca.Function:
     if problem is not None:
         _warn_once(f"compile cache refused: {problem}; evaluating with CasADi's VM")
         return function
-    stem = f"{name}_{build_key(key, cc)}"
+    stem = f"{name}_{build_key(key, cc, optimisation)}"
     reason = None
     try:
         return ca.external(name, str(_verified(folder, stem)))
@@ -250,7 +272,7 @@ def load_or_build(function: ca.Function, key: str) -> ca.Function:
     except (OSError, RuntimeError) as exc:
         reason = str(exc)
     try:
-        lib = _build(function, folder, stem, cc)
+        lib = _build(function, folder, stem, cc, flags(optimisation))
         out = ca.external(name, str(lib))
     except (OSError, RuntimeError, subprocess.CalledProcessError) as exc:
         what = f"{reason}; rebuilding failed too" if reason else "could not compile"

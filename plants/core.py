@@ -161,7 +161,7 @@ def as_finite_vector(value: ArrayLike | None, n: int, name: str) -> Array:
     return arr
 
 
-def compile_function(function: ca.Function) -> ca.Function:
+def compile_function(function: ca.Function, optimisation: str | None = None) -> ca.Function:
     """The same CasADi Function as generated C, compiled and loaded (cached on disk).
 
     The generated C code compiled with :data:`plants.compile_cache.CFLAGS` (``-O3``,
@@ -179,7 +179,10 @@ def compile_function(function: ca.Function) -> ca.Function:
     Parameters
     ----------
     function : casadi.Function
-        An SX function.
+        An SX function (or an MX function of SX calls).
+    optimisation : str or None
+        ``"-O1"``, ``"-O2"`` or ``"-O3"`` instead of the ``-O3`` of the flags (a
+        large function builds faster at a lower level); part of the cache key.
 
     Returns
     -------
@@ -191,7 +194,7 @@ def compile_function(function: ca.Function) -> ca.Function:
     if os.environ.get("WORKBENCH_NO_COMPILE"):
         return function
     key = hashlib.sha256((function.serialize() + ca.__version__).encode()).hexdigest()[:20]
-    return load_or_build(function, key)
+    return load_or_build(function, key, optimisation)
 
 
 class FastFunction:

@@ -17,6 +17,7 @@ import pytest
 
 from plants import compile_cache
 from plants.compile_cache import CFLAGS, LDLIBS, build_key
+from plants.errors import InputError
 from plants.registry import load_ship
 
 
@@ -34,6 +35,12 @@ def test_cache_key_includes_compiler_and_flags(monkeypatch: pytest.MonkeyPatch) 
     assert build_key(key, "/usr/bin/cc") != base
     monkeypatch.setattr(compile_cache, "LDLIBS", LDLIBS)
     assert build_key(key, "/usr/bin/cc") == base
+    # an optimisation level other than the flags' -O3 is a different library
+    assert build_key(key, "/usr/bin/cc", "-O3") == base
+    assert len({build_key(key, "/usr/bin/cc", o) for o in ("-O1", "-O2", "-O3")}) == 3
+    assert compile_cache.flags("-O1") == tuple("-O1" if f == "-O3" else f for f in CFLAGS)
+    with pytest.raises(InputError, match="optimisation"):
+        compile_cache.flags("-Ofast")
 
 
 def test_no_flag_changes_a_value() -> None:

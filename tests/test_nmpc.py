@@ -267,6 +267,35 @@ def test_quay_clearance_of_a_line_and_a_polygon():
         [1.0, -0.5, math.sqrt(2.0)])
 
 
+def test_structured_problem_has_the_derivatives_of_the_expanded_one(monkeypatch):
+    """Invariant: the MX problem with one model call per stage (the source of the
+    compiled NLP and QP functions, ``compiled = True``) is the same function as the
+    SX problem, so its constraint Jacobian and Lagrangian Hessian agree to rounding
+    at any point. No C compiler is used (``WORKBENCH_NO_COMPILE``): the solvers
+    then keep CasADi's virtual machine."""
+    monkeypatch.setenv("WORKBENCH_NO_COMPILE", "1")
+    c = make_controller(horizon=4, compiled=True)
+    ocp, st = c.ocp, c.ocp.structured
+    assert st is not None and isinstance(st.z, ca.MX) and isinstance(ocp.z, ca.SX)
+    opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"}
+    sx = ca.nlpsol("sx", "ipopt", {"x": ocp.z, "p": ocp.p, "f": ocp.f, "g": ocp.g}, opts)
+    mx = ca.nlpsol("mx", "ipopt", {"x": st.z, "p": st.p, "f": st.f, "g": st.g}, opts)
+    rng = np.random.default_rng(7)
+    z = 0.3 * rng.standard_normal(ocp.z.numel())
+    p = c.ocp.play.pack({"x0": [0.0, 0.0, 0.1, 0.2, 0.0, 0.0], "target": BERTH,
+                         "tolerance": [0.01, 0.01, 0.005], "velocity_weight": 1.0})
+    lam = rng.standard_normal(ocp.g.numel())
+    for name, args in (("nlp_jac_g", (z, p)), ("nlp_hess_l", (z, p, 1.0, lam)),
+                       ("nlp_grad_f", (z, p))):
+        a = sx.get_function(name)(*args)
+        b = mx.get_function(name)(*args)
+        a, b = (a[-1], b[-1]) if isinstance(a, tuple | list) else (a, b)
+        assert a.sparsity() == b.sparsity(), name
+        np.testing.assert_allclose(np.asarray(ca.densify(b)), np.asarray(ca.densify(a)),
+                                   rtol=1e-12, atol=1e-12, err_msg=name)
+    assert not hasattr(c.solver, "_qpdata")  # IPOPT, on the expanded functions
+
+
 def test_bad_settings_are_rejected_with_the_name():
     with pytest.raises(InputError, match="horizon"):
         NMPCConfig(horizon=1, input_lower=BOUNDS_LO, input_upper=BOUNDS_HI).validate(
@@ -280,6 +309,9 @@ def test_bad_settings_are_rejected_with_the_name():
     with pytest.raises(InputError, match="rti_tolerance"):
         NMPCConfig(rti_tolerance=0.0, input_lower=BOUNDS_LO, input_upper=BOUNDS_HI).validate(
             list(BOUNDS_LO))
+    with pytest.raises(InputError, match="compile_optimisation"):
+        NMPCConfig(compile_optimisation="-Ofast", input_lower=BOUNDS_LO,
+                   input_upper=BOUNDS_HI).validate(list(BOUNDS_LO))
     with pytest.raises(InputError, match="water_point"):
         Quay(np.array([[0.0, 0.0], [1.0, 0.0]]))
     with pytest.raises(InputError, match="berth"):

@@ -116,6 +116,17 @@ class NMPCConfig:
         Hessian given to IPOPT: the exact Lagrangian Hessian (default) or the
         Gauss-Newton matrix of the least-squares cost (cheaper per iteration; in
         the berthing problem it converged far worse, so it is not the default).
+    compiled : bool
+        Evaluate the NLP functions (IPOPT: cost, constraints, their gradient and
+        Jacobian, the Lagrangian Hessian; real-time iteration: the QP data and the
+        constraints) as generated C (:func:`plants.core.compile_function`, cached
+        on disk). They are derived from the problem written with the discrete model
+        as one function called per stage (CasADi MX), so that the generated code
+        holds each derivative of the model once rather than once per stage. The
+        first build on a machine takes minutes (``workbench bench nmpc-berthing``);
+        without a C compiler the functions stay in CasADi's virtual machine.
+    compile_optimisation : {"-O1", "-O2", "-O3"}
+        Optimisation level of that build.
     """
 
     dt: float = 1.0
@@ -156,6 +167,8 @@ class NMPCConfig:
     qp_options: dict[str, Any] = field(default_factory=dict)
     bias_gain: float = 0.0
     bias_limit: tuple[float, float, float] = (2e-3, 2e-3, 1e-3)
+    compiled: bool = False
+    compile_optimisation: str = "-O2"
 
     @property
     def reproducible(self) -> bool:
@@ -187,6 +200,9 @@ class NMPCConfig:
             positive("rti_tolerance", self.rti_tolerance)
         if not (isinstance(self.rti_steps, int) and self.rti_steps >= 1):
             raise InputError(f"NMPC rti_steps = {self.rti_steps!r}; expected an integer >= 1")
+        if self.compile_optimisation not in ("-O1", "-O2", "-O3"):
+            raise InputError(f"NMPC compile_optimisation = {self.compile_optimisation!r}; "
+                             "expected '-O1', '-O2' or '-O3'")
         if self.hessian not in ("gauss-newton", "exact"):
             raise InputError(
                 f"NMPC hessian = {self.hessian!r}; expected 'gauss-newton' or 'exact'")

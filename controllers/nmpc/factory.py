@@ -31,7 +31,7 @@ _FACTORY_KEYS = {
     "input_weight", "rate_weight", "speed_limit", "terminal_tolerance", "slack_weight",
     "delay", "stop_propeller", "stop_speed", "ipopt_options", "hessian", "reach", "bias_gain",
     "qp_options", "margin_weight", "rti_steps", "rti_damping", "rti_tolerance",
-    "rti_slack_curvature",
+    "rti_slack_curvature", "compiled", "compile_optimisation",
 }
 
 
@@ -99,7 +99,7 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
         ``qp_options``, ``rti_steps``, ``rti_damping``, ``rti_tolerance`` (m),
         ``rti_slack_curvature``, ``reach`` (m), ``bias_gain``, ``delay`` (s, default: the
         largest actuator dead time), ``stop_propeller`` (rps), ``stop_speed`` (m/s),
-        ``ipopt_options``.
+        ``ipopt_options``, ``compiled`` (bool), ``compile_optimisation``.
     scenario : Scenario
         For ``[reference.berth]`` (:func:`berthing_pose_and_quay`) and the
         actuator rates.
@@ -181,6 +181,8 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
         rti_tolerance=None if section.get("rti_tolerance") is None
         else float(section["rti_tolerance"]),
         rti_slack_curvature=float(section.get("rti_slack_curvature", 0.0)),
+        compiled=bool(section.get("compiled", False)),
+        compile_optimisation=str(section.get("compile_optimisation", "-O2")),
     )
     ctl = BerthingNMPC(model, pose, cfg)
     x0, u0 = plant.straight_run(float(data["ship"].get("speed", plant.service_speed)))

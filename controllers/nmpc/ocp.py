@@ -34,7 +34,7 @@ from controllers.nmpc.config import NMPCConfig
 from plants.embedded import EmbeddedModel
 from plants.errors import InputError
 
-__all__ = ["NamedLayout", "BerthingOCP", "build_ocp", "NAV_STATES"]
+__all__ = ["NamedLayout", "BerthingOCP", "StructuredNLP", "build_ocp", "NAV_STATES"]
 
 Array = NDArray[np.float64]
 
@@ -115,6 +115,17 @@ class NamedLayout:
 
 
 @dataclass
+class StructuredNLP:
+    """Decision and parameter symbols, cost, residuals and constraints (CasADi MX)."""
+
+    z: ca.MX
+    p: ca.MX
+    f: ca.MX
+    residuals: ca.MX
+    g: ca.MX
+
+
+@dataclass
 class BerthingOCP:
     """The built problem: CasADi expressions, bounds and layouts.
 
@@ -146,6 +157,10 @@ class BerthingOCP:
         One RK4 step of variable length ``step(x, u, h)`` (delay prediction).
     cost_function, g_function : casadi.Function
         ``cost(z, p)``, ``g(z, p)``.
+    structured : StructuredNLP or None
+        The same problem in CasADi MX with the model ``F`` as one function called
+        per stage (built with :attr:`NMPCConfig.compiled`): its derivatives hold
+        each derivative of the model once, so generated code stays small.
     """
 
     z: ca.SX
@@ -169,6 +184,7 @@ class BerthingOCP:
     step: ca.Function
     cost_function: ca.Function
     g_function: ca.Function
+    structured: StructuredNLP | None = None
 
     def unpack(self, z: Array, horizon: int) -> tuple[Array, Array]:
         """Node states (N+1, nx) and stage inputs (N, nu) of a decision vector."""
@@ -182,7 +198,7 @@ _N_TERMINAL = 7
 
 
 def build_ocp(model: EmbeddedModel, cfg: NMPCConfig, lower: Array, upper: Array,
-              rate: Array, hull: Array) -> BerthingOCP:
+              rate: Array, hull: Array, symbolic: Any = ca.SX) -> BerthingOCP:
     """Build the berthing NLP (module docstring of :mod:`controllers.nmpc`).
 
     Parameters
@@ -198,10 +214,24 @@ def build_ocp(model: EmbeddedModel, cfg: NMPCConfig, lower: Array, upper: Array,
     hull : ndarray, shape (m, 2)
         Body-frame hull points of the keep-out constraint, m.
 
+    symbolic : casadi.SX or casadi.MX
+        Symbol type of ``z`` and ``p``: SX (default) expands the model into every
+        stage; MX calls it once per stage (:attr:`BerthingOCP.structured`, built
+        from this when ``cfg.compiled``).
+
     Returns
     -------
     BerthingOCP
     """
+    ocp = _build(model, cfg, lower, upper, rate, hull, symbolic)
+    if symbolic is ca.SX and cfg.compiled:
+        mx = _build(model, cfg, lower, upper, rate, hull, ca.MX)
+        ocp.structured = StructuredNLP(mx.z, mx.p, mx.f, mx.residuals, mx.g)
+    return ocp
+
+
+def _build(model: EmbeddedModel, cfg: NMPCConfig, lower: Array, upper: Array,
+           rate: Array, hull: Array, symbolic: Any) -> BerthingOCP:
     nx, nu, N = model.nx, model.nu, cfg.horizon
     nav = {n: model.index(n) for n in NAV_STATES}
     F = model.discretize(cfg.dt, cfg.substeps)
@@ -230,14 +260,14 @@ def build_ocp(model: EmbeddedModel, cfg: NMPCConfig, lower: Array, upper: Array,
     stage_nu.append(0)
     zlay = NamedLayout(blocks)
 
-    P = ca.SX.sym("p", play.size)
+    P = symbolic.sym("p", play.size)
     par = play.split(P)
     tgt, tol, wvel = par["target"], par["tolerance"], par["velocity_weight"]
     bias_full: list[Any] = [0] * nx
     for j, n in enumerate(("u", "v", "r")):
         bias_full[nav[n]] = par["bias"][j]
     bias_step = cfg.dt * ca.vertcat(*bias_full)
-    z = ca.SX.sym("z", zlay.size)
+    z = symbolic.sym("z", zlay.size)
     Z = zlay.split(z)
 
     res: list[Any] = []

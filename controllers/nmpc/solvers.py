@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from controllers.nmpc.config import NMPCConfig
 from controllers.nmpc.ocp import BerthingOCP
+from plants.core import compile_function
 
 __all__ = ["SolveOutcome", "NLPSolver", "IpoptSolver", "RTISolver", "make_solver",
            "FAILURE_REASONS", "failure_reason"]
@@ -169,6 +170,10 @@ class IpoptSolver(NLPSolver):
         opts.update({k if k.startswith("ipopt.") else f"ipopt.{k}": v
                      for k, v in cfg.ipopt_options.items()})
         nlp = {"x": ocp.z, "p": ocp.p, "f": ocp.f, "g": ocp.g}
+        if cfg.compiled and cfg.hessian == "exact":
+            compiled = compiled_nlp(ocp, cfg)
+            if compiled is not None:
+                opts.update(compiled)
         if cfg.hessian == "gauss-newton":
             # Gauss-Newton Hessian of the least-squares cost; constraint curvature left out
             # (positive semi-definite, and far cheaper than the exact Lagrangian Hessian)
@@ -255,6 +260,20 @@ class RTISolver(NLPSolver):
         grad = ca.mtimes(Jr.T, ocp.residuals) + ocp.cost_linear
         Jg = ca.jacobian(ocp.g, z)
         self._qpdata = ca.Function("qpdata", [z, P], [H, grad, Jg, ocp.g])
+        self._g = ocp.g_function
+        if cfg.compiled and ocp.structured is not None:
+            # the same QP data from the problem with one model call per stage, compiled
+            zm, pm = ocp.structured.z, ocp.structured.p
+            Jrm = ca.jacobian(ocp.structured.residuals, zm)
+            qpdata = ca.Function("rti_qpdata", [zm, pm], [
+                ca.mtimes(Jrm.T, Jrm) + ca.diag(reg),
+                ca.mtimes(Jrm.T, ocp.structured.residuals) + ocp.cost_linear,
+                ca.jacobian(ocp.structured.g, zm), ocp.structured.g])
+            g_fun = ca.Function("rti_g", [zm, pm], [ocp.structured.g])
+            opt = cfg.compile_optimisation
+            qc, gc = compile_function(qpdata, opt), compile_function(g_fun, opt)
+            if qc is not qpdata and gc is not g_fun:
+                self._qpdata, self._g = qc, gc
         qp_opts: dict[str, Any] = {"error_on_fail": False}
         if cfg.qp_solver == "hpipm":
             qp_opts.update({"N": cfg.horizon, "nx": ocp.stage_nx, "nu": ocp.stage_nu,
@@ -324,7 +343,7 @@ class RTISolver(NLPSolver):
             return SolveOutcome(
                 z, False, 1, f"QP failed ({self._qp.stats().get('return_status', '?')})")
         ocp = self.ocp
-        g_all = np.asarray(ocp.g_function(z, p), dtype=float).ravel()
+        g_all = np.asarray(self._g(z, p), dtype=float).ravel()
         self.violation = _violation(ocp.lbg, g_all, ocp.ubg)
         if ocp.safety_rows.size:
             # one SQP step leaves a linearisation error; the keep-out (safety) rows must
@@ -391,6 +410,38 @@ def _input_curvature(ocp: BerthingOCP, horizon: int) -> Array:
         s = ocp.zlay["u", k]
         scale = np.maximum(np.maximum(np.abs(ocp.lbz[s]), np.abs(ocp.ubz[s])), 1e-9)
         out[s] = 1.0 / scale**2
+    return out
+
+
+def compiled_nlp(ocp: BerthingOCP, cfg: NMPCConfig) -> dict[str, Any] | None:
+    """The NLP functions of IPOPT as compiled code (:attr:`NMPCConfig.compiled`).
+
+    Derived from :attr:`BerthingOCP.structured` (one model call per stage) by
+    CasADi's own derivative construction (``nlpsol``), then compiled with
+    :func:`plants.core.compile_function`. The cost and constraints themselves stay
+    the SX expressions in CasADi's virtual machine (a small share of a solve).
+
+    Returns
+    -------
+    dict or None
+        The ``grad_f``, ``jac_g`` and
+        ``hess_lag`` options of ``nlpsol``; None without a structured problem or
+        when nothing could be compiled (no C compiler).
+    """
+    st = ocp.structured
+    if st is None:
+        return None
+    nlp = {"x": st.z, "p": st.p, "f": st.f, "g": st.g}
+    oracle = ca.nlpsol("nmpc_structure", "ipopt", nlp, {"ipopt.print_level": 0,
+                                                         "print_time": False,
+                                                         "ipopt.sb": "yes"})
+    funs = {"grad_f": oracle.get_function("nlp_grad_f"),
+            "jac_g": oracle.get_function("nlp_jac_g"),
+            "hess_lag": oracle.get_function("nlp_hess_l")}
+    out: dict[str, Any] = {k: compile_function(f, cfg.compile_optimisation)
+                           for k, f in funs.items()}
+    if any(out[k] is funs[k] for k in funs):
+        return None
     return out
 
 

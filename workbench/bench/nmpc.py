@@ -9,6 +9,7 @@ iterations against the cap, one QP per real-time iteration).
 from __future__ import annotations
 
 import os
+import time
 from typing import Any
 
 import numpy as np
@@ -18,7 +19,8 @@ __all__ = ["nmpc_berthing_case"]
 #: variants (name: overrides of the scenario) and their solve-time targets, ms
 #: (``rti-adaptive``: up to three QPs per sample, a further one only while the
 #: nonlinear constraints are violated by more than the scenario's ``rti_tolerance``;
-#: ``rti`` and ``rti-3-steps`` without it)
+#: ``rti`` and ``rti-3-steps`` without it; ``-compiled``: the NLP or QP functions as
+#: generated C, ``controller.compiled``, built once per machine into the cache)
 VARIANTS = {
     "ipopt": ({"controller.solver": "ipopt"}, ("p95", 20.0)),
     "rti": ({"controller.solver": "rti", "controller.rti_steps": 1,
@@ -27,7 +29,13 @@ VARIANTS = {
                      "controller.rti_tolerance": None}, ("median", 5.0)),
     "rti-adaptive": ({"controller.solver": "rti", "controller.rti_steps": 3},
                      ("median", 2.0)),
+    "ipopt-compiled": ({"controller.solver": "ipopt", "controller.compiled": True},
+                       ("p95", 20.0)),
+    "rti-adaptive-compiled": ({"controller.solver": "rti", "controller.rti_steps": 3,
+                               "controller.compiled": True}, ("median", 2.0)),
 }
+#: (compiled, baseline) pairs whose CPU-time ratios the case reports
+PAIRS = (("ipopt-compiled", "ipopt"), ("rti-adaptive-compiled", "rti-adaptive"))
 
 
 def nmpc_berthing_case(seed: int = 1) -> dict[str, Any]:
@@ -49,8 +57,11 @@ def nmpc_berthing_case(seed: int = 1) -> dict[str, Any]:
         (wall: median, p95, max) and ``solve_cpu_ms`` (CPU time of the solving
         thread: on a loaded machine the wall time includes the waits for a core),
         the median and mean iteration count, the berthing figures, the target statistic and
-        whether this machine met it, and ``cpu_count`` / ``load_average`` (1 min)
-        for the record.
+        whether this machine met it, the load average (1, 5, 15 min) at the
+        variant's start and the process CPU time per controller sample (the whole
+        closed loop, ms); ``ratios``: median and p95 solve CPU of each compiled
+        variant over its baseline, measured side by side; ``cpu_count`` /
+        ``load_average`` (1 min) for the record.
     """
     from workbench.sim.engine import run
     from workbench.sim.scenario import load_scenario
@@ -60,7 +71,10 @@ def nmpc_berthing_case(seed: int = 1) -> dict[str, Any]:
                            "seed": seed}
     for variant, (overrides, (stat, target)) in VARIANTS.items():
         sc = load_scenario("esso-berthing-nmpc").with_overrides(overrides)
+        load = os.getloadavg() if hasattr(os, "getloadavg") else None
+        c0 = time.process_time()
         r = run(sc, seed=seed)
+        proc = time.process_time() - c0
         st = r.metrics["solve_time_ms"]
         it = r.log.series("diag.iterations")
         cpu = r.log.series("diag.solve_cpu_s")
@@ -77,7 +91,12 @@ def nmpc_berthing_case(seed: int = 1) -> dict[str, Any]:
             "final_heading_error_deg": r.metrics["final_heading_error_deg"],
             "min_quay_clearance_m": r.metrics["min_quay_clearance_m"],
             "contact": r.metrics["contact"],
+            "load_average": load,
+            "process_cpu_ms_per_sample": 1e3 * proc / max(len(cpu), 1),
         }
+    out["ratios"] = {
+        f"{a}/{b}": {s: out[a]["solve_cpu_ms"][s] / out[b]["solve_cpu_ms"][s]
+                     for s in ("median", "p95")} for a, b in PAIRS}
     out["project_s"] = out["ipopt"]["solve_time_ms"]["median"] * 1e-3
     out["cpu_count"] = os.cpu_count()
     out["load_average_1min"] = os.getloadavg()[0] if hasattr(os, "getloadavg") else None

@@ -16,7 +16,7 @@ average. Writes ``docs/rti_berthing.json`` and ``docs/rti_berthing.md``; not in 
 Usage::
 
     .venv/bin/python benchmarks/rti_berthing.py [--seeds 1-10] [--jobs 2]
-        [--rti-steps 3] [--out docs]
+        [--rti-steps 3] [--out docs] [--compiled]
 """
 
 from __future__ import annotations
@@ -40,13 +40,15 @@ SCENARIO = "esso-berthing-nmpc"
 TARGETS = {"final_position_error_m": 0.06, "final_heading_error_deg": 2.0}
 
 
-def one(seed: int, steps: int) -> dict[str, Any]:
-    """One closed-loop run of the real-time scheme; its berthing and work figures."""
+def one(seed: int, steps: int, compiled: bool = False) -> dict[str, Any]:
+    """One closed-loop run of the real-time scheme; its berthing and work figures
+    (``compiled``: the QP data as generated C, ``controller.compiled``)."""
     from workbench.sim.engine import run
     from workbench.sim.scenario import load_scenario
 
     sc = load_scenario(SCENARIO).with_overrides({"controller.solver": "rti",
-                                                 "controller.rti_steps": steps})
+                                                 "controller.rti_steps": steps,
+                                                 "controller.compiled": compiled})
     r = run(sc, seed=seed)
     m = r.metrics
     it = r.log.series("diag.iterations")
@@ -85,11 +87,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--rti-steps", type=int, default=3)
     ap.add_argument("--out", default=str(ROOT / "docs"))
+    ap.add_argument("--compiled", action="store_true",
+                    help="QP data and constraints as generated C (built once per machine)")
     args = ap.parse_args(argv)
     seeds = _seeds(args.seeds)
     load0 = os.getloadavg()
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        rows = list(pool.map(one, seeds, [args.rti_steps] * len(seeds)))
+        rows = list(pool.map(one, seeds, [args.rti_steps] * len(seeds),
+                             [args.compiled] * len(seeds)))
     load1 = os.getloadavg()
     met = [r["status"] == "ok" and not r["contact"] and r["fallback_stop"] == 0
            and all(r[k] <= v for k, v in TARGETS.items()) for r in rows]
@@ -97,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
 
     ctl = load_scenario(SCENARIO).data["controller"]
     doc = {"scenario": SCENARIO, "solver": "rti", "rti_steps": args.rti_steps,
+           "compiled": args.compiled,
            "rti_tolerance": ctl.get("rti_tolerance"), "seeds": seeds,
            "chosen_on": [3, 4, 6], "targets": TARGETS, "runs": rows, "all_met": all(met),
            "contacts": sum(r["contact"] for r in rows),
@@ -107,7 +113,9 @@ def main(argv: list[str] | None = None) -> int:
     (out / "rti_berthing.json").write_text(json.dumps(doc, indent=2) + "\n")
     md = ["# Real-time berthing scheme on seeds " f"{seeds[0]}-{seeds[-1]}", "",
           f"`python benchmarks/rti_berthing.py --seeds {args.seeds} --jobs {args.jobs} "
-          f"--rti-steps {args.rti_steps}`: `{SCENARIO}` with `solver = \"rti\"`, at most "
+          f"--rti-steps {args.rti_steps}{' --compiled' if args.compiled else ''}`: "
+          f"`{SCENARIO}` with `solver = \"rti\"`"
+          f"{' and `compiled = true`' if args.compiled else ''}, at most "
           f"{args.rti_steps} QPs per sample, a further one only while the nonlinear "
           f"constraints are violated by more than `rti_tolerance = "
           f"{ctl.get('rti_tolerance')}`. Targets: final position within 0.06 m (0.02 L), "

@@ -12,6 +12,9 @@
     one full IPOPT solve. With ``rti_steps`` > 1, up to that many SQP steps per
     sample (an SQP method cut short rather than the real-time iteration proper).
 
+With :attr:`NMPCConfig.compiled` both evaluate their derivatives (IPOPT) or QP
+data (RTI) as generated C, derived from :attr:`BerthingOCP.structured`.
+
 Every solve returns a :class:`SolveOutcome`. A solve cut short (IPOPT at its
 iteration or wall-time cap, an interior-point QP stopped early) is accepted only
 when its iterate satisfies the constraints to 1e-4; each acceptance is counted
@@ -424,9 +427,9 @@ def compiled_nlp(ocp: BerthingOCP, cfg: NMPCConfig) -> dict[str, Any] | None:
     Returns
     -------
     dict or None
-        The ``grad_f``, ``jac_g`` and
-        ``hess_lag`` options of ``nlpsol``; None without a structured problem or
-        when nothing could be compiled (no C compiler).
+        The ``grad_f``, ``jac_g`` and ``hess_lag`` options of ``nlpsol``; None
+        without a structured problem or when any of them could not be compiled (no
+        C compiler, ``WORKBENCH_NO_COMPILE``): then IPOPT keeps the SX functions.
     """
     st = ocp.structured
     if st is None:

@@ -6,12 +6,14 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test lint bench docs clean
 
+# --no-compile: the modules are byte-compiled when first imported (a fraction of the
+# installed ones), not all of them one by one at install time
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet --no-compile --upgrade pip
 
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e ".[test,bench,dask,hils,rl,docs]"
+	$(BIN)/python -m pip install --quiet --no-compile -e ".[test,bench,dask,hils,rl,docs]"
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -19,7 +21,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q -n 2 --dist loadfile --durations=20
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup --no-loadscope-reorder --durations=20
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

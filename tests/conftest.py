@@ -10,7 +10,83 @@ def pytest_addoption(parser: pytest.Parser) -> None:
                      help="also run tests marked slow (long studies)")
 
 
+#: Work units of ``make test`` (``pytest -n 2 --dist loadgroup --no-loadscope-reorder``)
+#: handed out first, longest first: one unit per test file, except the notebooks, one
+#: unit each (``tests/test_notebooks.py`` as one file would be the longest unit by far).
+#: Longest-first leaves only the short files for the end, so neither worker idles while
+#: the other finishes a long one. The rest follow by their number of tests, most first
+#: (xdist's own order). The study of the EKF tuning runs before its notebook, which then
+#: reads the grid search from the session's result cache (:func:`pytest_configure`).
+LONGEST_FIRST = (
+    "tests/test_berthing_closed_loop.py",
+    "tests/test_colav_imazu.py",
+    "tests/test_ekf_tuning.py",
+    "notebook-mpc_berthing",
+    "tests/test_dp.py",
+    "notebook-collision_avoidance",
+    "notebook-learning_control",
+    "tests/test_claims.py",
+    "tests/test_closed_loop_los.py",
+    "notebook-dp_station_keeping",
+    "notebook-wave_filtering",
+    "notebook-los_path_following",
+    "notebook-bring_your_own_controller",
+    "notebook-ekf_tuning",
+    "notebook-autopilot_design",
+    "notebook-system_identification",
+)
+
+
+def _work_unit(item: pytest.Item) -> str:
+    """The xdist group of a test: its file, or ``notebook-<name>`` for a notebook."""
+    path = item.nodeid.split("::", 1)[0]
+    if path.endswith("test_notebooks.py") and item.name.startswith("test_notebook_executes["):
+        return "notebook-" + item.name[len("test_notebook_executes["):-1]
+    return path
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """A private result cache for the session (``WORKBENCH_RESULT_CACHE``), made by the
+    controlling process before any worker or notebook kernel starts (they inherit it):
+    the EKF tuning grid search, run by a test and by its notebook, is computed once."""
+    import os
+    import tempfile
+
+    from workbench.data.ekf_tuning import RESULT_CACHE_ENV
+
+    if hasattr(config, "workerinput") or os.environ.get(RESULT_CACHE_ENV):
+        return
+    folder = tempfile.mkdtemp(prefix="workbench-results-")
+    os.environ[RESULT_CACHE_ENV] = folder
+    config.stash[_CACHE] = folder
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    import os
+    import shutil
+
+    from workbench.data.ekf_tuning import RESULT_CACHE_ENV
+
+    folder = config.stash.get(_CACHE, None)
+    if folder is not None:
+        shutil.rmtree(folder, ignore_errors=True)
+        os.environ.pop(RESULT_CACHE_ENV, None)
+
+
+_CACHE = pytest.StashKey[str]()
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    if config.pluginmanager.hasplugin("xdist"):
+        units: dict[str, int] = {}
+        for item in items:
+            unit = _work_unit(item)
+            units[unit] = units.get(unit, 0) + 1
+            if item.get_closest_marker("xdist_group") is None:
+                item.add_marker(pytest.mark.xdist_group(unit))
+        rank = {u: i for i, u in enumerate(LONGEST_FIRST)}
+        items.sort(key=lambda it: (rank.get(_work_unit(it), len(rank)),
+                                   -units[_work_unit(it)], _work_unit(it)))
     if config.getoption("--runslow"):
         return
     skip = pytest.mark.skip(reason="slow study: run with --runslow")

@@ -67,3 +67,30 @@ def test_simulation_defaults_are_the_tuned_values_froude_scaled() -> None:
     qa2, qr2 = froude_scaled_q(300.0, 0.05)
     assert qa2 / qa == pytest.approx(10.0, rel=1e-12)
     assert qr2 / qr == pytest.approx(1e-3, rel=1e-12)
+
+
+@needs_data
+def test_result_cache_returns_the_computed_grid_search(tmp_path, monkeypatch) -> None:
+    """With ``WORKBENCH_RESULT_CACHE`` set, a second search with the same records, grid
+    and code reads the first one's result, equal to a search computed without the cache
+    (reference); another grid is another entry; a folder others may write is not used."""
+    from workbench.data.ekf_tuning import RESULT_CACHE_ENV
+
+    one = ("berthing/berthing_12-Nov-2020_13_37_05.csv",)
+    grid = {"grid_q_acc": (0.005,), "grid_q_rate": (0.005, 0.01), "grid_gate": (0.9999,)}
+    monkeypatch.delenv(RESULT_CACHE_ENV, raising=False)
+    fresh = tune_gnss_ekf(DATA, one, **grid)
+    cache = tmp_path / "results"
+    monkeypatch.setenv(RESULT_CACHE_ENV, str(cache))
+    first = tune_gnss_ekf(DATA, one, **grid)
+    files = sorted(cache.glob("*.json"))
+    assert len(files) == 1
+    assert tune_gnss_ekf(DATA, one, **grid) == first == fresh
+    tune_gnss_ekf(DATA, one, **{**grid, "grid_gate": (1.0,)})
+    assert len(list(cache.glob("*.json"))) == 2
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    shared.chmod(0o777)
+    monkeypatch.setenv(RESULT_CACHE_ENV, str(shared))
+    assert tune_gnss_ekf(DATA, one, **grid) == fresh
+    assert not list(shared.iterdir())

@@ -9,11 +9,25 @@ of the 3 m Esso Osaka model (Wakita et al. 2022, CC BY-NC 4.0), named by their p
 under the dataset folder (read from ``../shared/data/frt-ds-esso/``, never copied):
 one of each kind (turning, zig-zag, random, berthing) to tune, two of each kind
 to score. The position noise stays at 1 cm (RTK-grade records).
+
+The grid search is the expensive step (75 points times the tuning records). When
+the environment variable :data:`RESULT_CACHE_ENV` names a folder, :func:`tune_gnss_ekf`
+keeps its result there as JSON, keyed by a SHA-256 of the records' bytes, the grid
+and the source of the modules that compute it, and a later call with the same key
+reads it back (JSON floats round-trip exactly, so the result is the same). The test
+suite sets it to a fresh private folder for one session, so that the test and the
+notebook that both run the search compute it once; unset (the default), every call
+computes.
 """
 
 from __future__ import annotations
 
+import hashlib
+import inspect
+import json
 import math
+import os
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -23,7 +37,8 @@ import numpy as np
 from plants.errors import InputError
 
 __all__ = ["TUNING_RECORDS", "SCORING_RECORDS", "GRID_Q_ACC", "GRID_Q_RATE", "GRID_GATE",
-           "tuning_cost", "tune_gnss_ekf", "score_gnss_ekf", "finite_difference_errors"]
+           "RESULT_CACHE_ENV", "tuning_cost", "tune_gnss_ekf", "score_gnss_ekf",
+           "finite_difference_errors"]
 
 #: records the defaults are tuned on (paths under the FRT-DS-ESSO folder)
 TUNING_RECORDS: tuple[str, ...] = (
@@ -51,6 +66,43 @@ GRID_Q_ACC: tuple[float, ...] = (0.001, 0.002, 0.003, 0.005, 0.01)
 GRID_Q_RATE: tuple[float, ...] = (0.001, 0.002, 0.005, 0.01, 0.02)
 #: grid of the innovation-gate probability (1: no gate)
 GRID_GATE: tuple[float, ...] = (0.9999, 0.999999, 1.0)
+
+
+#: environment variable: a folder where :func:`tune_gnss_ekf` keeps its results (optional)
+RESULT_CACHE_ENV = "WORKBENCH_RESULT_CACHE"
+
+
+def _cache_file(root: Path, records: Sequence[str],
+                grids: Sequence[Sequence[float]]) -> Path | None:
+    """The cache file of one grid search, or None when :data:`RESULT_CACHE_ENV` is unset.
+
+    The key hashes the records' names and bytes, the grid values and the source of
+    the modules the result depends on (the tuning, the record reader and checks,
+    ``estimate_record``, the EKF and its Kalman update). A folder that is not private
+    to this user (:func:`plants.compile_cache.check_private`) is not used.
+    """
+    folder = os.environ.get(RESULT_CACHE_ENV)
+    if not folder:
+        return None
+    from plants.compile_cache import check_private
+
+    if check_private(Path(folder)) is not None:
+        return None
+    import observers.gnss_ekf
+    import observers.kalman
+    import workbench.data.estimate
+    import workbench.data.record_checks
+    import workbench.data.records
+
+    h = hashlib.sha256()
+    for n in records:
+        h.update(n.encode() + b"\0" + (root / n).read_bytes())
+    h.update(json.dumps([[float(v) for v in g] for g in grids]).encode())
+    for mod in (observers.gnss_ekf, observers.kalman, workbench.data.estimate,
+                workbench.data.record_checks, workbench.data.records):
+        h.update(inspect.getsource(mod).encode())
+    h.update(Path(__file__).read_bytes())
+    return Path(folder) / f"tune_gnss_ekf-{h.hexdigest()[:24]}.json"
 
 
 def _records(data_dir: str | Path, names: Sequence[str]) -> list[Any]:
@@ -129,9 +181,13 @@ def tune_gnss_ekf(data_dir: str | Path, records: Sequence[str] = TUNING_RECORDS,
         ``q_acc``, ``q_rate``, ``gate_probability`` (the minimiser of
         :func:`tuning_cost`), ``records`` and
         ``grid``: one row per point with the mean SOG (m/s) and COG (deg) errors and
-        the cost.
+        the cost. With :data:`RESULT_CACHE_ENV` set, a result of the same records,
+        grid and code is read from that folder instead of computed again.
     """
     recs = _records(data_dir, records)
+    cache = _cache_file(Path(data_dir), records, (grid_q_acc, grid_q_rate, grid_gate))
+    if cache is not None and cache.is_file():
+        return dict(json.loads(cache.read_text()))
     rows = []
     for qa in grid_q_acc:
         for qr in grid_q_rate:
@@ -146,9 +202,15 @@ def tune_gnss_ekf(data_dir: str | Path, records: Sequence[str] = TUNING_RECORDS,
     for r, j in zip(rows, cost, strict=True):
         r["cost"] = float(j)
     best = rows[int(np.argmin(cost))]
-    return {"q_acc": best["q_acc"], "q_rate": best["q_rate"],
-            "gate_probability": best["gate_probability"], "records": list(records),
-            "grid": rows}
+    out = {"q_acc": best["q_acc"], "q_rate": best["q_rate"],
+           "gate_probability": best["gate_probability"], "records": list(records),
+           "grid": rows}
+    if cache is not None:  # written whole, then renamed: a reader never sees half a file
+        fd, tmp = tempfile.mkstemp(dir=cache.parent, suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            json.dump(out, f)
+        os.replace(tmp, cache)
+    return out
 
 
 def score_gnss_ekf(data_dir: str | Path, q_acc: float, q_rate: float,

@@ -94,3 +94,15 @@ def test_result_cache_returns_the_computed_grid_search(tmp_path, monkeypatch) ->
     monkeypatch.setenv(RESULT_CACHE_ENV, str(shared))
     assert tune_gnss_ekf(DATA, one, **grid) == fresh
     assert not list(shared.iterdir())
+    # the scoring likewise; its mean NIS per record is estimate_record's
+    monkeypatch.delenv(RESULT_CACHE_ENV)
+    sc = ("berthing/berthing_12-Nov-2020_11_07_23.csv",)
+    scored = score_gnss_ekf(DATA, 0.005, 0.005, sc)
+    monkeypatch.setenv(RESULT_CACHE_ENV, str(cache))
+    assert score_gnss_ekf(DATA, 0.005, 0.005, sc) == scored
+    assert score_gnss_ekf(DATA, 0.005, 0.005, sc) == scored
+    assert len(list(cache.glob("score_gnss_ekf-*.json"))) == 1
+    from workbench.data.records import read_record
+
+    ref = estimate_record(read_record(DATA / sc[0]), "gnss-ekf", q_acc=0.005, q_rate=0.005)
+    assert scored["per_record"][0]["nis_mean"] == ref["nis_mean"]

@@ -72,9 +72,10 @@ GRID_GATE: tuple[float, ...] = (0.9999, 0.999999, 1.0)
 RESULT_CACHE_ENV = "WORKBENCH_RESULT_CACHE"
 
 
-def _cache_file(root: Path, records: Sequence[str],
+def _cache_file(kind: str, root: Path, records: Sequence[str],
                 grids: Sequence[Sequence[float]]) -> Path | None:
-    """The cache file of one grid search, or None when :data:`RESULT_CACHE_ENV` is unset.
+    """The cache file of one grid search or scoring (``kind``), or None when
+    :data:`RESULT_CACHE_ENV` is unset.
 
     The key hashes the records' names and bytes, the grid values and the source of
     the modules the result depends on (the tuning, the record reader and checks,
@@ -102,7 +103,23 @@ def _cache_file(root: Path, records: Sequence[str],
                 workbench.data.record_checks, workbench.data.records):
         h.update(inspect.getsource(mod).encode())
     h.update(Path(__file__).read_bytes())
-    return Path(folder) / f"tune_gnss_ekf-{h.hexdigest()[:24]}.json"
+    return Path(folder) / f"{kind}-{h.hexdigest()[:24]}.json"
+
+
+def _cached(cache: Path | None) -> dict[str, Any] | None:
+    """The result kept in ``cache``, or None."""
+    if cache is None or not cache.is_file():
+        return None
+    return dict(json.loads(cache.read_text()))
+
+
+def _keep(cache: Path | None, out: dict[str, Any]) -> None:
+    """Write ``out`` to ``cache`` whole, then rename: a reader never sees half a file."""
+    if cache is not None:
+        fd, tmp = tempfile.mkstemp(dir=cache.parent, suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            json.dump(out, f)
+        os.replace(tmp, cache)
 
 
 def _records(data_dir: str | Path, names: Sequence[str]) -> list[Any]:
@@ -130,7 +147,8 @@ def finite_difference_errors(rec: Any, mask: Any) -> tuple[float, float]:
 
 
 def _errors(records: Sequence[Any], q_acc: float, q_rate: float, gate: float,
-            fd: list[tuple[float, float]] | None = None) -> tuple[list[float], list[float]]:
+            fd: list[tuple[float, float]] | None = None,
+            nis: list[float | None] | None = None) -> tuple[list[float], list[float]]:
     from workbench.data.estimate import estimate_record
 
     sog, cog = [], []
@@ -144,6 +162,8 @@ def _errors(records: Sequence[Any], q_acc: float, q_rate: float, gate: float,
         cog.append(float(out["cog_rms_error_deg"]))
         if fd is not None:
             fd.append(finite_difference_errors(rec, out["series"]["mask"]))
+        if nis is not None:
+            nis.append(out["nis_mean"])
     return sog, cog
 
 
@@ -185,9 +205,11 @@ def tune_gnss_ekf(data_dir: str | Path, records: Sequence[str] = TUNING_RECORDS,
         grid and code is read from that folder instead of computed again.
     """
     recs = _records(data_dir, records)
-    cache = _cache_file(Path(data_dir), records, (grid_q_acc, grid_q_rate, grid_gate))
-    if cache is not None and cache.is_file():
-        return dict(json.loads(cache.read_text()))
+    cache = _cache_file("tune_gnss_ekf", Path(data_dir), records,
+                        (grid_q_acc, grid_q_rate, grid_gate))
+    kept = _cached(cache)
+    if kept is not None:
+        return kept
     rows = []
     for qa in grid_q_acc:
         for qr in grid_q_rate:
@@ -205,11 +227,7 @@ def tune_gnss_ekf(data_dir: str | Path, records: Sequence[str] = TUNING_RECORDS,
     out = {"q_acc": best["q_acc"], "q_rate": best["q_rate"],
            "gate_probability": best["gate_probability"], "records": list(records),
            "grid": rows}
-    if cache is not None:  # written whole, then renamed: a reader never sees half a file
-        fd, tmp = tempfile.mkstemp(dir=cache.parent, suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            json.dump(out, f)
-        os.replace(tmp, cache)
+    _keep(cache, out)
     return out
 
 
@@ -232,9 +250,11 @@ def score_gnss_ekf(data_dir: str | Path, q_acc: float, q_rate: float,
     Returns
     -------
     dict
-        ``per_record`` (record, ``sog_rms_error_mps``, ``cog_rms_error_deg`` and the
-        finite-difference baseline ``sog_fd_mps``, ``cog_fd_deg``) and the means
-        ``sog_rms_error_mps``, ``cog_rms_error_deg``.
+        ``per_record`` (record, ``sog_rms_error_mps``, ``cog_rms_error_deg``, the
+        finite-difference baseline ``sog_fd_mps``, ``cog_fd_deg`` and the mean NIS of
+        the fixes ``nis_mean``) and the means ``sog_rms_error_mps``,
+        ``cog_rms_error_deg``. With :data:`RESULT_CACHE_ENV` set, a scoring of the same
+        records, values and code is read from that folder instead of computed again.
     """
     for n, v in (("q_acc", q_acc), ("q_rate", q_rate)):
         if not (math.isfinite(v) and v > 0):
@@ -242,9 +262,18 @@ def score_gnss_ekf(data_dir: str | Path, q_acc: float, q_rate: float,
     from workbench.data.estimate import TUNED_GATE_PROBABILITY
 
     gate = TUNED_GATE_PROBABILITY if gate_probability is None else float(gate_probability)
+    recs = _records(data_dir, records)
+    cache = _cache_file("score_gnss_ekf", Path(data_dir), records,
+                        ((float(q_acc),), (float(q_rate),), (gate,)))
+    kept = _cached(cache)
+    if kept is not None:
+        return kept
     fd: list[tuple[float, float]] = []
-    sog, cog = _errors(_records(data_dir, records), q_acc, q_rate, gate, fd)
-    return {"per_record": [{"record": n, "sog_rms_error_mps": s, "cog_rms_error_deg": c,
-                            "sog_fd_mps": f[0], "cog_fd_deg": f[1]}
-                           for n, s, c, f in zip(records, sog, cog, fd, strict=True)],
-            "sog_rms_error_mps": float(np.mean(sog)), "cog_rms_error_deg": float(np.mean(cog))}
+    nis: list[float | None] = []
+    sog, cog = _errors(recs, q_acc, q_rate, gate, fd, nis)
+    out = {"per_record": [{"record": n, "sog_rms_error_mps": s, "cog_rms_error_deg": c,
+                           "sog_fd_mps": f[0], "cog_fd_deg": f[1], "nis_mean": v}
+                          for n, s, c, f, v in zip(records, sog, cog, fd, nis, strict=True)],
+           "sog_rms_error_mps": float(np.mean(sog)), "cog_rms_error_deg": float(np.mean(cog))}
+    _keep(cache, out)
+    return out

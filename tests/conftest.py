@@ -10,7 +10,8 @@ def pytest_addoption(parser: pytest.Parser) -> None:
                      help="also run tests marked slow (long studies)")
 
 
-#: Work units of ``make test`` (``pytest -n 2 --dist loadgroup --no-loadscope-reorder``)
+#: Work units of ``make test`` (``pytest -n 2 --dist loadgroup --no-loadscope-reorder``,
+#: pytest-xdist >= 3.8)
 #: handed out first, longest first: one unit per test file, except the notebooks, one
 #: unit each (``tests/test_notebooks.py`` as one file would be the longest unit by far).
 #: Longest-first leaves only the short files for the end, so neither worker idles while
@@ -76,6 +77,7 @@ def pytest_unconfigure(config: pytest.Config) -> None:
 _CACHE = pytest.StashKey[str]()
 
 
+@pytest.hookimpl(tryfirst=True)  # the groups are set before xdist reads them
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     if config.pluginmanager.hasplugin("xdist"):
         units: dict[str, int] = {}

@@ -185,16 +185,22 @@ def as_action(value: Any, who: str) -> Array:
     InputError
         A ragged or non-numeric value, or a boolean, complex or object dtype.
     """
-    text = repr(value)
-    text = text if len(text) <= 120 else text[:115] + " ..."
     try:
         a = np.asarray(value)
     except (TypeError, ValueError) as exc:
-        raise InputError(f"{who} {text}: {exc}; expected real numbers in [-1, 1]") from None
+        raise InputError(f"{who} {_shown(value)}: {exc}; expected real numbers in [-1, 1]"
+                         ) from None
     if a.dtype.kind not in "iuf":
-        raise InputError(f"{who} {text} (dtype {a.dtype}): expected real numbers in [-1, 1] "
-                         "(not booleans, complex numbers, text or objects)")
+        raise InputError(f"{who} {_shown(value)} (dtype {a.dtype}): expected real numbers in "
+                         "[-1, 1] (not booleans, complex numbers, text or objects)")
     return a.astype(np.float64)
+
+
+def _shown(value: Any) -> str:
+    """``repr(value)`` cut to 120 characters, for a message (only made when one is raised:
+    the repr of an array costs more than the rest of a step)."""
+    text = repr(value)
+    return text if len(text) <= 120 else text[:115] + " ..."
 
 
 def _clip(a: float) -> float:

@@ -522,6 +522,12 @@ class WaveField:
         grid = np.linspace(-math.pi, math.pi, 361)
         self._beta_grid = grid
         self._fgrid = drift_coefficients(L, B, grid)
+        # per component, independent of the ship: computed once (the same values as
+        # computing them at every tick); the directions are a few distinct values
+        # (one per direction bin), so the direction terms are evaluated once per bin
+        self._cos_chi, self._sin_chi = np.cos(self.chi), np.sin(self.chi)
+        self._aG = self.amp * self._G
+        self._chi_bins, self._chi_bin = np.unique(self.chi, return_inverse=True)
         rows = n_ticks + 1
         self.records = {name: np.full(rows, np.nan) for name in
                         ("x", "y", "psi", "r", "X", "Y", "N", "elevation")}
@@ -531,32 +537,34 @@ class WaveField:
                  v: float = 0.0) -> tuple[float, ...]:
         h = self.hull
         L = h["L"]
-        phi = self.omega * t - self.k * (x * np.cos(self.chi) + y * np.sin(self.chi)) + self.phase
-        beta = self.chi - psi
-        cb, sb = np.cos(beta), np.sin(beta)
+        cchi, schi, ib = self._cos_chi, self._sin_chi, self._chi_bin
+        phi = self.omega * t - self.k * (x * cchi + y * schi) + self.phase
+        beta_bins = self._chi_bins - psi
+        cb, sb = np.cos(beta_bins)[ib], np.sin(beta_bins)[ib]
         c, s = np.cos(phi), np.sin(phi)
-        aG = self.amp * self._G
+        aG = self._aG
         q = 0.5 * self.k * L * cb
         sinc = np.sinc(q / math.pi)
         qs = np.where(np.abs(q) < 1e-3, 1e-3, q)
         Fq = np.where(np.abs(q) < 1e-3, 1.0 - q * q / 10.0,
                       3.0 * (np.sin(qs) - qs * np.cos(qs)) / qs**3)
         disp = aG * sinc * s
-        xe = float(disp @ np.cos(self.chi))
-        ye = float(disp @ np.sin(self.chi))
+        xe = float(disp @ cchi)
+        ye = float(disp @ schi)
         yaw = -aG * sb * self.k * cb * Fq
         psi_w = float(yaw @ c)
         # yaw rate: d phi/dt = omega_e = omega - k (x' cos chi + y' sin chi), the
         # encounter frequency of the ship moving at (u, v) (body) over ground
         cp, sp = math.cos(psi), math.sin(psi)
         xd, yd = u * cp - v * sp, u * sp + v * cp
-        we = self.omega - self.k * (xd * np.cos(self.chi) + yd * np.sin(self.chi))
+        we = self.omega - self.k * (xd * cchi + yd * schi)
         r_w = float(-(yaw * we) @ s)
         if self.drift:
-            bw = np.mod(beta + math.pi, 2.0 * math.pi) - math.pi
-            fr = np.empty((beta.shape[0], 3))
+            bw = np.mod(beta_bins + math.pi, 2.0 * math.pi) - math.pi
+            fb = np.empty((bw.shape[0], 3))
             for j in range(3):
-                fr[:, j] = np.interp(bw, self._beta_grid, self._fgrid[:, j])
+                fb[:, j] = np.interp(bw, self._beta_grid, self._fgrid[:, j])
+            fr = fb[ib]
             C = 0.5 * h["rho"] * G * self._R2[:, None] * fr  # N/m^2 per a^2 (N/m for N)
             A = self.amp * (c + 1j * s)
             Ac = (self.amp[:, None] * C * (c + 1j * s)[:, None]).sum(axis=0)

@@ -9,11 +9,25 @@ of the 3 m Esso Osaka model (Wakita et al. 2022, CC BY-NC 4.0), named by their p
 under the dataset folder (read from ``../shared/data/frt-ds-esso/``, never copied):
 one of each kind (turning, zig-zag, random, berthing) to tune, two of each kind
 to score. The position noise stays at 1 cm (RTK-grade records).
+
+The grid search is the expensive step (75 points times the tuning records). When
+the environment variable :data:`RESULT_CACHE_ENV` names a folder, :func:`tune_gnss_ekf`
+keeps its result there as JSON, keyed by a SHA-256 of the records' bytes, the grid
+and the source of the modules that compute it, and a later call with the same key
+reads it back (JSON floats round-trip exactly, so the result is the same). The test
+suite sets it to a fresh private folder for one session, so that the test and the
+notebook that both run the search compute it once; unset (the default), every call
+computes.
 """
 
 from __future__ import annotations
 
+import hashlib
+import inspect
+import json
 import math
+import os
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -23,7 +37,8 @@ import numpy as np
 from plants.errors import InputError
 
 __all__ = ["TUNING_RECORDS", "SCORING_RECORDS", "GRID_Q_ACC", "GRID_Q_RATE", "GRID_GATE",
-           "tuning_cost", "tune_gnss_ekf", "score_gnss_ekf", "finite_difference_errors"]
+           "RESULT_CACHE_ENV", "tuning_cost", "tune_gnss_ekf", "score_gnss_ekf",
+           "finite_difference_errors"]
 
 #: records the defaults are tuned on (paths under the FRT-DS-ESSO folder)
 TUNING_RECORDS: tuple[str, ...] = (
@@ -53,6 +68,60 @@ GRID_Q_RATE: tuple[float, ...] = (0.001, 0.002, 0.005, 0.01, 0.02)
 GRID_GATE: tuple[float, ...] = (0.9999, 0.999999, 1.0)
 
 
+#: environment variable: a folder where :func:`tune_gnss_ekf` keeps its results (optional)
+RESULT_CACHE_ENV = "WORKBENCH_RESULT_CACHE"
+
+
+def _cache_file(kind: str, root: Path, records: Sequence[str],
+                grids: Sequence[Sequence[float]]) -> Path | None:
+    """The cache file of one grid search or scoring (``kind``), or None when
+    :data:`RESULT_CACHE_ENV` is unset.
+
+    The key hashes the records' names and bytes, the grid values and the source of
+    the modules the result depends on (the tuning, the record reader and checks,
+    ``estimate_record``, the EKF and its Kalman update). A folder that is not private
+    to this user (:func:`plants.compile_cache.check_private`) is not used.
+    """
+    folder = os.environ.get(RESULT_CACHE_ENV)
+    if not folder:
+        return None
+    from plants.compile_cache import check_private
+
+    if check_private(Path(folder)) is not None:
+        return None
+    import observers.gnss_ekf
+    import observers.kalman
+    import workbench.data.estimate
+    import workbench.data.record_checks
+    import workbench.data.records
+
+    h = hashlib.sha256()
+    for n in records:
+        h.update(n.encode() + b"\0" + (root / n).read_bytes())
+    h.update(json.dumps([[float(v) for v in g] for g in grids]).encode())
+    for mod in (observers.gnss_ekf, observers.kalman, workbench.data.estimate,
+                workbench.data.record_checks, workbench.data.records):
+        h.update(inspect.getsource(mod).encode())
+    h.update(Path(__file__).read_bytes())
+    return Path(folder) / f"{kind}-{h.hexdigest()[:24]}.json"
+
+
+def _cached(cache: Path | None) -> dict[str, Any] | None:
+    """The result kept in ``cache``, or None."""
+    if cache is None or not cache.is_file():
+        return None
+    return dict(json.loads(cache.read_text()))
+
+
+def _keep(cache: Path | None, out: dict[str, Any]) -> None:
+    """Write ``out`` to ``cache`` whole, then rename: a reader never sees half a file."""
+    if cache is not None:
+        fd, tmp = tempfile.mkstemp(dir=cache.parent, suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            json.dump(out, f)
+        os.replace(tmp, cache)
+
+
 def _records(data_dir: str | Path, names: Sequence[str]) -> list[Any]:
     from workbench.data.records import read_record
 
@@ -78,7 +147,8 @@ def finite_difference_errors(rec: Any, mask: Any) -> tuple[float, float]:
 
 
 def _errors(records: Sequence[Any], q_acc: float, q_rate: float, gate: float,
-            fd: list[tuple[float, float]] | None = None) -> tuple[list[float], list[float]]:
+            fd: list[tuple[float, float]] | None = None,
+            nis: list[float | None] | None = None) -> tuple[list[float], list[float]]:
     from workbench.data.estimate import estimate_record
 
     sog, cog = [], []
@@ -92,6 +162,8 @@ def _errors(records: Sequence[Any], q_acc: float, q_rate: float, gate: float,
         cog.append(float(out["cog_rms_error_deg"]))
         if fd is not None:
             fd.append(finite_difference_errors(rec, out["series"]["mask"]))
+        if nis is not None:
+            nis.append(out["nis_mean"])
     return sog, cog
 
 
@@ -129,9 +201,15 @@ def tune_gnss_ekf(data_dir: str | Path, records: Sequence[str] = TUNING_RECORDS,
         ``q_acc``, ``q_rate``, ``gate_probability`` (the minimiser of
         :func:`tuning_cost`), ``records`` and
         ``grid``: one row per point with the mean SOG (m/s) and COG (deg) errors and
-        the cost.
+        the cost. With :data:`RESULT_CACHE_ENV` set, a result of the same records,
+        grid and code is read from that folder instead of computed again.
     """
     recs = _records(data_dir, records)
+    cache = _cache_file("tune_gnss_ekf", Path(data_dir), records,
+                        (grid_q_acc, grid_q_rate, grid_gate))
+    kept = _cached(cache)
+    if kept is not None:
+        return kept
     rows = []
     for qa in grid_q_acc:
         for qr in grid_q_rate:
@@ -146,9 +224,11 @@ def tune_gnss_ekf(data_dir: str | Path, records: Sequence[str] = TUNING_RECORDS,
     for r, j in zip(rows, cost, strict=True):
         r["cost"] = float(j)
     best = rows[int(np.argmin(cost))]
-    return {"q_acc": best["q_acc"], "q_rate": best["q_rate"],
-            "gate_probability": best["gate_probability"], "records": list(records),
-            "grid": rows}
+    out = {"q_acc": best["q_acc"], "q_rate": best["q_rate"],
+           "gate_probability": best["gate_probability"], "records": list(records),
+           "grid": rows}
+    _keep(cache, out)
+    return out
 
 
 def score_gnss_ekf(data_dir: str | Path, q_acc: float, q_rate: float,
@@ -170,9 +250,11 @@ def score_gnss_ekf(data_dir: str | Path, q_acc: float, q_rate: float,
     Returns
     -------
     dict
-        ``per_record`` (record, ``sog_rms_error_mps``, ``cog_rms_error_deg`` and the
-        finite-difference baseline ``sog_fd_mps``, ``cog_fd_deg``) and the means
-        ``sog_rms_error_mps``, ``cog_rms_error_deg``.
+        ``per_record`` (record, ``sog_rms_error_mps``, ``cog_rms_error_deg``, the
+        finite-difference baseline ``sog_fd_mps``, ``cog_fd_deg`` and the mean NIS of
+        the fixes ``nis_mean``) and the means ``sog_rms_error_mps``,
+        ``cog_rms_error_deg``. With :data:`RESULT_CACHE_ENV` set, a scoring of the same
+        records, values and code is read from that folder instead of computed again.
     """
     for n, v in (("q_acc", q_acc), ("q_rate", q_rate)):
         if not (math.isfinite(v) and v > 0):
@@ -180,9 +262,18 @@ def score_gnss_ekf(data_dir: str | Path, q_acc: float, q_rate: float,
     from workbench.data.estimate import TUNED_GATE_PROBABILITY
 
     gate = TUNED_GATE_PROBABILITY if gate_probability is None else float(gate_probability)
+    recs = _records(data_dir, records)
+    cache = _cache_file("score_gnss_ekf", Path(data_dir), records,
+                        ((float(q_acc),), (float(q_rate),), (gate,)))
+    kept = _cached(cache)
+    if kept is not None:
+        return kept
     fd: list[tuple[float, float]] = []
-    sog, cog = _errors(_records(data_dir, records), q_acc, q_rate, gate, fd)
-    return {"per_record": [{"record": n, "sog_rms_error_mps": s, "cog_rms_error_deg": c,
-                            "sog_fd_mps": f[0], "cog_fd_deg": f[1]}
-                           for n, s, c, f in zip(records, sog, cog, fd, strict=True)],
-            "sog_rms_error_mps": float(np.mean(sog)), "cog_rms_error_deg": float(np.mean(cog))}
+    nis: list[float | None] = []
+    sog, cog = _errors(recs, q_acc, q_rate, gate, fd, nis)
+    out = {"per_record": [{"record": n, "sog_rms_error_mps": s, "cog_rms_error_deg": c,
+                           "sog_fd_mps": f[0], "cog_fd_deg": f[1], "nis_mean": v}
+                          for n, s, c, f, v in zip(records, sog, cog, fd, nis, strict=True)],
+           "sog_rms_error_mps": float(np.mean(sog)), "cog_rms_error_deg": float(np.mean(cog))}
+    _keep(cache, out)
+    return out

@@ -189,9 +189,20 @@ def study_windup(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------- LOS
+#: the fillet keys of kvlcc2-los-gnss-ekf that the derived design replaces
+LOS_TUNED_KEYS = ("turn_radius", "wheel_over_lead", "turn_rate_ramp", "min_turn_radius")
+#: the derived design: the fillet from the autopilot's feed-forward model at 2/3 of the
+#: 35 deg rudder limit (workbench.sim.factories.controllers.design_turn), no seed
+LOS_DERIVED = {"controller.turn_design_rudder": 35.0 * 2.0 / 3.0}
+
+
 def _los_one(args: tuple[int, dict[str, Any]]) -> dict[str, Any]:
     seed, over = args
     sc = load_scenario("kvlcc2-los-gnss-ekf")
+    if "controller.turn_design_rudder" in over:
+        sc = copy.deepcopy(sc)
+        for k in LOS_TUNED_KEYS:
+            sc.data["controller"].pop(k, None)
     if over:
         sc = sc.with_overrides(over)
     res = engine.run(sc, seed=seed)
@@ -209,6 +220,31 @@ def study_los(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
             "looked_at": {"seeds": [101, 102], "for": "keeping the tuned fillet rather than "
                           "the one derived from the turning test (turn_rudder = 20)"},
             "runs": rows,
+            "path_deviation_rms_m": stats([r["path_deviation_rms_m"] for r in rows],
+                                          0.1 * KVLCC2_L),
+            "rudder_saturated_pct": stats([100 * r["rudder_saturated_fraction"]
+                                           for r in rows], 10.0),
+            "cross_track_steady_rms_m": stats([r["cross_track_steady_rms_m"] for r in rows],
+                                              0.05 * KVLCC2_L),
+            "derived": _los_derived(seeds, jobs)}
+
+
+def _los_derived(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
+    """The same runs with the fillet derived from the autopilot's model (:data:`LOS_DERIVED`)."""
+    rows = _pool_map(_los_one, [(s, dict(LOS_DERIVED)) for s in seeds], jobs)
+    from plants.registry import load_ship
+    from workbench.sim.factories.controllers import make_path_follower
+
+    sc = copy.deepcopy(load_scenario("kvlcc2-los-gnss-ekf"))
+    for k in LOS_TUNED_KEYS:
+        sc.data["controller"].pop(k, None)
+    sec = {**sc.data["controller"], "turn_design_rudder": LOS_DERIVED[
+        "controller.turn_design_rudder"]}
+    design = make_path_follower(load_ship("kvlcc2"), sec, sc).turn_design
+    return {"overrides": dict(LOS_DERIVED), "replaces": list(LOS_TUNED_KEYS),
+            "chosen_on": [1, 2, 3, 4], "turn_radius_m": design["turn_radius"],
+            "wheel_over_lead_m": design["wheel_over_lead"],
+            "turn_rate_ramp_m": design["turn_rate_ramp"], "runs": rows,
             "path_deviation_rms_m": stats([r["path_deviation_rms_m"] for r in rows],
                                           0.1 * KVLCC2_L),
             "rudder_saturated_pct": stats([100 * r["rudder_saturated_fraction"]
@@ -537,6 +573,16 @@ def render(doc: Mapping[str, Any]) -> str:
                   f"- path deviation RMS: {_fmt(s['path_deviation_rms_m'], 'm')}",
                   f"- rudder saturated: {_fmt(s['rudder_saturated_pct'], '%')}",
                   f"- steady cross-track RMS: {_fmt(s['cross_track_steady_rms_m'], 'm')}", ""]
+        if "derived" in s:
+            d = s["derived"]
+            lines += ["The fillet derived from the autopilot's feed-forward model instead of "
+                      "the tuned one (`turn_design_rudder = "
+                      f"{d['overrides']['controller.turn_design_rudder']:.2f}` deg, 2/3 of the "
+                      "limit; `design_turn`), same seeds:", "",
+                      f"- path deviation RMS: {_fmt(d['path_deviation_rms_m'], 'm')}",
+                      f"- rudder saturated: {_fmt(d['rudder_saturated_pct'], '%')}",
+                      f"- steady cross-track RMS: {_fmt(d['cross_track_steady_rms_m'], 'm')}",
+                      ""]
     for key in ("waves", "dp", "turning", "berthing"):
         if key in st and "markdown" in st[key]:
             lines += st[key]["markdown"] + [""]
@@ -563,6 +609,16 @@ def readme_blocks(doc: Mapping[str, Any]) -> dict[str, str]:
             f"{'' if r['met'] else ', so NOT met'}, worst-seed margin "
             f"{r['margin']:+.1f} points) and the steady cross-track RMS "
             f"{c['min']:.1f}-{c['max']:.1f} m (target {c['target']:.0f} m).")
+        if "derived" in s:
+            dd, dr = s["derived"]["path_deviation_rms_m"], s["derived"]["rudder_saturated_pct"]
+            out["los"] += (
+                " With the fillet derived from the autopilot's own model at 2/3 of the rudder "
+                f"limit instead of the tuned one, the rudder is at its limit {dr['min']:.1f}-"
+                f"{dr['max']:.1f} % of the run (met on {100 * dr['met_fraction']:.0f} % of the "
+                f"seeds) and the path deviation RMS is {dd['min']:.1f}-{dd['max']:.1f} m (met "
+                f"on {100 * dd['met_fraction']:.0f} %"
+                + ("" if dd["met"] else "; NOT met: the model's steady radius at that rudder, "
+                   f"{s['derived']['turn_radius_m']:.0f} m, cuts the corners") + ").")
     if "windup" in st:
         parts = []
         for case, c in st["windup"]["cases"].items():

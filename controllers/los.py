@@ -295,9 +295,9 @@ class FilletWaypointManager(WaypointManager):
             raise InputError(f"lead = {lead!r}: expected a finite distance >= 0 m")
         self.lead = lead
         ramp = float(ramp)
-        if not (math.isfinite(ramp) and 0.0 <= ramp <= lead):
-            raise InputError(f"ramp = {ramp!r}: expected a finite distance in [0, lead = "
-                             f"{lead:g}] m")
+        if not (math.isfinite(ramp) and 0.0 <= ramp <= 2.0 * lead):
+            raise InputError(f"ramp = {ramp!r}: expected a finite distance in [0, 2 lead = "
+                             f"{2.0 * lead:g}] m")
         self.ramp = ramp
         wp = self.waypoints
         n_seg = self.n_segments

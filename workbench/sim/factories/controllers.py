@@ -22,7 +22,7 @@ from workbench.design.nomoto import nomoto_source
 
 __all__ = ["make_heading_pid", "make_heading_autopilot", "make_path_follower",
            "make_heading_wave_filter", "plant_nomoto", "turn_geometry", "steady_turn_radius",
-           "SteadyTurnMap", "TURNING_FF_RUDDERS_DEG"]
+           "SteadyTurnMap", "TURNING_FF_RUDDERS_DEG", "design_turn"]
 
 #: rudder angles of the turning tests behind ``feedforward = "turning"``, deg (both sides)
 TURNING_FF_RUDDERS_DEG = (2.0, 5.0, 10.0, 20.0, 35.0)
@@ -188,6 +188,77 @@ def turn_geometry(plant: Any, rudder: float, speed: float | None = None) -> dict
             "rudder_deg": math.degrees(float(rudder))}
 
 
+def design_turn(curvature: Any, T: float, design_rudder: float, rudder_limit: float,
+                speed: float, lag: float) -> dict[str, float]:
+    """The fillet that the autopilot's own feed-forward flies within a design rudder.
+
+    The course autopilot's feed-forward is the inverse of the first-order model
+    ``T r' + r = U kappa(delta)`` (``kappa``: the steady path curvature the model gives
+    the rudder ``delta``; linear Nomoto: ``kappa = K delta / U``; turning tests:
+    :class:`SteadyTurnMap`). A commanded turn asks the rudder ``kappa^-1((r + T r') / U)``.
+    With the design rudder ``delta_d`` below the limit ``delta_max``:
+
+    - the steady part of the turn holds ``delta_d``: ``turn_radius = min_turn_radius =
+      1 / kappa(delta_d)``;
+    - the commanded rate of turn rises linearly to ``U kappa(delta_d)`` in ``t_r``; the
+      rise asks ``r + T r'`` up to ``U kappa(delta_d) (1 + T / t_r)``, within the limit's
+      ``U kappa(delta_max)`` when ``t_r >= T kappa_d / (kappa_max - kappa_d)``:
+      ``turn_rate_ramp = U t_r`` (m);
+    - a command whose rate rises linearly over ``l`` m runs, once at the full rate, on the
+      circle entered ``l/2`` m after the wheel-over (the clothoid's shift), and the ship
+      follows it ``lag`` s later (the command chain: LOS observer, command filter, steering
+      dead time): ``wheel_over_lead = l/2 + U lag`` beyond the arc's tangent distance
+      ``R tan(|dchi|/2)`` (:class:`controllers.los.FilletWaypointManager`).
+
+    Parameters
+    ----------
+    curvature : callable
+        ``kappa(delta)``: steady path curvature, 1/m, of the rudder ``delta`` (rad, > 0).
+    T : float
+        Time constant of the feed-forward's model, s (> 0).
+    design_rudder, rudder_limit : float
+        ``delta_d`` and ``delta_max``, rad (0 < delta_d < delta_max).
+    speed : float
+        Approach speed ``U``, m/s (> 0).
+    lag : float
+        Lag of the command chain, s (>= 0).
+
+    Returns
+    -------
+    dict
+        ``turn_radius``, ``min_turn_radius``, ``wheel_over_lead``, ``turn_rate_ramp`` (m),
+        ``ramp_time_s``, ``design_rudder_deg``, ``lag_s``.
+
+    Examples
+    --------
+    >>> d = design_turn(lambda delta: 0.5 * delta / 320.0, 40.0, 0.4, 0.6, 8.0, 10.0)
+    >>> round(d["turn_radius"]), round(d["ramp_time_s"]), round(d["wheel_over_lead"])
+    (1600, 80, 400)
+    """
+    import math
+
+    from plants.errors import InputError
+
+    for name, v in (("T", T), ("speed", speed)):
+        if not (math.isfinite(float(v)) and float(v) > 0.0):
+            raise InputError(f"design_turn: {name} = {v!r}: expected a finite value > 0")
+    if not (math.isfinite(float(lag)) and float(lag) >= 0.0):
+        raise InputError(f"design_turn: lag = {lag!r}: expected a finite value >= 0 s")
+    if not 0.0 < float(design_rudder) < float(rudder_limit):
+        raise InputError(f"design_turn: design rudder = {math.degrees(design_rudder):g} deg: "
+                         f"expected within (0, {math.degrees(rudder_limit):g}) deg, the limit")
+    k_d, k_max = float(curvature(design_rudder)), float(curvature(rudder_limit))
+    if not 0.0 < k_d < k_max:
+        raise InputError(f"design_turn: curvatures {k_d!r}, {k_max!r} 1/m at the design rudder "
+                         "and the limit: expected 0 < kappa_d < kappa_max")
+    t_r = float(T) * k_d / (k_max - k_d)
+    ramp = float(speed) * t_r
+    return {"turn_radius": 1.0 / k_d, "min_turn_radius": 1.0 / k_d,
+            "wheel_over_lead": 0.5 * ramp + float(speed) * float(lag), "turn_rate_ramp": ramp,
+            "ramp_time_s": t_r, "design_rudder_deg": math.degrees(float(design_rudder)),
+            "lag_s": float(lag)}
+
+
 def steady_turn_radius(plant: Any, rudder: float, speed: float | None = None) -> float:
     """Steady turning radius of the plant at ``rudder`` (rad), m (its turning test)."""
     from workbench.design.maneuvers import turning_circle
@@ -239,17 +310,67 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any) ->
         rmin = steady_turn_radius(plant, math.radians(float(sec.pop("min_turn_rudder"))), speed)
         sec["min_turn_radius"] = rmin
         design["min_turn_radius"] = rmin
-    follower = make(plant, sec, scenario, plant_nomoto(plant, section, scenario))
+    nomoto = plant_nomoto(plant, section, scenario)
+    turn_map = (SteadyTurnMap(plant, [math.radians(d) for d in TURNING_FF_RUDDERS_DEG], speed)
+                if turning_ff else None)
+    if "turn_design_rudder" in sec:
+        keys = ("turn_radius", "wheel_over_lead", "turn_rate_ramp", "min_turn_radius",
+                "turn_rudder", "min_turn_rudder")
+        clash = [k for k in keys if k in section]
+        if clash:
+            raise InputError(f"controller (los): turn_design_rudder sets {', '.join(clash)} "
+                             "from the autopilot's feed-forward model; remove one or the other")
+        design = _designed_fillet(plant, sec, scenario, nomoto, turn_map,
+                                  math.radians(float(sec.pop("turn_design_rudder"))))
+        sec.update({k: design[k] for k in ("turn_radius", "wheel_over_lead", "turn_rate_ramp",
+                                           "min_turn_radius")})
+    follower = make(plant, sec, scenario, nomoto)
     follower.turn_design = design
-    if turning_ff:
-        follower.autopilot.rate_rudder = SteadyTurnMap(
-            plant, [math.radians(d) for d in TURNING_FF_RUDDERS_DEG], speed)
+    if turn_map is not None:
+        follower.autopilot.rate_rudder = turn_map
     colav = getattr(scenario, "data", {}).get("colav")
     if colav is not None:
         from workbench.sim.factories.colav import make_colav
 
         make_colav(plant, follower, colav, scenario)
     return follower
+
+
+def _designed_fillet(plant: Any, sec: Mapping[str, Any], scenario: Any, nomoto: Any,
+                     turn_map: SteadyTurnMap | None, rudder: float) -> dict[str, float]:
+    """:func:`design_turn` for the follower ``sec`` describes, at the design ``rudder`` (rad).
+
+    The model is the autopilot's feed-forward: its Nomoto ``K``, ``T`` (linear, ``kappa =
+    K delta / U``) or, with ``feedforward = "turning"``, the turning tests' curvatures with
+    the Nomoto ``T``; the speed the straight run's (``[ship] speed``, else the service
+    speed); the lag the LOS observer's ``1 / K_f`` (with the observer), the command
+    filter's ``command_filter_T`` and the rudder's ``[actuators.rudder] dead_time``.
+    """
+    import math
+
+    import numpy as np
+
+    from controllers.los import make_path_follower as make
+
+    probe = {k: v for k, v in sec.items() if k not in ("turn_radius", "wheel_over_lead",
+                                                        "turn_rate_ramp", "min_turn_radius")}
+    ap = make(plant, probe, scenario, nomoto).autopilot
+    K, T = float(ap.gains.K), float(ap.gains.T)
+    data = getattr(scenario, "data", {})
+    U = float(data.get("ship", {}).get("speed") or plant.service_speed)
+    if turn_map is not None:
+        tm = turn_map
+
+        def curvature(delta: float) -> float:
+            return float(np.interp(delta, tm.rudders, tm.curvatures))
+    else:
+        def curvature(delta: float) -> float:
+            return K * delta / U
+    lag = (1.0 / float(sec.get("K_f", 0.2)) if bool(sec.get("observer", True)) else 0.0) \
+        + float(sec.get("command_filter_T", 0.0)) \
+        + float(data.get("actuators", {}).get("rudder", {}).get("dead_time", 0.0))
+    d = design_turn(curvature, T, rudder, float(ap.delta_max), U, lag)
+    return {**d, "K": K, "T": T, "speed": U, "rudder_limit_deg": math.degrees(ap.delta_max)}
 
 
 def make_heading_wave_filter(plant: Any, section: Mapping[str, Any], scenario: Any) -> Any:

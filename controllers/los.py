@@ -256,8 +256,10 @@ class FilletWaypointManager(WaypointManager):
         Wheel-over distance before each arc, m (>= 0).
     ramp : float
         Distance over which the commanded rate of turn rises from 0 to U/R at the
-        start of a turn and falls back to 0 at its end, m (0 <= ramp <= lead; 0: a
-        step).
+        start of a turn and falls back to 0 at its end, m (0 <= ramp <= 2 lead; 0: a
+        step). A command whose rate rises over ``ramp`` runs, once at the full rate, on
+        the circle entered ``ramp / 2`` after the wheel-over point: with ``ramp <= 2
+        lead`` that circle starts no later than the arc.
 
     Attributes
     ----------
@@ -887,7 +889,7 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any,
     ``los_rate_max`` (deg/s, default 1), ``turn_radius`` (m: with it the corners
     become arcs of that radius, :class:`FilletWaypointManager`, and ``radius``
     only marks the final waypoint as reached), ``wheel_over_lead`` (m, default 0,
-    with ``turn_radius``), ``turn_rate_ramp`` (m, default 0, at most the lead),
+    with ``turn_radius``), ``turn_rate_ramp`` (m, default 0, at most twice the lead),
     ``min_turn_radius`` (m: the
     command's rate of turn limited to ``sog / min_turn_radius``, see
     :class:`PathFollower`), and

@@ -96,3 +96,38 @@ def test_mariner_fossen2022_case_follows_all_legs() -> None:
     assert m["cross_track_steady_rms_m"] <= 0.25 * 160.93
     assert m["sog_rms_error_mps"] <= 0.02 * 7.7175
     assert m["max_abs_rudder_deg"] <= 40.0 + 1e-9
+
+
+def test_kvlcc2_fillet_derived_from_the_autopilot_model() -> None:
+    """The fillet derived from the course autopilot's own model (``turn_design_rudder`` =
+    2/3 of the 35 deg limit; ``workbench.sim.factories.controllers.design_turn``) instead
+    of the tuned one, seed 1. Saturation at the target (<= 10 %). The deviation target
+    (0.1 L) is NOT reached by this design and is pinned at its honest level, 0.2 L: the
+    linear model's steady radius at that rudder (1068 m) is a fillet whose own path lies
+    more than 0.1 L RMS from the waypoint polyline (asserted below, geometry only), so no
+    tracking reaches 0.1 L on it."""
+    import copy
+
+    import numpy as np
+
+    from controllers.los import FilletWaypointManager
+    from workbench.sim.metrics.path import polyline_distance
+
+    sc = copy.deepcopy(load_scenario("kvlcc2-los-gnss-ekf"))
+    for k in ("turn_radius", "wheel_over_lead", "turn_rate_ramp", "min_turn_radius"):
+        sc.data["controller"].pop(k)
+    sc = sc.with_overrides({"controller.turn_design_rudder": 35.0 * 2 / 3})
+    res = run(sc, seed=1)
+    m = res.metrics
+    assert res.status == "ok", res.message
+    assert m["path_finished"] is True
+    assert m["rudder_saturated_fraction"] <= 0.10
+    assert m["path_deviation_rms_m"] <= 0.2 * KVLCC2_L
+    wp = np.asarray(sc.data["reference"]["waypoints"], dtype=float)
+    R = float(np.max(res.log.series("diag.turn_radius")))
+    path = FilletWaypointManager(wp, 800.0, R).path_polyline(math.radians(0.1))
+    seg = np.hypot(*np.diff(path, axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    grid = np.linspace(0.0, s[-1], 20001)
+    d = polyline_distance(np.interp(grid, s, path[:, 0]), np.interp(grid, s, path[:, 1]), wp)
+    assert float(np.sqrt(np.mean(d**2))) > 0.1 * KVLCC2_L

@@ -275,6 +275,10 @@ def test_fillet_turn_rate_ramp_keeps_the_command_continuous_and_the_total_turn()
     rate = np.diff(a) / np.diff(run)
     assert np.max(np.abs(np.diff(rate))) < 1e-3 / R  # no jump in the rate of turn
     assert np.max(rate) == pytest.approx(1.0 / R, rel=1e-6)
+    # up to twice the lead: the command's circle (entered ramp/2 after the wheel-over)
+    # starts no later than the arc
+    FilletWaypointManager([(0, 0), (1000, 0), (1000, 1000)], radius=50.0,
+                          turn_radius=200.0, lead=50.0, ramp=100.0)
     with pytest.raises(InputError, match="ramp"):
         FilletWaypointManager([(0, 0), (1000, 0), (1000, 1000)], radius=50.0,
-                              turn_radius=200.0, lead=50.0, ramp=100.0)
+                              turn_radius=200.0, lead=40.0, ramp=100.0)

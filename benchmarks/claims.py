@@ -22,7 +22,10 @@ Studies (``--studies``, default all):
   Nomoto T of the design); seeds 101-110 of the sensor noise.
 - ``los``: ``kvlcc2-los-gnss-ekf`` on seeds 101-110 (parameters chosen on seeds
   1-3 and 11-13): path deviation RMS (target 0.1 L = 32 m), rudder saturated
-  fraction (target 10 %), steady cross-track RMS (target 0.05 L = 16 m).
+  fraction (target 10 %), steady cross-track RMS (target 0.05 L = 16 m); and
+  (``derived``) the same with the fillet derived from the autopilot's model instead
+  of the tuned one (``turn_design_rudder``, no seed; the linear model rather than the
+  turning tests' chosen on seeds 1-4).
 - ``waves``: the heading PID in Hs = 3 m with the Kalman wave filter, the same
   estimator without wave states (the fair baseline), and the raw gyro, on seeds
   101-110; rudder-rate and low-frequency heading error over the whole run and over

@@ -68,6 +68,9 @@ def test_scored_seeds_chose_nothing_and_are_enough(doc) -> None:
         assert not seeds & set(st.get("chosen_on", [])), name
         assert not seeds & set(st.get("looked_at", {}).get("seeds", [])) or name == "los", name
         assert min(seeds) > 100, name  # no parameter was chosen on a seed above 100
+        for sub in (v for v in st.values() if isinstance(v, dict) and "runs" in v):
+            assert not seeds & set(sub.get("chosen_on", [])), name  # a variant's choices
+            assert {r["seed"] for r in sub["runs"]} == seeds, name  # scored on the same seeds
 
 
 def test_the_json_names_the_machine_and_the_solver_versions(doc) -> None:

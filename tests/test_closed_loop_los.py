@@ -16,20 +16,29 @@ Bounds come from the design requirement, not from a recorded run:
 - every waypoint reached within the scenario duration;
 - rudder at its limit <= 10 % of the run, asserted at the target on seed 1 and on
   the held-out seeds 101 and 102 (no parameter of the scenario was chosen on seeds
-  >= 100). Over seeds 101-110 (``benchmarks/claims.py``, ``docs/claims.md``) the
-  target is NOT met on every seed: 7.7-11.0 %, seed 107 at 11.0 % (10.7 % with the
-  integrator hold of ``controllers.pid.integrator_hold``). On the held-out seeds
-  200-209 (with the hold) it is NOT met on one of ten: 7.4-10.2 %, mean 8.7 %,
-  seed 200 at 10.2 % (margin -0.2 points); path deviation RMS 24.3-28.4 m, steady
-  cross-track RMS 7.5-12.3 m, every path finished. The fillet (radius, wheel-over
-  lead, ramp, rate limit) is the tuned one: the leads derived from the turning test
-  tried so far saturate more (the course autopilot's linear feed-forward asks more
-  rudder for a given rate of turn than this ship needs). With the feed-forward of the
-  ship's turning tests instead (``feedforward = "turning"``) and the fillet derived
-  from the turning test (``turn_rudder = 20``, ``min_turn_rudder = 12``) the held-out
-  seeds 200-209 give saturation 10.4-13.1 %, mean 11.7 %, and path deviation RMS
-  61.8-77.2 m (target 32 m): worse, so the scenario keeps the tuned fillet and the
-  linear feed-forward.
+  >= 100).
+
+Held-out distribution (``benchmarks/claims.py``, study ``los``, ``docs/claims.md``),
+seeds 101-110: rudder at its limit 7.8-10.7 %, median 8.4 %: the target is NOT met on
+every seed (9 of 10; seed 107 at 10.7 %, margin -0.7 points); path deviation RMS
+24.3-29.7 m (margin +2.3 m); steady cross-track RMS 6.3-8.9 m; every path finished.
+Seeds 200-209: 7.4-10.2 %, mean 8.7 %, seed 200 at 10.2 % (margin -0.2 points); path
+deviation RMS 24.3-28.4 m. The fillet (radius, wheel-over lead, ramp, rate limit) is
+the tuned one (seeds 1-3 and 11-13). Two derivations from the ship's data were scored
+against it:
+
+- from the turning test (``turn_rudder = 20``, lead = advance - transfer) with the
+  turning tests' feed-forward (``feedforward = "turning"``, ``min_turn_rudder = 12``):
+  seeds 200-209 saturation 10.4-13.1 %, deviation 61.8-77.2 m;
+- from the course autopilot's own model (``turn_design_rudder = 23.33``, 2/3 of the
+  limit; ``design_turn``: radius and rate limit 1068 m, ramp 689 m, lead 452 m; no
+  seed, the linear rather than the turning model chosen on seeds 1-4): seeds 101-110
+  saturation 4.3-7.5 % (target met, margin +2.5 points) but path deviation RMS
+  56.5-59.7 m and steady cross-track RMS 16.3-24.8 m (targets NOT met): its arcs
+  alone lie 40 m RMS from the polyline (the linear model under-states how tightly the
+  ship turns). Its test below pins that level.
+
+So no fillet derived so far meets both targets; the scenario keeps the tuned one.
 """
 
 from __future__ import annotations

@@ -34,7 +34,8 @@ against it:
   limit; ``design_turn``: radius and rate limit 1068 m, ramp 689 m, lead 452 m; no
   seed, the linear rather than the turning model chosen on seeds 1-4): seeds 101-110
   saturation 4.3-7.5 % (target met, margin +2.5 points) but path deviation RMS
-  56.5-59.7 m and steady cross-track RMS 16.3-24.8 m (targets NOT met): its arcs
+  56.5-59.7 m and steady cross-track RMS 16.3-24.8 m (targets NOT met); seeds
+  200-209 saturation 3.4-5.7 %, deviation 55.3-61.4 m, steady 15.1-22.2 m. Its arcs
   alone lie 40 m RMS from the polyline (the linear model under-states how tightly the
   ship turns). Its test below pins that level.
 

@@ -23,7 +23,10 @@ Studies (``--studies``, default all):
   peak heel is scored against its scenario's roll limit (10 deg).
 - ``los``: ``kvlcc2-los-gnss-ekf`` on seeds 101-110 (parameters chosen on seeds
   1-3 and 11-13): path deviation RMS (target 0.1 L = 32 m), rudder saturated
-  fraction (target 10 %), steady cross-track RMS (target 0.05 L = 16 m).
+  fraction (target 10 %), steady cross-track RMS (target 0.05 L = 16 m); and
+  (``derived``) the same with the fillet derived from the autopilot's model instead
+  of the tuned one (``turn_design_rudder``, no seed; the linear model rather than the
+  turning tests' chosen on seeds 1-4).
 - ``waves``: the heading PID in Hs = 3 m with the Kalman wave filter, the same
   estimator without wave states (the fair baseline), and the raw gyro, on seeds
   101-110; rudder-rate and low-frequency heading error over the whole run and over
@@ -201,9 +204,20 @@ def study_windup(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------- LOS
+#: the fillet keys of kvlcc2-los-gnss-ekf that the derived design replaces
+LOS_TUNED_KEYS = ("turn_radius", "wheel_over_lead", "turn_rate_ramp", "min_turn_radius")
+#: the derived design: the fillet from the autopilot's feed-forward model at 2/3 of the
+#: 35 deg rudder limit (workbench.sim.factories.controllers.design_turn), no seed
+LOS_DERIVED = {"controller.turn_design_rudder": 35.0 * 2.0 / 3.0}
+
+
 def _los_one(args: tuple[int, dict[str, Any]]) -> dict[str, Any]:
     seed, over = args
     sc = load_scenario("kvlcc2-los-gnss-ekf")
+    if "controller.turn_design_rudder" in over:
+        sc = copy.deepcopy(sc)
+        for k in LOS_TUNED_KEYS:
+            sc.data["controller"].pop(k, None)
     if over:
         sc = sc.with_overrides(over)
     res = engine.run(sc, seed=seed)
@@ -221,6 +235,31 @@ def study_los(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
             "looked_at": {"seeds": [101, 102], "for": "keeping the tuned fillet rather than "
                           "the one derived from the turning test (turn_rudder = 20)"},
             "runs": rows,
+            "path_deviation_rms_m": stats([r["path_deviation_rms_m"] for r in rows],
+                                          0.1 * KVLCC2_L),
+            "rudder_saturated_pct": stats([100 * r["rudder_saturated_fraction"]
+                                           for r in rows], 10.0),
+            "cross_track_steady_rms_m": stats([r["cross_track_steady_rms_m"] for r in rows],
+                                              0.05 * KVLCC2_L),
+            "derived": _los_derived(seeds, jobs)}
+
+
+def _los_derived(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
+    """The same runs with the fillet derived from the autopilot's model (:data:`LOS_DERIVED`)."""
+    rows = _pool_map(_los_one, [(s, dict(LOS_DERIVED)) for s in seeds], jobs)
+    from plants.registry import load_ship
+    from workbench.sim.factories.controllers import make_path_follower
+
+    sc = copy.deepcopy(load_scenario("kvlcc2-los-gnss-ekf"))
+    for k in LOS_TUNED_KEYS:
+        sc.data["controller"].pop(k, None)
+    sec = {**sc.data["controller"], "turn_design_rudder": LOS_DERIVED[
+        "controller.turn_design_rudder"]}
+    design = make_path_follower(load_ship("kvlcc2"), sec, sc).turn_design
+    return {"overrides": dict(LOS_DERIVED), "replaces": list(LOS_TUNED_KEYS),
+            "chosen_on": [1, 2, 3, 4], "turn_radius_m": design["turn_radius"],
+            "wheel_over_lead_m": design["wheel_over_lead"],
+            "turn_rate_ramp_m": design["turn_rate_ramp"], "runs": rows,
             "path_deviation_rms_m": stats([r["path_deviation_rms_m"] for r in rows],
                                           0.1 * KVLCC2_L),
             "rudder_saturated_pct": stats([100 * r["rudder_saturated_fraction"]
@@ -551,6 +590,16 @@ def render(doc: Mapping[str, Any]) -> str:
                   f"- path deviation RMS: {_fmt(s['path_deviation_rms_m'], 'm')}",
                   f"- rudder saturated: {_fmt(s['rudder_saturated_pct'], '%')}",
                   f"- steady cross-track RMS: {_fmt(s['cross_track_steady_rms_m'], 'm')}", ""]
+        if "derived" in s:
+            d = s["derived"]
+            lines += ["The fillet derived from the autopilot's feed-forward model instead of "
+                      "the tuned one (`turn_design_rudder = "
+                      f"{d['overrides']['controller.turn_design_rudder']:.2f}` deg, 2/3 of the "
+                      "limit; `design_turn`), same seeds:", "",
+                      f"- path deviation RMS: {_fmt(d['path_deviation_rms_m'], 'm')}",
+                      f"- rudder saturated: {_fmt(d['rudder_saturated_pct'], '%')}",
+                      f"- steady cross-track RMS: {_fmt(d['cross_track_steady_rms_m'], 'm')}",
+                      ""]
     for key in ("waves", "dp", "turning", "berthing"):
         if key in st and "markdown" in st[key]:
             lines += st[key]["markdown"] + [""]
@@ -577,6 +626,16 @@ def readme_blocks(doc: Mapping[str, Any]) -> dict[str, str]:
             f"{'' if r['met'] else ', so NOT met'}, worst-seed margin "
             f"{r['margin']:+.1f} points) and the steady cross-track RMS "
             f"{c['min']:.1f}-{c['max']:.1f} m (target {c['target']:.0f} m).")
+        if "derived" in s:
+            dd, dr = s["derived"]["path_deviation_rms_m"], s["derived"]["rudder_saturated_pct"]
+            out["los"] += (
+                " With the fillet derived from the autopilot's own model at 2/3 of the rudder "
+                f"limit instead of the tuned one, the rudder is at its limit {dr['min']:.1f}-"
+                f"{dr['max']:.1f} % of the run (met on {100 * dr['met_fraction']:.0f} % of the "
+                f"seeds) and the path deviation RMS is {dd['min']:.1f}-{dd['max']:.1f} m (met "
+                f"on {100 * dd['met_fraction']:.0f} %"
+                + ("" if dd["met"] else "; NOT met: the model's steady radius at that rudder, "
+                   f"{s['derived']['turn_radius_m']:.0f} m, cuts the corners") + ").")
     if "windup" in st:
         parts = []
         for case, c in st["windup"]["cases"].items():

@@ -81,12 +81,18 @@ class OwnPrediction:
         Course over ground, rad (continuous, not wrapped).
     speed : ndarray, shape (n_offsets, n_factors, N + 1)
         Speed over ground, m/s.
+    vn, ve : ndarray, shape (n_offsets, n_factors, N + 1)
+        Velocity over ground north, east, m/s (``speed cos(course)``, ``speed
+        sin(course)``; computed from them when not given).
     """
 
-    __slots__ = ("t", "x", "y", "course", "speed")
+    __slots__ = ("t", "x", "y", "course", "speed", "vn", "ve")
 
-    def __init__(self, t: Array, x: Array, y: Array, course: Array, speed: Array) -> None:
+    def __init__(self, t: Array, x: Array, y: Array, course: Array, speed: Array,
+                 vn: Array | None = None, ve: Array | None = None) -> None:
         self.t, self.x, self.y, self.course, self.speed = t, x, y, course, speed
+        self.vn = np.cos(course) * speed if vn is None else vn
+        self.ve = np.sin(course) * speed if ve is None else ve
 
 
 def _cumtrapz(v: Array, dt: float) -> Array:
@@ -159,14 +165,21 @@ class NomotoPrediction:
                 and math.isfinite(self.length) and self.length >= 0.0):
             raise InputError(f"turn_speed_loss = {turn_speed_loss!r}, length = {length!r}: "
                              "expected finite numbers >= 0")
+        self._grids: tuple[Any, tuple[Array, Array, Array]] | None = None
 
-    def course_profile(self, delta: Array, r0: float, dt: float, n: int) -> Array:
-        """Course change from now, rad, shape (len(delta), n + 1), for commanded changes ``delta``.
+    def _grid(self, dt: float, n: int) -> tuple[Array, Array, Array]:
+        """Times ``t_k`` (N+1,), the reference's times ``max(t - delay, 0)`` (1, N+1) and
+        the ramp ``r_max`` times them, kept for the settings they were made with."""
+        key = (dt, n, self.delay, self.turn_rate_max)
+        if self._grids is None or self._grids[0] != key:
+            t = np.arange(n + 1) * dt
+            tt = np.maximum(t[None, :] - self.delay, 0.0)
+            self._grids = (key, (t, tt, self.turn_rate_max * tt))
+        return self._grids[1]
 
-        ``delta``: ``wrap(chi_c - chi_0)`` per behaviour, rad; ``r0``: present yaw
-        rate, rad/s.
-        """
-        t = np.arange(n + 1) * dt
+    def _course_steps(self, delta: Array, r0: float, dt: float, n: int) -> tuple[Array, Array]:
+        """Course change from now (nc, N+1) and its increment over each step (nc, N), rad."""
+        t, tt, ramp = self._grid(dt, n)
         Tc = self.course_time_constant
         rm = self.turn_rate_max
         a = np.abs(delta)[:, None]
@@ -175,11 +188,18 @@ class NomotoPrediction:
         # (time t1), then the exponential approach with time constant Tc
         t1 = np.maximum(a - rm * Tc, 0.0) / rm
         rest = np.minimum(a, rm * Tc)                  # what is left for the exponential
-        tt = np.maximum(t[None, :] - self.delay, 0.0)
-        chi_d = s * np.where(tt < t1, rm * tt,
-                             a - rest * np.exp(-np.maximum(tt - t1, 0.0) / Tc))
+        x = np.subtract(tt, t1)
+        np.maximum(x, 0.0, out=x)
+        np.negative(x, out=x)
+        x /= Tc
+        np.exp(x, out=x)
+        x *= rest
+        np.subtract(a, x, out=x)
+        chi_d = np.where(tt < t1, ramp, x)
+        chi_d *= s
         # yaw-rate lag of the ship, exact for the mean rate held over each step
-        r_mid = np.diff(chi_d, axis=1) / dt           # the mean rate of each step, exact
+        r_mid = np.subtract(chi_d[:, 1:], chi_d[:, :-1])
+        r_mid /= dt                                    # the mean rate of each step, exact
         e = math.exp(-dt / self.T)
         r = np.empty_like(chi_d)
         r[:, 0] = r0
@@ -187,20 +207,43 @@ class NomotoPrediction:
             r[:, 1:] = lfilter([1.0 - e], [1.0, -e], r_mid, axis=1,
                                zi=np.full((len(delta), 1), e * r0))[0]
         # exact course increment of each step: int r = r_mid dt + T (r_k - r_k+1)
-        out = np.zeros_like(chi_d)
-        np.cumsum(r_mid * dt + self.T * (r[:, :-1] - r[:, 1:]), axis=1, out=out[:, 1:])
-        return out
+        inc = np.subtract(r[:, :-1], r[:, 1:])
+        inc *= self.T
+        r_mid *= dt
+        inc += r_mid
+        out = np.empty_like(chi_d)
+        out[:, 0] = 0.0
+        np.cumsum(inc, axis=1, out=out[:, 1:])
+        return out, inc
+
+    def course_profile(self, delta: Array, r0: float, dt: float, n: int) -> Array:
+        """Course change from now, rad, shape (len(delta), n + 1), for commanded changes ``delta``.
+
+        ``delta``: ``wrap(chi_c - chi_0)`` per behaviour, rad; ``r0``: present yaw
+        rate, rad/s.
+        """
+        return self._course_steps(np.asarray(delta, dtype=float), r0, dt, n)[0]
 
     def speed_profile(self, u0: float, u_c: Array, u_ref: float, dt: float, n: int) -> Array:
         """Speed, m/s, shape (len(u_c), n + 1), from ``u0`` towards each ``u_c`` (m/s)."""
-        t = np.arange(n + 1) * dt
+        t = self._grid(dt, n)[0]
         k = 2.0 * max(u_ref, 1e-3) * self.speed_time_constant
         a = np.asarray(u_c, dtype=float)[:, None]
         u0 = max(float(u0), 0.0)
-        th = np.tanh(a * t[None, :] / k)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            moving = a * (u0 + a * th) / np.maximum(a + u0 * th, 1e-12)
-        coast = u0 / (1.0 + u0 * t[None, :] / k)
+        th = a * t
+        th /= k
+        np.tanh(th, out=th)
+        den = u0 * th
+        den += a
+        np.maximum(den, 1e-12, out=den)              # > 0: no division by zero
+        moving = a * th
+        moving += u0
+        moving *= a
+        moving /= den
+        coast = u0 * t
+        coast /= k
+        coast += 1.0
+        np.divide(u0, coast, out=coast)
         return np.where(a > 1e-6, moving, coast)
 
     def predict(self, own: Any, course_nominal: float, speed_nominal: float,
@@ -224,42 +267,62 @@ class NomotoPrediction:
         u0 = float(own.get("sog", speed_nominal))
         r0 = float(own.get("r", 0.0))
         d = (course_nominal + offsets - chi0 + math.pi) % (2.0 * math.pi) - math.pi
-        dchi = self.course_profile(d, r0, dt, n)                        # (nc, N+1)
+        dchi, inc = self._course_steps(d, r0, dt, n)                     # (nc, N+1), (nc, N)
         spd = self.speed_profile(u0, factors * speed_nominal, speed_nominal, dt, n)  # (ns, N+1)
+        nc, ns, m = len(offsets), len(factors), n + 1
         # the course as a function of the distance run: K ~ U and T ~ 1/U (K' = K L/U and
         # T' = T U/L are constants), so a slower ship turns over the same distance; the
         # profile above is at the present speed u0
-        spd_b = np.broadcast_to(spd[None, :, :], (len(offsets),) + spd.shape)
+        run = _cumtrapz(spd, dt)[None, :, :]                            # distance, m
         aL = self.turn_speed_loss * self.length
         if aL > 0.0 and n > 0:
             # speed lost in the turn (the turn at u0), linear about u0 (local surge time
             # constant T_u U_ref / u0 of the quadratic model), exact for r^2 held over
             # each step, added to every speed factor's profile
-            r = np.diff(dchi, axis=-1) / dt
+            r2 = inc / dt
+            r2 *= r2
             T_loc = self.speed_time_constant * max(speed_nominal, 1e-3) / max(u0, 1e-3)
             e = math.exp(-dt / T_loc)
-            du = np.zeros(dchi.shape)
-            du[:, 1:] = lfilter([-(1.0 - e) * T_loc * aL], [1.0, -e], r * r, axis=-1)
-            spd_b = np.maximum(spd_b + du[:, None, :], 0.05 * max(u0, 1e-3))
-        chi = chi0 + self._on_distance(dchi, spd_b, u0, dt, n)         # (nc, ns, N+1)
-        vn = np.cos(chi) * spd_b
-        ve = np.sin(chi) * spd_b
-        x = float(own["x"]) + _cumtrapz(vn, dt)
-        y = float(own["y"]) + _cumtrapz(ve, dt)
-        return OwnPrediction(np.arange(n + 1) * dt, x, y, chi, spd_b)
+            du = np.empty(dchi.shape)
+            du[:, 0] = 0.0
+            du[:, 1:] = lfilter([-(1.0 - e) * T_loc * aL], [1.0, -e], r2, axis=-1)
+            spd_b = spd[None, :, :] + du[:, None, :]
+            floor = 0.05 * max(u0, 1e-3)
+            if spd_b.min() < floor:
+                np.maximum(spd_b, floor, out=spd_b)
+                run = _cumtrapz(spd_b, dt)
+            else:  # the integral of a sum: one profile per factor plus one per offset
+                run = run + _cumtrapz(du, dt)[:, None, :]
+        else:
+            spd_b = np.broadcast_to(spd[None, :, :], (nc, ns, m))
+        chi = self._on_distance(dchi, run, u0, dt, n)                   # (nc, ns, N+1)
+        chi += chi0
+        # the direction of the velocity in single precision (float32 cos and sin are
+        # vectorised, the float64 ones are not): within 2e-7 rad of the double-precision
+        # direction, a few millimetres over the 900 s horizon (a test pins it)
+        v = np.empty((2, nc, ns, m))
+        c32 = chi.astype(np.float32)
+        np.cos(c32, out=v[0])
+        np.sin(c32, out=v[1])
+        v *= spd_b
+        xy = _cumtrapz(v, dt)                                           # (2, nc, ns, N+1)
+        xy[0] += float(own["x"])
+        xy[1] += float(own["y"])
+        return OwnPrediction(self._grid(dt, n)[0].copy(), xy[0], xy[1], chi, spd_b, v[0],
+                             v[1])
 
     @staticmethod
-    def _on_distance(dchi: Array, spd: Array, u0: float, dt: float, n: int) -> Array:
-        """Course changes ``dchi`` (nc, N+1; at the speed u0) on the distance run at the
-        speeds ``spd`` ((ns, N+1) or (nc, ns, N+1)), shape (nc, ns, N+1)."""
-        tau = _cumtrapz(spd, dt) / max(u0, 1e-3) / dt                   # in steps at u0
-        i0 = np.minimum(tau.astype(int), n)
-        i1 = np.minimum(i0 + 1, n)
-        wgt = np.clip(tau - i0, 0.0, 1.0)
-        if spd.ndim == 2:
-            return dchi[:, i0] * (1.0 - wgt) + dchi[:, i1] * wgt
-        rows = np.arange(dchi.shape[0])[:, None, None]
-        return dchi[rows, i0] * (1.0 - wgt) + dchi[rows, i1] * wgt
+    def _on_distance(dchi: Array, run: Array, u0: float, dt: float, n: int) -> Array:
+        """Course changes ``dchi`` (nc, N+1; on the grid of the distance run at the speed
+        u0) at the distances ``run`` (m; (nc, ns, N+1), or (1, ns, N+1) for every offset
+        alike), linear between grid points, shape (nc, ns, N+1)."""
+        nc, m = dchi.shape
+        # one interpolation on the rows laid end to end: row r of dchi starts at r (N + 1),
+        # the distance in steps at u0 held within its row (beyond N: the last point)
+        tau = run * (1.0 / (max(u0, 1e-3) * dt))
+        np.minimum(tau, float(n), out=tau)
+        tau = tau + (np.arange(nc) * float(m))[:, None, None]
+        return np.interp(tau, np.arange(nc * m, dtype=float), dchi.ravel())
 
 
 class PlantPrediction:

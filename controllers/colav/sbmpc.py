@@ -212,6 +212,7 @@ class SBMPC:
         #: a commanded course within this of the start course is no course change, rad
         #: (the 5 deg manoeuvre threshold of the encounter metrics)
         self.manoeuvre_tolerance = math.radians(5.0)
+        self._buffers: tuple[Any, tuple[np.ndarray, ...]] | None = None
         self.reset()
 
     # ------------------------------------------------------------------ protocol
@@ -287,33 +288,44 @@ class SBMPC:
         py = tx[:, 1:2] + tx[:, 3:4] * t[None, :]
         sig = np.sqrt(tx[:, 4:5] ** 2 + (tx[:, 5:6] * t[None, :]) ** 2)
         d_plan = (1.0 + self.margin) * self.safety_distance + self.n_sigma * sig  # (T, N+1)
-        dx = px - pred.x[:, :, None, :]                                 # (nc, ns, T, N+1)
-        dy = py - pred.y[:, :, None, :]
-        d = np.sqrt(dx * dx + dy * dy)
+        nc, ns, m = pred.x.shape
+        nt = len(engaged)
+        nb = nc * ns
+        dx, dy, d, tmp, row, own_row = self._work(nb, nt, m)          # (nc ns, T, N+1)
+        np.subtract(px, pred.x.reshape(nb, 1, m), out=dx)
+        np.subtract(py, pred.y.reshape(nb, 1, m), out=dy)
+        np.multiply(dx, dx, out=d)
+        d += np.multiply(dy, dy, out=tmp)
+        np.sqrt(d, out=d)
         np.maximum(d, 1.0, out=d)
-        risk = d_plan / d
+        # the closest predicted approach per behaviour and target: one flat gather each
+        k = np.argmin(d, axis=-1).ravel()                               # (nc ns T,)
+        at = k + row
+        shape = (nc, ns, nt)
+        dmin = d.ravel().take(at).reshape(shape)
+        rx = dx.ravel().take(at).reshape(shape)                         # target - own at CPA
+        ry = dy.ravel().take(at).reshape(shape)
+        k += own_row
+        chi = np.ascontiguousarray(pred.course).ravel().take(k).reshape(shape)
+        risk = np.divide(d_plan, d, out=tmp)
         risk -= 1.0
         np.maximum(risk, 0.0, out=risk)
         if risk.any():
             risk *= self._tw
             u_ref = self.speed_reference or max(speed_nom, 0.5)
-            vn_o = (pred.speed * np.cos(pred.course))[:, :, None, :]    # (nc, ns, 1, N+1)
-            ve_o = (pred.speed * np.sin(pred.course))[:, :, None, :]
-            rvn = vn_o - tx[:, 2:3]
-            rve = ve_o - tx[:, 3:4]
-            C = rvn * rvn + rve * rve
+            # relative velocity on the buffers of dx, dy (read above), from the
+            # prediction's own velocity (speed cos(course), speed sin(course))
+            C = np.subtract(pred.vn.reshape(nb, 1, m), tx[:, 2:3], out=dx)
+            C *= C
+            rve = np.subtract(pred.ve.reshape(nb, 1, m), tx[:, 3:4], out=dy)
+            rve *= rve
+            C += rve
             C *= 0.5 / (2.0 * u_ref) ** 2
             C += 0.5
             C *= risk
-            coll = w["k_coll"] * np.max(C, axis=-1)                     # (nc, ns, T)
+            coll = w["k_coll"] * np.max(C, axis=-1).reshape(shape)    # (nc, ns, T)
         else:
-            coll = np.zeros(d.shape[:-1])
-        k = np.argmin(d, axis=-1)[..., None]                            # (nc, ns, T, 1)
-        dmin = np.take_along_axis(d, k, axis=-1)[..., 0]
-        rx = np.take_along_axis(dx, k, axis=-1)[..., 0]                 # target - own at CPA
-        ry = np.take_along_axis(dy, k, axis=-1)[..., 0]
-        chi = np.take_along_axis(np.broadcast_to(pred.course[:, :, None, :], d.shape), k,
-                                 axis=-1)[..., 0]
+            coll = np.zeros(shape)
         mu = self._colreg(engaged, rx, ry, chi, dmin, port, small)     # (nc, ns, T)
         cost = np.max(coll + w["kappa"] * mu, axis=-1)
         if held:
@@ -322,6 +334,17 @@ class SBMPC:
         cost = cost + self._deviation + w["k_dchi"] * np.abs(self.offsets[:, None] - off_l) \
             / _HALF_PI + w["k_dP"] * np.abs(self.factors[None, :] - fac_l)
         return cost, np.min(dmin, axis=-1)
+
+    def _work(self, nb: int, nt: int, m: int) -> tuple[np.ndarray, ...]:
+        """Buffers of the cost, (nb, nt, m) each, kept across decisions, and the flat
+        offsets of row (b, i) in them and of row b in the prediction, (nb nt,)."""
+        key = (nb, nt, m)
+        if self._buffers is None or self._buffers[0] != key:
+            bufs = tuple(np.empty(key) for _ in range(4))
+            row = np.arange(nb * nt) * m
+            own_row = np.repeat(np.arange(nb) * m, nt)
+            self._buffers = (key, (*bufs, row, own_row))
+        return self._buffers[1]
 
     def _colreg(self, engaged: Sequence[TargetView], rx: np.ndarray, ry: np.ndarray,
                 chi: np.ndarray, dmin: np.ndarray, port: np.ndarray,

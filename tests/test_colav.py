@@ -363,3 +363,99 @@ def test_sbmpc_port_rule_reads_the_commanded_course_not_the_offset():
     turn = math.degrees(out["course"])
     assert turn >= 30.0 - 1e-9 or abs(turn) <= 5.0, turn
     assert math.degrees(layer.last[0]) >= 45.0 - 1e-9
+
+
+def _three_tracks() -> list[Track]:
+    """Head-on, crossing from starboard, and a slower ship ahead (the bench's decision)."""
+    return [Track(9000.0, 300.0, -U, 0.0, "head-on"),
+            Track(5000.0, 5000.0, 0.0, -U, "starboard"),
+            Track(3000.0, 100.0, 0.4 * U, 0.0, "overtaken")]
+
+
+def test_prediction_velocity_direction_in_single_precision_is_bounded():
+    """The velocity direction is evaluated in float32: against float64 cos and sin of the
+    predicted course (the reference), the direction is within 3e-7 rad (float32 rounding
+    of an angle below 8 rad, half an ulp 2.4e-7, plus the function's ulp) and every
+    position within 3e-7 times the distance run (the trapezoid of a velocity error of at
+    most 3e-7 of the speed), on turns to both sides, a slowed ship and a turning start."""
+    pred = NomotoPrediction(K, T, speed_time_constant=TU, turn_speed_loss=0.8, length=320.0,
+                            delay=18.0)
+    off = np.radians(np.arange(-90.0, 91.0, 15.0))
+    fac = np.array([0.0, 0.5, 1.0])
+    for own in ({"x": 100.0, "y": -50.0, "cog": 3.0, "sog": U, "r": 0.0},
+                {"x": 0.0, "y": 0.0, "cog": -2.9, "sog": 0.6 * U, "r": -0.004}):
+        p = pred.predict(own, own["cog"], U, off, fac, 10.0, 90)
+        vn = p.speed * np.cos(p.course)
+        ve = p.speed * np.sin(p.course)
+        ang = np.arctan2(p.ve * vn - p.vn * ve, p.vn * vn + p.ve * ve)
+        assert np.max(np.abs(ang)) <= 3e-7
+        run = np.concatenate([np.zeros(p.speed.shape[:-1] + (1,)), np.cumsum(
+            5.0 * (p.speed[..., 1:] + p.speed[..., :-1]), axis=-1)], axis=-1)
+        x = own["x"] + np.concatenate([np.zeros(vn.shape[:-1] + (1,)), np.cumsum(
+            5.0 * (vn[..., 1:] + vn[..., :-1]), axis=-1)], axis=-1)
+        y = own["y"] + np.concatenate([np.zeros(ve.shape[:-1] + (1,)), np.cumsum(
+            5.0 * (ve[..., 1:] + ve[..., :-1]), axis=-1)], axis=-1)
+        err = np.hypot(p.x - x, p.y - y)
+        assert np.all(err <= 3e-7 * run + 1e-9), float(np.max(err - 3e-7 * run))
+
+
+def _reference_costs(layer: SBMPC, pred, engaged, held, speed_nom, course_nom):
+    """The cost of the module docstring written out directly on the full arrays
+    (behaviour x target x time, no buffers, CPA by take_along_axis): the reference."""
+    w, t = layer.weights, layer._t
+    ref = layer._course_ref
+    turn = (course_nom + layer.offsets - ref + math.pi) % (2 * math.pi) - math.pi
+    tol = layer.manoeuvre_tolerance
+    port = (turn < -tol)[:, None]
+    small = ((np.abs(turn) > tol) & (np.abs(turn) < layer.apparent_turn - 1e-9))[:, None]
+    tx = np.array([[v.x, v.y, v.vn, v.ve, v.sigma_pos, v.sigma_vel] for v in engaged])
+    px = tx[:, 0:1] + tx[:, 2:3] * t
+    py = tx[:, 1:2] + tx[:, 3:4] * t
+    d_plan = (1 + layer.margin) * layer.safety_distance + layer.n_sigma * np.sqrt(
+        tx[:, 4:5] ** 2 + (tx[:, 5:6] * t) ** 2)
+    dx = px - pred.x[:, :, None, :]
+    dy = py - pred.y[:, :, None, :]
+    d = np.maximum(np.hypot(dx, dy), 1.0)
+    risk = np.maximum(d_plan / d - 1.0, 0.0) * layer._tw
+    u_ref = max(speed_nom, 0.5)
+    rvn = pred.vn[:, :, None, :] - tx[:, 2:3]    # the predicted own velocity (its direction
+    rve = pred.ve[:, :, None, :] - tx[:, 3:4]    # bounded against float64 in the test above)
+    C = 0.5 + 0.5 * (rvn ** 2 + rve ** 2) / (2 * u_ref) ** 2
+    coll = w["k_coll"] * np.max(C * risk, axis=-1)
+    k = np.argmin(d, axis=-1)[..., None]
+    dmin = np.take_along_axis(d, k, -1)[..., 0]
+    rx = np.take_along_axis(dx, k, -1)[..., 0]
+    ry = np.take_along_axis(dy, k, -1)[..., 0]
+    chi = np.take_along_axis(np.broadcast_to(pred.course[:, :, None, :], d.shape), k, -1)[..., 0]
+    mu = layer._colreg(engaged, rx, ry, chi, dmin, port, small)
+    cost = np.max(coll + w["kappa"] * mu, axis=-1)
+    if held:
+        cost = cost + w["kappa_so"] * layer._stand_on
+    off_l, fac_l = layer.last
+    cost = cost + layer._deviation + w["k_dchi"] * np.abs(layer.offsets[:, None] - off_l) \
+        / (math.pi / 2) + w["k_dP"] * np.abs(layer.factors[None, :] - fac_l)
+    return cost, np.min(dmin, axis=-1)
+
+
+def test_sbmpc_costs_equal_the_cost_written_out():
+    """The buffered cost (kept across decisions, CPA by flat gathers, the prediction's own
+    velocity) equals the docstring's cost on the full arrays (the reference above) within
+    1e-9 and the least predicted distance within 1e-6 m: three targets, then one (the
+    buffers change shape), then three again, at two own states."""
+    pred = NomotoPrediction(K, T, speed_time_constant=TU, turn_speed_loss=0.8, length=320.0)
+    layer = SBMPC(pred)
+    tracks = _three_tracks()
+    for own, tr in (({"x": 0.0, "y": 0.0, "cog": 0.0, "sog": U, "r": 0.0}, tracks),
+                    ({"x": 0.0, "y": 0.0, "cog": 0.0, "sog": U, "r": 0.0}, tracks[:1]),
+                    ({"x": 800.0, "y": 150.0, "cog": 0.2, "sog": 0.9 * U, "r": 0.002}, tracks)):
+        views = layer.memory.update(own, tr)
+        engaged = [v for v in views if v.engaged]
+        held = [v for v in views if v.held]
+        assert engaged
+        layer._course_ref = 0.0
+        p = pred.predict(own, 0.0, U, layer.offsets, layer.factors, layer.dt, layer.n)
+        cost, dmin = layer.costs(p, engaged, held, U, 0.0)
+        ref_cost, ref_dmin = _reference_costs(layer, p, engaged, held, U, 0.0)
+        assert np.max(np.abs(cost - ref_cost)) <= 1e-9
+        assert np.max(np.abs(dmin - ref_dmin)) <= 1e-6
+        assert np.argmin(cost) == np.argmin(ref_cost)

@@ -32,8 +32,13 @@ The course is a function of the distance run (Nomoto's ``K ~ U``, ``T ~ 1/U``:
 ``K' = K L / U`` and ``T' = T U / L`` are constants, Fossen 2021, Sec. 7.2), so a
 ship slowing down turns over the same distance, later in time. The prediction
 then costs one course profile per offset (at the present speed), one speed profile
-per factor, one interpolation per factor from time to distance, and one cumulative
-sum for the positions (numpy over offsets x factors x time).
+per factor, the distance run as one profile per factor plus one per offset (the
+speed lost in the turn; one per behaviour where the speed floor acts), one
+interpolation from time to distance for all behaviours, and one cumulative sum for
+the positions (numpy over offsets x factors x time). The velocity direction is
+evaluated in single precision (vectorised cosine and sine): within 3e-7 rad of the
+double-precision one, positions within 3e-7 of the distance run (a few millimetres
+over 900 s; a test pins the bound).
 
 :class:`PlantPrediction` (option). The embedded model of the full plant (for
 example the MMG plant, :meth:`plants.embedded.EmbeddedModel.from_plant`), closed
@@ -298,7 +303,7 @@ class NomotoPrediction:
         chi = self._on_distance(dchi, run, u0, dt, n)                   # (nc, ns, N+1)
         chi += chi0
         # the direction of the velocity in single precision (float32 cos and sin are
-        # vectorised, the float64 ones are not): within 2e-7 rad of the double-precision
+        # vectorised, the float64 ones are not): within 3e-7 rad of the double-precision
         # direction, a few millimetres over the 900 s horizon (a test pins it)
         v = np.empty((2, nc, ns, m))
         c32 = chi.astype(np.float32)

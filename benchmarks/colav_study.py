@@ -605,6 +605,20 @@ def report(res: dict[str, list[dict[str, Any]]], out: Path, n_random: int,
               f"{col}; encounters closer than 0.5 NM: {int(np.sum(d < 0.5 * NM))}.", "",
               "| percentile | 0 | 1 | 5 | 10 | 25 | 50 |", "|---|---|---|---|---|---|---|",
               "| min distance m | " + " | ".join(f"{pct[p]:.0f}" for p in pct) + " |", ""]
+    elif previous and previous.get("random"):
+        # not rerun: the previous study's figures, labelled as such
+        pr = previous["random"]
+        pp = pr["percentiles_m"]
+        L += ["## Random traffic (SB-MPC), from the previous run of the study", "",
+              "Not rerun with this version of the layers: the figures of the study's "
+              f"previous run. Seeds 1-{pr['seeds']}, five targets each: {pr['encounters']} "
+              f"encounters; collisions: {pr['collisions']}; encounters closer than 0.5 NM: "
+              f"{pr['below_half_nm']}.", "",
+              "| percentile | " + " | ".join(str(k) for k in pp) + " |",
+              "|---|" + "---|" * len(pp),
+              "| min distance m | " + " | ".join(f"{v:.0f}" for v in pp.values()) + " |", ""]
+        summary["random"] = pr
+        summary["random_from_previous_run"] = True
     rec = res.get("reciprocal", [])
     if rec:
         L += ["## Both ships acting, and a target breaking the rules", "",
@@ -614,6 +628,17 @@ def report(res: dict[str, list[dict[str, Any]]], out: Path, n_random: int,
             L.append(f"| {r['label']} | {fmt(r['collision'])} | {fmt(r['min_distance_m'])} | "
                      f"{r['stbd_to_stbd']} | {fmt(r['max_course_change_deg'])} |")
         summary["reciprocal"] = [{k: r[k] for k in r if k != "path"} for r in rec]
+        L.append("")
+    elif previous and previous.get("reciprocal"):
+        L += ["## Both ships acting, and a target breaking the rules, from the previous run "
+              "of the study", "", "Not rerun with this version of the layers.", "",
+              "| situation | collision | min distance m | stbd-stbd head-on | max course "
+              "change deg |", "|---|---|---|---|---|"]
+        for r in previous["reciprocal"]:
+            L.append(f"| {r['label']} | {fmt(r['collision'])} | {fmt(r['min_distance_m'])} | "
+                     f"{r['stbd_to_stbd']} | {fmt(r['max_course_change_deg'])} |")
+        summary["reciprocal"] = previous["reciprocal"]
+        summary["reciprocal_from_previous_run"] = True
         L.append("")
     tk = res.get("tick", [])
     if tk and 1 in base:
@@ -627,6 +652,15 @@ def report(res: dict[str, list[dict[str, Any]]], out: Path, n_random: int,
               ""]
         summary["tick"] = {"tick_0.1": {k: r[k] for k in r if k != "path"},
                            "path_difference_m": path_difference(r, b)}
+    elif previous and previous.get("tick"):
+        r = previous["tick"]["tick_0.1"]
+        L += ["## Tick and rate, from the previous run of the study", "",
+              "Not rerun with this version of the layers: Imazu case 1, SB-MPC, with the "
+              f"scenarios' tick 0.1 s and path follower 10 Hz: minimum distance "
+              f"{r['min_distance_m']:.0f} m, largest path difference to that run's 0.5 s, "
+              f"2 Hz run {previous['tick']['path_difference_m']:.0f} m.", ""]
+        summary["tick"] = previous["tick"]
+        summary["tick_from_previous_run"] = True
     for f in made:
         L += [f"![{f}](img/{f})", ""]
     (out / "colav_results.md").write_text("\n".join(L))
@@ -655,7 +689,9 @@ def readme_block(summary: dict[str, Any]) -> str:
     rnd = summary.get("random")
     if rnd:
         pm = rnd["percentiles_m"]
-        text += (f" Random traffic ({rnd['encounters']} encounters, AIS noise and 30 % loss, "
+        text += (" Random traffic (the study's previous run, not rerun; " if summary.get(
+            "random_from_previous_run") else " Random traffic (")
+        text += (f"{rnd['encounters']} encounters, AIS noise and 30 % loss, "
                  f"SB-MPC): {rnd['collisions']} collisions, minimum distance "
                  f"{pm.get(0, pm.get('0')):.0f} m at the least, 5th percentile "
                  f"{pm.get(5, pm.get('5')):.0f} m.")
@@ -681,7 +717,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs"))
     ap.add_argument("--raw", default=None, help="JSON of raw runs to resume / merge")
     ap.add_argument("--previous", default=None,
-                    help="a previous colav_results.json whose fidelity rows are carried over "
+                    help="a previous colav_results.json whose fidelity, random, reciprocal "
+                         "and tick figures are carried over "
                          "(labelled) when that part is not rerun")
     ap.add_argument("--readme", action="store_true",
                     help="also write the colav block of the repository's README.md")

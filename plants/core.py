@@ -25,7 +25,10 @@ from __future__ import annotations
 import hashlib
 import math
 import os
+import pickle
+import threading
 from abc import ABC, abstractmethod
+from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -47,6 +50,7 @@ __all__ = [
     "casadi_name",
     "compile_function",
     "bracketed_root",
+    "plant_key",
 ]
 
 Array = NDArray[np.float64]
@@ -231,6 +235,38 @@ class FastFunction:
     def evaluate(self) -> None:
         """Evaluate with whatever is in :attr:`args` now (no copy at all)."""
         self._eval()
+
+
+def plant_key(plant: Plant) -> tuple[Any, ...] | None:
+    """A key equal for two plants that compute the same thing, or None.
+
+    The plant's class, its :meth:`Plant.dynamics` function and a SHA-256 of its
+    pickled state (:meth:`Plant.__getstate__`: every parameter value, the
+    parameter set's name and provenance, and any attribute a subclass adds;
+    without the compiled caches). Two plants loaded from the same file have equal
+    keys; a plant with any parameter changed has another one. None for a plant
+    whose state cannot be pickled (then nothing is shared).
+
+    Examples
+    --------
+    >>> from plants.registry import load_ship
+    >>> plant_key(load_ship("kvlcc2")) == plant_key(load_ship("kvlcc2"))
+    True
+    """
+    try:
+        state = pickle.dumps(plant.__getstate__(), protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception:  # noqa: BLE001 - any unpicklable attribute: no key, no sharing
+        return None
+    return (type(plant), type(plant).dynamics, hashlib.sha256(state).digest())
+
+
+#: Right-hand-side functions kept per process (least recently used dropped beyond this).
+FUNCTION_CACHE_SIZE = 64
+
+#: :func:`plant_key` -> the plant's ``f``: plants with equal keys share one
+#: CasADi Function (each still has its own :class:`FastFunction` buffers).
+_FUNCTIONS: OrderedDict[tuple[Any, ...], ca.Function] = OrderedDict()
+_FUNCTIONS_LOCK = threading.Lock()
 
 
 class Plant(ABC):
@@ -429,13 +465,30 @@ class Plant(ABC):
 
     @cached_property
     def f(self) -> ca.Function:
-        """Compiled CasADi Function ``f(x, u, w) -> xdot``."""
+        """Compiled CasADi Function ``f(x, u, w) -> xdot``.
+
+        Built once per process for plants with equal :func:`plant_key` (a campaign
+        loads a new plant object per run from the same file).
+        """
+        key = plant_key(self)
+        if key is not None:
+            with _FUNCTIONS_LOCK:
+                cached = _FUNCTIONS.get(key)
+                if cached is not None:
+                    _FUNCTIONS.move_to_end(key)
+                    return cached
         x, u, w = self._symbols
         xdot = self.dynamics(x, u, w, self.p)
-        return ca.Function(
+        function = ca.Function(
             casadi_name("f", self.MODEL), [x, u, w], [ca.vertcat(xdot)], ["x", "u", "w"],
             ["xdot"],
         )
+        if key is not None:
+            with _FUNCTIONS_LOCK:
+                _FUNCTIONS[key] = function
+                while len(_FUNCTIONS) > FUNCTION_CACHE_SIZE:
+                    _FUNCTIONS.popitem(last=False)
+        return function
 
     @cached_property
     def jacobian_function(self) -> ca.Function:

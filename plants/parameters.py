@@ -26,8 +26,12 @@ loader checks presence, type, finiteness and physical range and raises a
 
 from __future__ import annotations
 
+import copy
+import hashlib
 import math
+import threading
 import tomllib
+from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -212,6 +216,16 @@ def validate_parameters(
     return out
 
 
+#: Parsed TOML documents kept per process (least recently used dropped beyond this).
+TOML_CACHE_SIZE = 64
+
+#: SHA-256 of a file's bytes -> its parsed document. Keyed by content, so an edited
+#: file (new bytes) is parsed again; :func:`read_toml` returns a deep copy, so a
+#: caller that changes its document cannot change the next read.
+_TOML_CACHE: OrderedDict[bytes, dict[str, Any]] = OrderedDict()
+_TOML_LOCK = threading.Lock()
+
+
 def read_toml(path: str | Path, what: str,
               error: type[Exception] = ParameterError) -> dict[str, Any]:
     """The TOML document in ``path``, or ``error`` naming the file and what is wrong.
@@ -238,8 +252,19 @@ def read_toml(path: str | Path, what: str,
     """
     p = Path(path)
     try:
-        with p.open("rb") as fh:
-            return tomllib.load(fh)
+        data = p.read_bytes()
+        key = hashlib.sha256(data).digest()
+        with _TOML_LOCK:
+            doc = _TOML_CACHE.get(key)
+            if doc is not None:
+                _TOML_CACHE.move_to_end(key)
+        if doc is None:
+            doc = tomllib.loads(data.decode("utf-8"))
+            with _TOML_LOCK:
+                _TOML_CACHE[key] = doc
+                while len(_TOML_CACHE) > TOML_CACHE_SIZE:
+                    _TOML_CACHE.popitem(last=False)
+        return copy.deepcopy(doc)
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{p}: not valid TOML: {exc}") from exc
     except UnicodeDecodeError as exc:

@@ -47,7 +47,10 @@ asks for (``controllers.pid.NomotoSource``).
 
 from __future__ import annotations
 
+import copy
 import math
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -55,7 +58,7 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from plants.core import Plant
+from plants.core import Plant, plant_key
 from plants.errors import InputError
 from workbench.design.trim import (
     KINK_POLICIES,
@@ -393,6 +396,38 @@ def large_amplitude(plant: Plant, speed: float | None = None,
             "speed_mps": U}
 
 
+#: Straight-run Nomoto designs kept per process (least recently used dropped beyond).
+NOMOTO_CACHE_SIZE = 64
+
+_NOMOTO: OrderedDict[tuple[Any, ...], NomotoParameters] = OrderedDict()
+_NOMOTO_LOCK = threading.Lock()
+
+
+def _shared_nomoto(plant: Plant, kink: str, speed: float | None) -> NomotoParameters:
+    """``nomoto(plant, kink=kink, speed=speed)``, computed once per process per plant content.
+
+    Keyed by :func:`plants.core.plant_key` (class, dynamics, every parameter), the
+    kink policy and the speed, so a campaign that loads the same ship for every
+    run linearises it once; a plant with any parameter changed gets its own. A
+    deep copy is returned: the caller cannot change the kept design.
+    """
+    pk = plant_key(plant)
+    if pk is None:
+        return nomoto(plant, kink=kink, speed=speed)
+    key = (pk, kink, None if speed is None else float(speed))
+    with _NOMOTO_LOCK:
+        nom = _NOMOTO.get(key)
+        if nom is not None:
+            _NOMOTO.move_to_end(key)
+    if nom is None:
+        nom = nomoto(plant, kink=kink, speed=speed)
+        with _NOMOTO_LOCK:
+            _NOMOTO[key] = nom
+            while len(_NOMOTO) > NOMOTO_CACHE_SIZE:
+                _NOMOTO.popitem(last=False)
+    return copy.deepcopy(nom)
+
+
 def nomoto_source(plant: Plant, speed: float | None = None, kink: str = "average",
                   fit: str = "wn") -> Any:
     """The Nomoto model a controller factory asks for (``controllers.pid.NomotoSource``).
@@ -422,7 +457,7 @@ def nomoto_source(plant: Plant, speed: float | None = None, kink: str = "average
 
     def source(wn: float) -> tuple[float, float, str]:
         if not cache:
-            cache.append(nomoto(plant, kink=kink, speed=speed))
+            cache.append(_shared_nomoto(plant, kink, speed))
         nom = cache[0]
         omega = float(wn) if fit == "wn" else None
         K, T = nom.first_order(omega)

@@ -26,9 +26,7 @@ import hashlib
 import math
 import os
 import pickle
-import threading
 from abc import ABC, abstractmethod
-from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -39,6 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from plants.errors import DisturbanceError, InputError, ShapeError
+from plants.lru import BoundedCache
 from plants.parameters import ParameterSet, ParamSpec, validate_parameters
 
 __all__ = [
@@ -265,8 +264,7 @@ FUNCTION_CACHE_SIZE = 64
 
 #: :func:`plant_key` -> the plant's ``f``: plants with equal keys share one
 #: CasADi Function (each still has its own :class:`FastFunction` buffers).
-_FUNCTIONS: OrderedDict[tuple[Any, ...], ca.Function] = OrderedDict()
-_FUNCTIONS_LOCK = threading.Lock()
+_FUNCTIONS: BoundedCache[ca.Function] = BoundedCache(FUNCTION_CACHE_SIZE)
 
 
 class Plant(ABC):
@@ -471,12 +469,9 @@ class Plant(ABC):
         loads a new plant object per run from the same file).
         """
         key = plant_key(self)
-        if key is not None:
-            with _FUNCTIONS_LOCK:
-                cached = _FUNCTIONS.get(key)
-                if cached is not None:
-                    _FUNCTIONS.move_to_end(key)
-                    return cached
+        cached = _FUNCTIONS.get(key) if key is not None else None
+        if cached is not None:
+            return cached
         x, u, w = self._symbols
         xdot = self.dynamics(x, u, w, self.p)
         function = ca.Function(
@@ -484,10 +479,7 @@ class Plant(ABC):
             ["xdot"],
         )
         if key is not None:
-            with _FUNCTIONS_LOCK:
-                _FUNCTIONS[key] = function
-                while len(_FUNCTIONS) > FUNCTION_CACHE_SIZE:
-                    _FUNCTIONS.popitem(last=False)
+            _FUNCTIONS.put(key, function)
         return function
 
     @cached_property

@@ -29,15 +29,14 @@ from __future__ import annotations
 import copy
 import hashlib
 import math
-import threading
 import tomllib
-from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 from plants.errors import ParameterError
+from plants.lru import BoundedCache
 
 __all__ = ["ParamSpec", "ParameterSet", "load_parameter_file", "validate_parameters", "read_toml"]
 
@@ -222,8 +221,7 @@ TOML_CACHE_SIZE = 64
 #: SHA-256 of a file's bytes -> its parsed document. Keyed by content, so an edited
 #: file (new bytes) is parsed again; :func:`read_toml` returns a deep copy, so a
 #: caller that changes its document cannot change the next read.
-_TOML_CACHE: OrderedDict[bytes, dict[str, Any]] = OrderedDict()
-_TOML_LOCK = threading.Lock()
+_TOML_CACHE: BoundedCache[dict[str, Any]] = BoundedCache(TOML_CACHE_SIZE)
 
 
 def read_toml(path: str | Path, what: str,
@@ -254,16 +252,10 @@ def read_toml(path: str | Path, what: str,
     try:
         data = p.read_bytes()
         key = hashlib.sha256(data).digest()
-        with _TOML_LOCK:
-            doc = _TOML_CACHE.get(key)
-            if doc is not None:
-                _TOML_CACHE.move_to_end(key)
+        doc = _TOML_CACHE.get(key)
         if doc is None:
             doc = tomllib.loads(data.decode("utf-8"))
-            with _TOML_LOCK:
-                _TOML_CACHE[key] = doc
-                while len(_TOML_CACHE) > TOML_CACHE_SIZE:
-                    _TOML_CACHE.popitem(last=False)
+            _TOML_CACHE.put(key, doc)
         return copy.deepcopy(doc)
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{p}: not valid TOML: {exc}") from exc

@@ -49,8 +49,6 @@ from __future__ import annotations
 
 import copy
 import math
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -60,6 +58,7 @@ from numpy.typing import NDArray
 
 from plants.core import Plant, plant_key
 from plants.errors import InputError
+from plants.lru import BoundedCache
 from workbench.design.trim import (
     KINK_POLICIES,
     OperatingPoint,
@@ -399,8 +398,7 @@ def large_amplitude(plant: Plant, speed: float | None = None,
 #: Straight-run Nomoto designs kept per process (least recently used dropped beyond).
 NOMOTO_CACHE_SIZE = 64
 
-_NOMOTO: OrderedDict[tuple[Any, ...], NomotoParameters] = OrderedDict()
-_NOMOTO_LOCK = threading.Lock()
+_NOMOTO: BoundedCache[NomotoParameters] = BoundedCache(NOMOTO_CACHE_SIZE)
 
 
 def _shared_nomoto(plant: Plant, kink: str, speed: float | None) -> NomotoParameters:
@@ -415,16 +413,10 @@ def _shared_nomoto(plant: Plant, kink: str, speed: float | None) -> NomotoParame
     if pk is None:
         return nomoto(plant, kink=kink, speed=speed)
     key = (pk, kink, None if speed is None else float(speed))
-    with _NOMOTO_LOCK:
-        nom = _NOMOTO.get(key)
-        if nom is not None:
-            _NOMOTO.move_to_end(key)
+    nom = _NOMOTO.get(key)
     if nom is None:
         nom = nomoto(plant, kink=kink, speed=speed)
-        with _NOMOTO_LOCK:
-            _NOMOTO[key] = nom
-            while len(_NOMOTO) > NOMOTO_CACHE_SIZE:
-                _NOMOTO.popitem(last=False)
+        _NOMOTO.put(key, nom)
     return copy.deepcopy(nom)
 
 

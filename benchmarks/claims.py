@@ -226,13 +226,17 @@ LOS_MANEUVER = {"controller.fillet_rudder_fraction": 0.625}
 #: the tuned fillet (seeds 1-3 and 11-13), the scenario's before the derived one
 LOS_TUNED = {"controller.turn_radius": 615.0, "controller.wheel_over_lead": 525.0,
              "controller.turn_rate_ramp": 200.0, "controller.min_turn_radius": 887.0}
+#: the second scenario: the fillet from the turning test with the ramp of its course
+#: curvature (``fillet_ramp = "course"``); its fraction chosen on :data:`LOS_COURSE_CHOSEN_ON`
+LOS_COURSE_SCENARIO = "kvlcc2-los-gnss-ekf-course"
+LOS_COURSE_CHOSEN_ON = [1, 2, 3, 4, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30]
 #: the rows of the study (``--los-rows``): the scenario as it is and the variants
-LOS_ROWS = ("scenario", "tuned", "maneuver", "derived")
+LOS_ROWS = ("scenario", "tuned", "maneuver", "derived", "course")
 
 
-def _los_one(args: tuple[int, dict[str, Any]]) -> dict[str, Any]:
-    seed, over = args
-    sc = load_scenario("kvlcc2-los-gnss-ekf")
+def _los_one(args: tuple[Any, ...]) -> dict[str, Any]:
+    seed, over = args[0], args[1]
+    sc = load_scenario(args[2] if len(args) > 2 else "kvlcc2-los-gnss-ekf")
     if any(k.split(".", 1)[1] in LOS_FILLET_KEYS for k in over):
         sc = copy.deepcopy(sc)
         for k in LOS_FILLET_KEYS:
@@ -279,7 +283,26 @@ def study_los(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
         out["maneuver"] = _los_maneuver(seeds, jobs)
     if "derived" in LOS_ROWS:
         out["derived"] = _los_derived(seeds, jobs)
+    if "course" in LOS_ROWS:
+        out["course"] = _los_course(seeds, jobs)
     return out
+
+
+def _los_course(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
+    """The runs of :data:`LOS_COURSE_SCENARIO` as it is (the ramp of the course curvature)."""
+    from plants.registry import load_ship
+    from workbench.sim.factories.controllers import make_path_follower
+
+    rows = _pool_map(_los_one, [(s, {}, LOS_COURSE_SCENARIO) for s in seeds], jobs)
+    sc = load_scenario(LOS_COURSE_SCENARIO)
+    sec = sc.data["controller"]
+    d = make_path_follower(load_ship(sc.data["ship"]["name"]), sec, sc).turn_design
+    design = {k: d[k] for k in ("turn_radius", "wheel_over_lead", "turn_rate_ramp",
+                                "min_turn_radius", "drift_lead", "design_rudder_deg",
+                                "drift_deg", "corners_deg", "course_ramp_m", "fraction")}
+    return {"scenario": LOS_COURSE_SCENARIO, "chosen_on": list(LOS_COURSE_CHOSEN_ON),
+            "fillet_ramp": sec["fillet_ramp"], "design": design, "runs": rows,
+            **_los_scores(rows)}
 
 
 def _los_maneuver(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
@@ -776,10 +799,40 @@ def render(doc: Mapping[str, Any]) -> str:
                       f"- rudder saturated: {_fmt(d['rudder_saturated_pct'], '%')}",
                       f"- steady cross-track RMS: {_fmt(d['cross_track_steady_rms_m'], 'm')}",
                       ""]
+        if "course" in s:
+            d, g = s["course"], s["course"]["design"]
+            lines += [f"The second scenario `{d['scenario']}`: the whole fillet from the plant's "
+                      f"turning test at `fillet_rudder_fraction = {g['fraction']:.3f}` of the "
+                      f"limit ({g['design_rudder_deg']:.2f} deg) with `fillet_ramp = "
+                      f"\"{d['fillet_ramp']}\"`: the commanded rate of turn builds up over the "
+                      "run in which the test's course curvature reaches 63 % of its steady value "
+                      "(" + ", ".join(f"{v:.0f}" for v in g["course_ramp_m"]) + " m to "
+                      "starboard and port), cut to each arc's length: ramps "
+                      + ", ".join(f"{v:.0f}" for v in g["turn_rate_ramp"]) + " m; radius "
+                      f"{g['turn_radius']:.0f} m, wheel-over leads "
+                      + ", ".join(f"{v:.0f}" for v in g["wheel_over_lead"])
+                      + f" m, rate limit U/{g['min_turn_radius']:.0f} m, drift lead "
+                      f"{g['drift_lead']:.0f} m; the fraction chosen on seeds "
+                      f"{_seed_list(d['chosen_on'])}; same seeds:", "",
+                      f"- path deviation RMS: {_fmt(d['path_deviation_rms_m'], 'm')}",
+                      f"- rudder saturated: {_fmt(d['rudder_saturated_pct'], '%')}",
+                      f"- steady cross-track RMS: {_fmt(d['cross_track_steady_rms_m'], 'm')}",
+                      ""]
     for key in ("waves", "dp", "turning", "berthing"):
         if key in st and "markdown" in st[key]:
             lines += st[key]["markdown"] + [""]
     return "\n".join(lines).rstrip() + "\n"
+
+
+def _seed_list(seeds: Sequence[int]) -> str:
+    """``[1, 2, 3, 4, 21, 22, 23]`` -> ``"1-4, 21-23"``."""
+    parts: list[str] = []
+    for s in sorted(seeds):
+        if parts and parts[-1][1] == s - 1:
+            parts[-1][1] = s
+        else:
+            parts.append([s, s])
+    return ", ".join(f"{a}" if a == b else f"{a}-{b}" for a, b in parts)
 
 
 def readme_blocks(doc: Mapping[str, Any]) -> dict[str, str]:
@@ -832,6 +885,22 @@ def readme_blocks(doc: Mapping[str, Any]) -> dict[str, str]:
                 f"on {100 * dd['met_fraction']:.0f} %"
                 + ("" if dd["met"] else "; NOT met: the model's steady radius at that rudder, "
                    f"{s['derived']['turn_radius_m']:.0f} m, cuts the corners") + ").")
+        if "course" in s:
+            c = s["course"]
+            dd, dr, dc = (c["path_deviation_rms_m"], c["rudder_saturated_pct"],
+                          c["cross_track_steady_rms_m"])
+            out["los"] += (
+                f" The second scenario `{c['scenario']}` derives the whole fillet from the "
+                f"ship's turning test at {c['design']['fraction']:.3f} of the rudder limit with "
+                "the commanded rate of turn built up over the run of the test's course "
+                "curvature rather than its yaw rate (`fillet_ramp = \"course\"`; the fraction "
+                f"chosen on seeds {_seed_list(c['chosen_on'])}): on the same seeds the rudder "
+                f"is at its limit {dr['min']:.1f}-{dr['max']:.1f} % of the run (met on "
+                f"{100 * dr['met_fraction']:.0f} % of the seeds, worst-seed margin "
+                f"{dr['margin']:+.1f} points), the path deviation RMS is {dd['min']:.1f}-"
+                f"{dd['max']:.1f} m (met on {100 * dd['met_fraction']:.0f} %, margin "
+                f"{dd['margin']:+.1f} m) and the steady cross-track RMS {dc['min']:.1f}-"
+                f"{dc['max']:.1f} m (met on {100 * dc['met_fraction']:.0f} %).")
     if "windup" in st:
         parts = []
         for case, c in st["windup"]["cases"].items():
@@ -962,8 +1031,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--studies", nargs="*", default=list(STUDIES))
     ap.add_argument("--seeds", default=SCORED_SEEDS)
     ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
-    ap.add_argument("--los-rows", default="scenario,tuned,maneuver,derived",
-                    help="rows of the los study: scenario and any of maneuver, derived")
+    ap.add_argument("--los-rows", default="scenario,tuned,maneuver,derived,course",
+                    help="rows of the los study: scenario and any of tuned, maneuver, "
+                    "derived, course")
     ap.add_argument("--dp-duration", type=float, default=3600.0, help="s, DP run length")
     ap.add_argument("--dp-few", type=int, default=DP_FEW,
                     help="seeds of the DP sensitivity rows (the first of --seeds)")

@@ -264,12 +264,15 @@ class FilletWaypointManager(WaypointManager):
     lead : float or sequence of float
         Wheel-over distance before each arc, m (>= 0): one for every corner, or one
         per corner (``n - 2`` values, in the order of the waypoints).
-    ramp : float
+    ramp : float or sequence of float
         Distance over which the commanded rate of turn rises from 0 to U/R at the
         start of a turn and falls back to 0 at its end, m (0 <= ramp <= 2 lead, the
-        smallest lead; 0: a step). A command whose rate rises over ``ramp`` runs, once
+        smallest lead; 0: a step): one for every corner, or one per corner (each within
+        twice its own lead). A command whose rate rises over ``ramp`` runs, once
         at the full rate, on the circle entered ``ramp / 2`` after the wheel-over point:
-        with ``ramp <= 2 lead`` that circle starts no later than the arc.
+        with ``ramp <= 2 lead`` that circle starts no later than the arc. A ramp longer
+        than the arc (``R |theta|``) is cut to it: the rate then rises to U/R over the
+        arc's length and falls at once (a triangle).
 
     Attributes
     ----------
@@ -299,7 +302,8 @@ class FilletWaypointManager(WaypointManager):
     """
 
     def __init__(self, waypoints: ArrayLike, radius: float, turn_radius: float,
-                 lead: float | Sequence[float] = 0.0, ramp: float = 0.0) -> None:
+                 lead: float | Sequence[float] = 0.0,
+                 ramp: float | Sequence[float] = 0.0) -> None:
         super().__init__(waypoints, radius, "along-track")
         self.turn_radius = require_positive("turn_radius", turn_radius)
         n_seg = self.n_segments
@@ -315,11 +319,22 @@ class FilletWaypointManager(WaypointManager):
         #: wheel-over distance per corner, m (corner k at waypoint k + 1)
         self.leads = leads
         self.lead = max(leads)
-        ramp = float(ramp)
-        if not (math.isfinite(ramp) and 0.0 <= ramp <= 2.0 * min(leads)):
-            raise InputError(f"ramp = {ramp!r}: expected a finite distance in [0, 2 lead = "
-                             f"{2.0 * min(leads):g}] m")
-        self.ramp = ramp
+        ramps = [float(v) for v in np.atleast_1d(np.asarray(ramp, dtype=float))]
+        if len(ramps) == 1:
+            if not (math.isfinite(ramps[0]) and 0.0 <= ramps[0] <= 2.0 * min(leads)):
+                raise InputError(f"ramp = {ramp!r}: expected a finite distance in [0, 2 lead "
+                                 f"= {2.0 * min(leads):g}] m")
+            ramps = ramps * len(leads)
+        if len(ramps) != len(leads):
+            raise InputError(f"ramp = {ramp!r}: expected one distance or one per corner "
+                             f"({len(leads)} values), m")
+        for j, (v, ld) in enumerate(zip(ramps, leads, strict=True)):
+            if not (math.isfinite(v) and 0.0 <= v <= 2.0 * ld + 1e-9):
+                raise InputError(f"ramp = {ramp!r}: corner {j}: expected a finite distance in "
+                                 f"[0, 2 lead = {2.0 * ld:g}] m")
+        #: ramp per corner, m (corner k at waypoint k + 1)
+        self.ramps = ramps
+        self.ramp = max(ramps)
         wp = self.waypoints
         # per corner: (N_c, E_c, sigma, tangent distance, phi_0, sweep) or None
         self._arcs: list[tuple[float, float, float, float, float, float] | None] = []
@@ -381,15 +396,16 @@ class FilletWaypointManager(WaypointManager):
         pts.append(wp[-1])
         return np.asarray(pts, dtype=float)
 
-    def _preview_angle(self, run: float, sweep: float) -> float:
+    def _preview_angle(self, run: float, sweep: float, corner: int | None = None) -> float:
         """Commanded arc angle, rad, after ``run`` m of path from the wheel-over point.
 
-        ``run / R`` clipped to ``[0, sweep]``; with a ``ramp`` ``l`` the rate of turn of
-        the command rises linearly from 0 to 1/R over the first ``l`` m and falls back
-        to 0 over the last ``l`` m (the total turn stays ``sweep``).
+        ``run / R`` clipped to ``[0, sweep]``; with a ``ramp`` ``l`` (the corner's, else
+        the largest) the rate of turn of the command rises linearly from 0 to 1/R over
+        the first ``l`` m and falls back to 0 over the last ``l`` m (the total turn stays
+        ``sweep``).
         """
         R = self.turn_radius
-        ramp = min(self.ramp, R * sweep)
+        ramp = min(self.ramp if corner is None else self.ramps[corner], R * sweep)
         if ramp <= 0.0:
             return max(0.0, min(run / R, sweep))
         end = R * sweep + ramp
@@ -432,7 +448,7 @@ class FilletWaypointManager(WaypointManager):
                         rho = math.hypot(x - nc, y - ec)
                         a = sigma * float(wrap_to_pi(math.atan2(y - ec, x - nc) - phi0))
                         run, ye = lead + R * a, sigma * (R - rho)
-                    a = self._preview_angle(run, sweep)
+                    a = self._preview_angle(run, sweep, self.k - 1)
                     pi_p = float(wrap_to_pi(phi0 + sigma * (a + math.pi / 2.0)))
                     return pi_p, s_next - tdist, ye
                 self.on_arc = False
@@ -925,7 +941,8 @@ _LOS_KEYS = {"guidance", "lookahead", "kappa", "gamma", "radius", "switching", "
 
 
 def _lead_value(value: Any) -> float | list[float]:
-    """``wheel_over_lead`` of a table: one distance or one per corner, m."""
+    """``wheel_over_lead`` or ``turn_rate_ramp`` of a table: one distance or one per
+    corner, m."""
     if isinstance(value, (list, tuple, np.ndarray)):
         return [float(v) for v in value]
     return float(value)
@@ -945,7 +962,8 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any,
     become arcs of that radius, :class:`FilletWaypointManager`, and ``radius``
     only marks the final waypoint as reached), ``wheel_over_lead`` (m, default 0,
     with ``turn_radius``; one value, or a list of one per corner),
-    ``turn_rate_ramp`` (m, default 0, at most twice the lead), ``min_turn_radius`` (m: the
+    ``turn_rate_ramp`` (m, default 0, at most twice the lead; one value, or a list of one
+    per corner), ``min_turn_radius`` (m: the
     command's rate of turn limited to ``sog / min_turn_radius``, see
     :class:`PathFollower`), ``drift_lead`` (m, ``beta_ss R_ss``: see :class:`PathFollower`),
     and the autopilot keys of :func:`controllers.autopilot.autopilot_kwargs` (``nomoto``
@@ -972,7 +990,7 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any,
         wpm = FilletWaypointManager(ref["waypoints"], float(section.get("radius", 2.5 * L)),
                                     float(section["turn_radius"]),
                                     _lead_value(section.get("wheel_over_lead", 0.0)),
-                                    float(section.get("turn_rate_ramp", 0.0)))
+                                    _lead_value(section.get("turn_rate_ramp", 0.0)))
     elif "wheel_over_lead" in section or "turn_rate_ramp" in section:
         raise InputError("controller (los): wheel_over_lead and turn_rate_ramp need "
                          "turn_radius (m)")

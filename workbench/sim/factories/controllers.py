@@ -280,8 +280,8 @@ def corner_angles(waypoints: Any) -> list[float]:
 
 
 def maneuver_turn(plant: Any, design_rudder: float, corners: Any = (),
-                  speed: float | None = None, yaw_fraction: float = 1.0 - 1.0 / math.e
-                  ) -> dict[str, Any]:
+                  speed: float | None = None, yaw_fraction: float = 1.0 - 1.0 / math.e,
+                  ramp: str = "yaw") -> dict[str, Any]:
     """The whole fillet of a path follower from the plant's turning test at ``delta_d``.
 
     One turning circle at the design rudder ``delta_d`` on each side
@@ -296,9 +296,20 @@ def maneuver_turn(plant: Any, design_rudder: float, corners: Any = (),
     - ``min_turn_radius = U_0 / r_max``: the command turns no faster, at the approach
       speed ``U_0``, than the largest yaw rate ``r_max`` the test reaches (the path
       follower scales the limit with the speed over ground);
-    - ``turn_rate_ramp``: the distance run from the execute until ``|r|`` first reaches
-      ``yaw_fraction`` of its steady value (default ``1 - 1/e``: the yaw time constant
-      as a distance), at most twice the smallest lead;
+    - ``turn_rate_ramp`` (``ramp = "yaw"``): the distance run from the execute until
+      ``|r|`` first reaches ``yaw_fraction`` of its steady value (default ``1 - 1/e``: the
+      yaw time constant as a distance), at most twice the smallest lead;
+    - ``turn_rate_ramp`` (``ramp = "course"``), one per corner: the distance run from the
+      execute until the test's path curvature ``|d chi / ds|`` (``chi = psi + atan2(v,
+      u)``, the course the autopilot steers) first reaches ``yaw_fraction`` of its steady
+      value ``1 / R_ss`` (on the side of the turn), at most the arc's length ``R |theta|``
+      and twice the corner's lead. The yaw rate of this ship peaks early but its course
+      curvature builds up over the speed loss and the drift angle, far slower: a command
+      whose curvature rises as fast as the yaw rate leads the course the ship can fly by
+      15-20 deg in the turn, and the course autopilot holds the rudder at its limit to
+      catch up, then again to check the overshoot. Where the course curvature's rise is
+      longer than the arc (on this ship at every corner of up to 90 deg) the commanded
+      rate rises over the whole arc and falls at once;
     - ``drift_lead = beta_ss R_ss`` (m, rad m): the drift angle per unit curvature of the
       steady turn (:class:`controllers.los.PathFollower`);
     - ``wheel_over_lead``, per corner of course change ``theta``: the navigator's
@@ -323,13 +334,18 @@ def maneuver_turn(plant: Any, design_rudder: float, corners: Any = (),
     speed : float, optional
         Approach speed, m/s (default the service speed).
     yaw_fraction : float
-        Fraction of the steady yaw rate that ends the ramp (0 < f < 1).
+        Fraction of the steady yaw rate (``ramp = "yaw"``) or path curvature (``"course"``)
+        that ends the ramp (0 < f < 1).
+    ramp : {"yaw", "course"}
+        What the ramp is the build-up of (above); default ``"yaw"``.
 
     Returns
     -------
     dict
         The keys of :data:`MANEUVER_TURN_KEYS` (``wheel_over_lead`` a list, one per corner,
-        m), and ``steady_radius_m`` per side, ``drift_deg``, ``yaw_rate_max_deg_s``,
+        m; ``turn_rate_ramp`` too with ``ramp = "course"``), ``course_ramp_m`` (the run to
+        ``yaw_fraction`` of the steady path curvature per side, starboard then port, m), and
+        ``steady_radius_m`` per side, ``drift_deg``, ``yaw_rate_max_deg_s``,
         ``steady_yaw_rate_deg_s``, ``design_rudder_deg``, ``speed``, ``corners_deg``,
         ``wop_distance_m`` (per corner).
     """
@@ -345,6 +361,8 @@ def maneuver_turn(plant: Any, design_rudder: float, corners: Any = (),
                          "plant's rudder limit")
     if not 0.0 < float(yaw_fraction) < 1.0:
         raise InputError(f"maneuver_turn: yaw_fraction = {yaw_fraction!r}: expected in (0, 1)")
+    if ramp not in ("yaw", "course"):
+        raise InputError(f"maneuver_turn: ramp = {ramp!r}: expected 'yaw' or 'course'")
     thetas = [float(t) for t in corners] or [math.pi / 2.0]
     for t in thetas:
         if not (math.isfinite(t) and abs(t) < math.pi):
@@ -359,8 +377,12 @@ def maneuver_turn(plant: Any, design_rudder: float, corners: Any = (),
         U = np.hypot(u, v)
         run = np.concatenate([[0.0], np.cumsum(0.5 * (U[1:] + U[:-1]) * np.diff(tr.t))])
         r_ss = abs(float(r[-1]))
+        R_side = 0.5 * float(m.metrics["steady_diameter_m"])
+        chi = side * np.unwrap(tr.x[:, ipsi] + np.arctan2(v, u))
+        kappa = np.gradient(chi, run)  # path curvature into the turn, 1/m
         sides[side] = {
-            "R": 0.5 * float(m.metrics["steady_diameter_m"]),
+            "R": R_side,
+            "course_ramp": float(run[int(np.argmax(kappa >= yaw_fraction / R_side))]),
             "beta": abs(math.atan2(-float(v[-1]), float(u[-1]))),
             "r_max": float(np.max(np.abs(r))), "r_ss": r_ss,
             "ramp": float(run[int(np.argmax(np.abs(r) >= yaw_fraction * r_ss))]),
@@ -385,9 +407,15 @@ def maneuver_turn(plant: Any, design_rudder: float, corners: Any = (),
         dw = A - Tr / math.tan(a)
         wop.append(dw)
         leads.append(max(0.0, dw - R * math.tan(0.5 * a) - beta_R))
-    ramp = min(0.5 * (sides[1.0]["ramp"] + sides[-1.0]["ramp"]), 2.0 * min(leads))
+    ramps: float | list[float]
+    if ramp == "course":
+        ramps = [min(sides[1.0 if t >= 0.0 else -1.0]["course_ramp"], R * abs(t), 2.0 * ld)
+                 for t, ld in zip(thetas, leads, strict=True)]
+    else:
+        ramps = min(0.5 * (sides[1.0]["ramp"] + sides[-1.0]["ramp"]), 2.0 * min(leads))
     r_max = max(sides[1.0]["r_max"], sides[-1.0]["r_max"])
-    return {"turn_radius": R, "wheel_over_lead": leads, "turn_rate_ramp": ramp,
+    return {"turn_radius": R, "wheel_over_lead": leads, "turn_rate_ramp": ramps,
+            "course_ramp_m": [sides[1.0]["course_ramp"], sides[-1.0]["course_ramp"]],
             "min_turn_radius": U0 / r_max, "drift_lead": beta * R,
             "steady_radius_m": [sides[1.0]["R"], sides[-1.0]["R"]],
             "drift_deg": math.degrees(beta), "yaw_rate_max_deg_s": math.degrees(r_max),
@@ -420,7 +448,9 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any) ->
     one (``controllers.autopilot``). ``fillet_rudder_fraction`` (of the autopilot's rudder
     limit) sets the whole fillet (``turn_radius``, ``wheel_over_lead`` per corner,
     ``turn_rate_ramp``, ``min_turn_radius``, ``drift_lead``) from the ship's turning test
-    at that rudder (:func:`maneuver_turn`).
+    at that rudder (:func:`maneuver_turn`); with it ``fillet_ramp = "course"`` takes the
+    ramp per corner from the build-up of the test's path curvature instead of its yaw rate
+    (``maneuver_turn``'s ``ramp``; default ``"yaw"``).
     """
 
     from controllers.los import make_path_follower as make
@@ -464,6 +494,9 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any) ->
                                   math.radians(float(sec.pop("turn_design_rudder"))))
         sec.update({k: design[k] for k in ("turn_radius", "wheel_over_lead", "turn_rate_ramp",
                                            "min_turn_radius")})
+    if "fillet_ramp" in sec and "fillet_rudder_fraction" not in sec:
+        raise InputError(f"controller (los): fillet_ramp = {sec['fillet_ramp']!r} needs "
+                         "fillet_rudder_fraction (the turning test it is read from)")
     if "fillet_rudder_fraction" in sec:
         keys = MANEUVER_TURN_KEYS + ("turn_rudder", "min_turn_rudder", "turn_design_rudder")
         clash = [k for k in keys if k in section]
@@ -471,7 +504,8 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any) ->
             raise InputError(f"controller (los): fillet_rudder_fraction sets the fillet from "
                              f"the ship's turning test; remove {', '.join(clash)} or it")
         design = _maneuver_fillet(plant, sec, scenario, nomoto,
-                                  float(sec.pop("fillet_rudder_fraction")))
+                                  float(sec.pop("fillet_rudder_fraction")),
+                                  str(sec.pop("fillet_ramp", "yaw")))
         sec.update({k: design[k] for k in MANEUVER_TURN_KEYS})
     follower = make(plant, sec, scenario, nomoto)
     follower.turn_design = design
@@ -486,9 +520,10 @@ def make_path_follower(plant: Any, section: Mapping[str, Any], scenario: Any) ->
 
 
 def _maneuver_fillet(plant: Any, sec: Mapping[str, Any], scenario: Any, nomoto: Any,
-                     fraction: float) -> dict[str, Any]:
+                     fraction: float, ramp: str = "yaw") -> dict[str, Any]:
     """:func:`maneuver_turn` at ``fraction`` of the autopilot's rudder limit, on the path.
 
+    ``ramp`` (``fillet_ramp``) is :func:`maneuver_turn`'s: ``"yaw"`` or ``"course"``.
     The limit is the one the follower's autopilot commands within (``limit``, else the
     plant's rudder limit), the corners those of ``[reference] waypoints`` and the approach
     speed the straight run's (``[ship] speed``, else the service speed).
@@ -505,13 +540,17 @@ def _maneuver_fillet(plant: Any, sec: Mapping[str, Any], scenario: Any, nomoto: 
     data = getattr(scenario, "data", {})
     speed = data.get("ship", {}).get("speed")
     corners = corner_angles(data.get("reference", {}).get("waypoints", []))
-    d = maneuver_turn(plant, fraction * limit, [c for c in corners if abs(c) > 1e-9], speed)
-    # a straight corner has no arc: its lead is unused but the fillet wants one per corner
-    if corners:
-        it = iter(d["wheel_over_lead"])
-        d["wheel_over_lead"] = [next(it) if abs(c) > 1e-9 else 0.0 for c in corners]
-    else:
-        d["wheel_over_lead"] = d["wheel_over_lead"][0]
+    d = maneuver_turn(plant, fraction * limit, [c for c in corners if abs(c) > 1e-9], speed,
+                      ramp=ramp)
+    # a straight corner has no arc: its lead (and ramp) is unused but the fillet wants one
+    # per corner
+    per_corner = ("wheel_over_lead",) + (("turn_rate_ramp",) if ramp == "course" else ())
+    for key in per_corner:
+        if corners:
+            it = iter(d[key])
+            d[key] = [next(it) if abs(c) > 1e-9 else 0.0 for c in corners]
+        else:
+            d[key] = d[key][0]
     return {**d, "fraction": fraction, "rudder_limit_deg": math.degrees(limit)}
 
 

@@ -282,3 +282,33 @@ def test_fillet_turn_rate_ramp_keeps_the_command_continuous_and_the_total_turn()
     with pytest.raises(InputError, match="ramp"):
         FilletWaypointManager([(0, 0), (1000, 0), (1000, 1000)], radius=50.0,
                               turn_radius=200.0, lead=40.0, ramp=100.0)
+
+
+def test_fillet_ramp_per_corner_is_each_corners_own():
+    """One ramp per corner: each corner's command rises over its own ramp (the angle is
+    run^2/(2 R l_k) on the ramp), still reaching the full sweep of that corner at
+    R sweep + l_k; each ramp within twice its own corner's lead, one value or one per
+    corner."""
+    from controllers.los import FilletWaypointManager
+
+    wp = [(0, 0), (1000, 0), (1000, 1000), (0, 1000)]
+    m = FilletWaypointManager(wp, radius=50.0, turn_radius=200.0, lead=[150.0, 60.0],
+                              ramp=[250.0, 100.0])
+    assert m.ramps == [250.0, 100.0] and m.ramp == 250.0
+    sweep, R = math.pi / 2, 200.0
+    for k, l in enumerate((250.0, 100.0)):
+        assert m._preview_angle(50.0, sweep, k) == pytest.approx(50.0**2 / (2 * R * l))
+        assert m._preview_angle(R * sweep + l, sweep, k) == pytest.approx(sweep)
+    # a ramp longer than the arc is cut to it: the rate rises over the arc, falls at once
+    # (a triangle of peak 1/R, total turn the sweep)
+    t = FilletWaypointManager(wp, radius=50.0, turn_radius=200.0, lead=[300.0, 300.0],
+                              ramp=[600.0, 100.0])
+    arc = R * sweep
+    assert t._preview_angle(arc, sweep, 0) == pytest.approx(0.5 * sweep)
+    assert t._preview_angle(2 * arc, sweep, 0) == pytest.approx(sweep)
+    with pytest.raises(InputError, match="corner 1"):
+        FilletWaypointManager(wp, radius=50.0, turn_radius=200.0, lead=[150.0, 40.0],
+                              ramp=[100.0, 100.0])
+    with pytest.raises(InputError, match="one per corner"):
+        FilletWaypointManager(wp, radius=50.0, turn_radius=200.0, lead=150.0,
+                              ramp=[100.0, 100.0, 100.0])

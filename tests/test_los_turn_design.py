@@ -154,3 +154,52 @@ def test_maneuver_turn_follows_the_plant_and_its_limit(kvlcc2) -> None:
     assert 1.0 * esso.length < g["turn_radius"] < 5.0 * esso.length
     with pytest.raises(InputError, match="design rudder"):
         maneuver_turn(esso, 1.5 * esso.rudder_limit)
+
+
+def test_maneuver_turn_course_ramp_is_the_build_up_of_the_tests_course_curvature(
+        kvlcc2) -> None:
+    """``ramp = "course"`` against the turning circles it is read from: the run to 63 % of
+    the steady path curvature recomputed from the test's positions alone (the track's
+    direction by finite differences of x and y, not the ``psi + atan2(v, u)`` the
+    construction uses), within 2 %; on this ship the course curvature builds up far slower
+    than the yaw rate (drift and speed loss), so the course ramp is longer than the yaw
+    ramp; each corner's ramp is that run cut to the arc's length and to twice the
+    corner's lead."""
+    import numpy as np
+
+    from workbench.sim.factories.controllers import maneuver_turn
+
+    d_d = 0.65 * kvlcc2.rudder_limit
+    corners = [math.radians(45.0), -math.pi / 2.0]
+    g = maneuver_turn(kvlcc2, d_d, corners, ramp="course")
+    yaw = maneuver_turn(kvlcc2, d_d, corners)
+    ix, iy = kvlcc2.state_index("x"), kvlcc2.state_index("y")
+    for k, side in enumerate((1.0, -1.0)):
+        m = turning_circle(kvlcc2, side * d_d)
+        x, y = m.trajectory.x[:, ix], m.trajectory.x[:, iy]
+        run = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+        chi = side * np.unwrap(np.arctan2(np.diff(y), np.diff(x)))
+        mid = 0.5 * (run[1:] + run[:-1])
+        kappa = np.diff(chi) / np.diff(mid)
+        R_side = 0.5 * m.metrics["steady_diameter_m"]
+        s63 = float(0.5 * (mid[1:] + mid[:-1])[np.argmax(kappa >= (1 - math.exp(-1)) / R_side)])
+        assert g["course_ramp_m"][k] == pytest.approx(s63, rel=0.02)
+        assert g["course_ramp_m"][k] > 2.0 * yaw["turn_rate_ramp"]
+    for t, lead, ramp in zip(corners, g["wheel_over_lead"], g["turn_rate_ramp"], strict=True):
+        cs = g["course_ramp_m"][0 if t > 0 else 1]
+        assert ramp == pytest.approx(min(cs, g["turn_radius"] * abs(t), 2.0 * lead))
+    with pytest.raises(InputError, match="ramp = 'heading'"):
+        maneuver_turn(kvlcc2, d_d, corners, ramp="heading")
+
+
+def test_fillet_ramp_key_reads_the_course_ramp_and_needs_the_fraction(kvlcc2) -> None:
+    """``fillet_ramp = "course"`` gives the follower one ramp per corner (those of
+    maneuver_turn); without ``fillet_rudder_fraction`` it is an error naming the key."""
+    sc = load_scenario("kvlcc2-los-gnss-ekf-course")
+    sec = dict(sc.data["controller"])
+    f = make_path_follower(kvlcc2, sec, sc)
+    assert f.wpm.ramps == pytest.approx(f.turn_design["turn_rate_ramp"])
+    assert len(f.wpm.ramps) == 4 and len(set(f.wpm.ramps)) == 4
+    sec.pop("fillet_rudder_fraction")
+    with pytest.raises(InputError, match="fillet_ramp = 'course' needs fillet_rudder_fraction"):
+        make_path_follower(kvlcc2, sec, sc)

@@ -177,3 +177,14 @@ def test_kvlcc2_fillet_derived_from_the_turning_test() -> None:
     assert m["path_deviation_rms_m"] <= 0.1 * KVLCC2_L
     assert m["cross_track_steady_rms_m"] <= 0.05 * KVLCC2_L
     assert m["rudder_saturated_fraction"] <= 0.105
+
+
+@pytest.mark.parametrize("seed", [101, 102])
+def test_kvlcc2_fillet_from_the_turning_tests_course_curvature(seed) -> None:
+    """``kvlcc2-los-gnss-ekf-course``: the whole fillet from the plant's turning test at
+    0.65 of the rudder limit with the commanded rate of turn built up over the run of the
+    test's course curvature (``fillet_ramp = "course"``; the fraction chosen on seeds 1-4
+    and 21-30), on the suite's held-out seeds: every bound of the tuned scenario at its
+    target (saturation <= 10 %, deviation RMS <= 0.1 L, steady cross-track RMS <= 0.05 L,
+    the rest as above). Scored on seeds 501-510 (benchmarks/claims.py, row ``course``)."""
+    _check_kvlcc2(cached_run("kvlcc2-los-gnss-ekf-course", seed=seed))

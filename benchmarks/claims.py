@@ -11,7 +11,10 @@ project accepts for a closed-loop claim). They chose nothing: every built-in sce
 runs seed 1 by default, the suite's closed-loop tests use seeds 1-3 (and the LOS
 test the held-out 101-102), the LOS lead, ramp and fillet were tuned on seeds 1-3 and
 11-13 and the fraction of the derived fillet that replaced them on seeds 1-4 (that
-study is scored on seeds 301-310, never run before the design was frozen), the DP,
+study is scored on seeds 301-310, never run before the design was frozen), the fraction
+of the fillet whose ramp is the build-up of the test's course curvature
+(``kvlcc2-los-gnss-ekf-course``) on seeds 1-4 and 21-30 (the los study on seeds 501-510,
+never run before that design was frozen), the DP,
 wave-filter and heading gains come from published designs or from the Nomoto model
 (no seed), and the DP heading blend's crossover from the sensor standards (seed 1 was
 looked at once to see it run). No parameter anywhere was chosen on a seed of 100 or
@@ -30,7 +33,10 @@ Studies (``--studies``, default all):
   (``fillet_rudder_fraction``, its one constant chosen on seeds 1-4), and
   (``derived``) the same with the fillet derived from the autopilot's model instead
   of the tuned one (``turn_design_rudder``, no seed; the linear model rather than the
-  turning tests' chosen on seeds 1-4); ``--los-rows`` picks the rows.
+  turning tests' chosen on seeds 1-4), and (``course``) the scenario
+  ``kvlcc2-los-gnss-ekf-course`` (the turning-test fillet with the ramp of the test's
+  course curvature, its fraction chosen on seeds 1-4 and 21-30); ``--los-rows`` picks the
+  rows.
 - ``waves``: the heading PID in Hs = 3 m with the Kalman wave filter, the same
   estimator without wave states (the fair baseline), and the raw gyro, on seeds
   101-110; rudder-rate and low-frequency heading error over the whole run and over

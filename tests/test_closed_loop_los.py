@@ -47,9 +47,20 @@ against it:
   cross-track 5.6-9.3 m; seeds 101-110 deviation 26.8-36.0 m (101, 102, 105, 108 NOT
   met), saturation 7.9-9.3 %. Its test below is on seed 301.
 
-So no fillet derived so far meets both targets on every held-out seed; the scenario
-keeps the tuned one (seeds 301-310, never used before: saturation 7.3-9.3 %, deviation
-23.8-29.3 m, steady cross-track 6.2-10.3 m: every target met on every seed).
+- the same fillet with the commanded rate of turn built up over the run of the test's
+  COURSE curvature rather than its yaw rate (``fillet_ramp = "course"``, scenario
+  ``kvlcc2-los-gnss-ekf-course``: at 0.65 of the limit ramps 419/839/559/280 m, each the
+  arc's length, since the course curvature reaches 63 % only after 916-970 m; the fraction
+  chosen on seeds 1-4 and 21-30, worst of those 14 seeds 6.8 %, 26.7 m, 8.1 m; design
+  frozen before seeds 501-510 were run): seeds 501-510 saturation 4.6-7.9 % (margin +2.1
+  points), deviation 23.6-26.7 m (margin +5.3 m), steady cross-track 4.4-8.9 m: every
+  target met on every seed. Its test below is on the held-out seeds 101 and 102.
+
+The tuned scenario on seeds 301-310 (never used before): saturation 7.3-9.3 %, deviation
+23.8-29.3 m, steady cross-track 6.2-10.3 m, every target met on every seed; on seeds
+501-510 saturation 7.6-10.7 % (seed 510 at 10.7 %, NOT met), deviation 24.2-27.7 m; the
+yaw-ramp fillet at 0.625 there: saturation 7.6-9.6 %, deviation 25.9-32.7 m (507 and 508
+NOT met).
 """
 
 from __future__ import annotations

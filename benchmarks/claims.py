@@ -9,12 +9,13 @@ figure in the docs is never copied by hand.
 Seeds. Every study scores seeds 101-110 (:data:`SCORED_SEEDS`, ten, the fewest the
 project accepts for a closed-loop claim). They chose nothing: every built-in scenario
 runs seed 1 by default, the suite's closed-loop tests use seeds 1-3 (and the LOS
-test the held-out 101-102), the LOS lead, ramp and fillet were tuned on seeds 1-3 and
-11-13 and the fraction of the derived fillet that replaced them on seeds 1-4 (that
-study is scored on seeds 301-310, never run before the design was frozen), the fraction
-of the fillet whose ramp is the build-up of the test's course curvature
-(``kvlcc2-los-gnss-ekf-course``) on seeds 1-4 and 21-30 (the los study on seeds 501-510,
-never run before that design was frozen), the DP,
+test the held-out 101-102), the LOS fillet of ``kvlcc2-los-gnss-ekf`` (from the ship's
+turning test, its ramp the build-up of the test's course curvature) has its one constant,
+the fraction of the rudder limit, chosen on seeds 1-4 and 21-30 (the los study is scored
+on seeds 501-510, never run before that design was frozen; seeds 101-110 were scored
+before on the tuned fillet it replaced, whose lead, ramp and rate limit were tuned on
+seeds 1-3 and 11-13, and the turning-test fillet with the yaw-rate ramp has its fraction
+chosen on seeds 1-4), the DP,
 wave-filter and heading gains come from published designs or from the Nomoto model
 (no seed), and the DP heading blend's crossover from the sensor standards (seed 1 was
 looked at once to see it run). No parameter anywhere was chosen on a seed of 100 or
@@ -26,17 +27,16 @@ Studies (``--studies``, default all):
   with the wind off and no compass bias: time to settle within 1 deg, target 3 T (T
   the Nomoto T of the design); seeds 101-110 of the sensor noise. The container's
   peak heel is scored against its scenario's roll limit (10 deg).
-- ``los``: ``kvlcc2-los-gnss-ekf`` on seeds 101-110 (parameters chosen on seeds
-  1-3 and 11-13): path deviation RMS (target 0.1 L = 32 m), rudder saturated
-  fraction (target 10 %), steady cross-track RMS (target 0.05 L = 16 m); and
-  (``maneuver``) the same with the whole fillet derived from the plant's turning test
-  (``fillet_rudder_fraction``, its one constant chosen on seeds 1-4), and
-  (``derived``) the same with the fillet derived from the autopilot's model instead
-  of the tuned one (``turn_design_rudder``, no seed; the linear model rather than the
-  turning tests' chosen on seeds 1-4), and (``course``) the scenario
-  ``kvlcc2-los-gnss-ekf-course`` (the turning-test fillet with the ramp of the test's
-  course curvature, its fraction chosen on seeds 1-4 and 21-30); ``--los-rows`` picks the
-  rows.
+- ``los``: ``kvlcc2-los-gnss-ekf`` (the fillet from the plant's turning test with the
+  ramp of the test's course curvature, its fraction chosen on seeds 1-4 and 21-30):
+  path deviation RMS (target 0.1 L = 32 m), rudder saturated fraction (target 10 %),
+  steady cross-track RMS (target 0.05 L = 16 m); and, built by overrides of the
+  scenario's fillet keys, (``tuned``) the tuned fillet the scenario had before (lead,
+  ramp and rate limit chosen on seeds 1-3 and 11-13), (``maneuver``) the turning-test
+  fillet with the ramp of the test's yaw rate (``fillet_ramp = "yaw"``, its fraction
+  chosen on seeds 1-4) and (``derived``) the fillet derived from the autopilot's model
+  (``turn_design_rudder``, no seed; the linear model rather than the turning test's);
+  ``--los-rows`` picks the rows.
 - ``waves``: the heading PID in Hs = 3 m with the Kalman wave filter, the same
   estimator without wave states (the fair baseline), and the raw gyro, on seeds
   101-110; rudder-rate and low-frequency heading error over the whole run and over
@@ -218,31 +218,34 @@ def study_windup(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------- LOS
-#: the fillet keys of kvlcc2-los-gnss-ekf that the derived designs replace
+#: the scenario of the los study
+LOS_SCENARIO = "kvlcc2-los-gnss-ekf"
+#: the four keys of the tuned fillet the scenario had before the derived one (:data:`LOS_TUNED`)
 LOS_TUNED_KEYS = ("turn_radius", "wheel_over_lead", "turn_rate_ramp", "min_turn_radius")
 #: every key that defines the fillet (removed from the scenario before a variant's keys)
-LOS_FILLET_KEYS = LOS_TUNED_KEYS + ("fillet_rudder_fraction", "turn_design_rudder",
-                                    "drift_lead")
+LOS_FILLET_KEYS = LOS_TUNED_KEYS + ("fillet_rudder_fraction", "fillet_ramp",
+                                    "turn_design_rudder", "drift_lead")
+#: the seeds the scenario's fillet (from the turning test, the ramp of its course
+#: curvature) was chosen on: its one constant, the fraction, on seeds 1-4 and 21-30 (the
+#: rest of the loop on seeds 1-3)
+LOS_CHOSEN_ON = [1, 2, 3, 4, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30]
 #: the derived design: the fillet from the autopilot's feed-forward model at 2/3 of the
 #: 35 deg rudder limit (workbench.sim.factories.controllers.design_turn), no seed
 LOS_DERIVED = {"controller.turn_design_rudder": 35.0 * 2.0 / 3.0}
-#: the fillet from the plant's turning test at 0.625 of the rudder limit
-#: (workbench.sim.factories.controllers.maneuver_turn); the fraction chosen on seeds 1-4
-LOS_MANEUVER = {"controller.fillet_rudder_fraction": 0.625}
-#: the tuned fillet (seeds 1-3 and 11-13), the scenario's before the derived one
+#: the fillet from the plant's turning test at 0.625 of the rudder limit with the ramp of
+#: the test's yaw rate (``fillet_ramp = "yaw"``); the fraction chosen on seeds 1-4
+LOS_MANEUVER = {"controller.fillet_rudder_fraction": 0.625, "controller.fillet_ramp": "yaw"}
+#: the tuned fillet (lead and ramp on seeds 1-3, rate limit on seeds 11-13), the
+#: scenario's before the derived one; scored before on seeds 101-110
 LOS_TUNED = {"controller.turn_radius": 615.0, "controller.wheel_over_lead": 525.0,
              "controller.turn_rate_ramp": 200.0, "controller.min_turn_radius": 887.0}
-#: the second scenario: the fillet from the turning test with the ramp of its course
-#: curvature (``fillet_ramp = "course"``); its fraction chosen on :data:`LOS_COURSE_CHOSEN_ON`
-LOS_COURSE_SCENARIO = "kvlcc2-los-gnss-ekf-course"
-LOS_COURSE_CHOSEN_ON = [1, 2, 3, 4, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30]
 #: the rows of the study (``--los-rows``): the scenario as it is and the variants
-LOS_ROWS = ("scenario", "tuned", "maneuver", "derived", "course")
+LOS_ROWS = ("scenario", "tuned", "maneuver", "derived")
 
 
 def _los_one(args: tuple[Any, ...]) -> dict[str, Any]:
     seed, over = args[0], args[1]
-    sc = load_scenario(args[2] if len(args) > 2 else "kvlcc2-los-gnss-ekf")
+    sc = load_scenario(LOS_SCENARIO)
     if any(k.split(".", 1)[1] in LOS_FILLET_KEYS for k in over):
         sc = copy.deepcopy(sc)
         for k in LOS_FILLET_KEYS:
@@ -268,47 +271,22 @@ def _los_scores(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
 
 def study_los(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
     rows = _pool_map(_los_one, [(s, {}) for s in seeds], jobs)
-    derived = "fillet_rudder_fraction" in load_scenario("kvlcc2-los-gnss-ekf").data[
-        "controller"]
-    out = {"scenario": "kvlcc2-los-gnss-ekf", "seeds": list(seeds),
-           "chosen_on": [1, 2, 3, 4] if derived else [1, 2, 3, 11, 12, 13],
-           "looked_at": ({"seeds": [101, 102, 103, 104, 105, 106, 107, 108, 109, 110],
-                          "for": "the scores of the tuned fillet the derived one replaces "
-                          "(nothing was chosen on them)"} if derived else
-                         {"seeds": [101, 102], "for": "keeping the tuned fillet rather than "
-                          "the one derived from the turning test (turn_rudder = 20)"}),
-           "fillet": "maneuver" if derived else "tuned",
-           "runs": rows, **_los_scores(rows)}
-    if derived:
-        out["design"] = _los_design({})
-    if derived and "tuned" in LOS_ROWS:
+    sec = load_scenario(LOS_SCENARIO).data["controller"]
+    out = {"scenario": LOS_SCENARIO, "seeds": list(seeds), "chosen_on": list(LOS_CHOSEN_ON),
+           "looked_at": {"seeds": [101, 102, 103, 104, 105, 106, 107, 108, 109, 110],
+                         "for": "the scores of the tuned fillet this design replaced, scored "
+                         "on them before it (nothing was chosen on them)"},
+           "fillet": "maneuver", "fillet_ramp": sec.get("fillet_ramp", "yaw"),
+           "design": _los_design({}), "runs": rows, **_los_scores(rows)}
+    if "tuned" in LOS_ROWS:
         t_rows = _pool_map(_los_one, [(s, dict(LOS_TUNED)) for s in seeds], jobs)
         out["tuned"] = {"overrides": dict(LOS_TUNED), "chosen_on": [1, 2, 3, 11, 12, 13],
                         "runs": t_rows, **_los_scores(t_rows)}
-    if "maneuver" in LOS_ROWS and not derived:
+    if "maneuver" in LOS_ROWS:
         out["maneuver"] = _los_maneuver(seeds, jobs)
     if "derived" in LOS_ROWS:
         out["derived"] = _los_derived(seeds, jobs)
-    if "course" in LOS_ROWS:
-        out["course"] = _los_course(seeds, jobs)
     return out
-
-
-def _los_course(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
-    """The runs of :data:`LOS_COURSE_SCENARIO` as it is (the ramp of the course curvature)."""
-    from plants.registry import load_ship
-    from workbench.sim.factories.controllers import make_path_follower
-
-    rows = _pool_map(_los_one, [(s, {}, LOS_COURSE_SCENARIO) for s in seeds], jobs)
-    sc = load_scenario(LOS_COURSE_SCENARIO)
-    sec = sc.data["controller"]
-    d = make_path_follower(load_ship(sc.data["ship"]["name"]), sec, sc).turn_design
-    design = {k: d[k] for k in ("turn_radius", "wheel_over_lead", "turn_rate_ramp",
-                                "min_turn_radius", "drift_lead", "design_rudder_deg",
-                                "drift_deg", "corners_deg", "course_ramp_m", "fraction")}
-    return {"scenario": LOS_COURSE_SCENARIO, "chosen_on": list(LOS_COURSE_CHOSEN_ON),
-            "fillet_ramp": sec["fillet_ramp"], "design": design, "runs": rows,
-            **_los_scores(rows)}
 
 
 def _los_maneuver(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
@@ -325,7 +303,7 @@ def _los_design(over: Mapping[str, Any]) -> dict[str, Any]:
     from plants.registry import load_ship
     from workbench.sim.factories.controllers import make_path_follower
 
-    sc = copy.deepcopy(load_scenario("kvlcc2-los-gnss-ekf"))
+    sc = copy.deepcopy(load_scenario(LOS_SCENARIO))
     sec = dict(sc.data["controller"])
     if over:
         for k in LOS_FILLET_KEYS:
@@ -334,7 +312,8 @@ def _los_design(over: Mapping[str, Any]) -> dict[str, Any]:
     d = make_path_follower(load_ship("kvlcc2"), sec, sc).turn_design
     return {k: d[k] for k in ("turn_radius", "wheel_over_lead", "turn_rate_ramp",
                               "min_turn_radius", "drift_lead", "design_rudder_deg",
-                              "drift_deg", "corners_deg", "wop_distance_m", "fraction")}
+                              "drift_deg", "corners_deg", "wop_distance_m", "course_ramp_m",
+                              "fraction") if k in d}
 
 
 def _los_derived(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
@@ -343,8 +322,8 @@ def _los_derived(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
     from plants.registry import load_ship
     from workbench.sim.factories.controllers import make_path_follower
 
-    sc = copy.deepcopy(load_scenario("kvlcc2-los-gnss-ekf"))
-    for k in LOS_TUNED_KEYS:
+    sc = copy.deepcopy(load_scenario(LOS_SCENARIO))
+    for k in LOS_FILLET_KEYS:
         sc.data["controller"].pop(k, None)
     sec = {**sc.data["controller"], "turn_design_rudder": LOS_DERIVED[
         "controller.turn_design_rudder"]}
@@ -756,33 +735,41 @@ def render(doc: Mapping[str, Any]) -> str:
         s = st["los"]
         lines += ["## LOS path following (`kvlcc2-los-gnss-ekf`)", "",
                   f"Scored seeds {s['seeds'][0]}-{s['seeds'][-1]}; parameters chosen on seeds "
-                  f"{', '.join(map(str, s['chosen_on']))}"
-                  + (f"; seeds {', '.join(map(str, s['looked_at']['seeds']))} were in view for "
+                  f"{_seed_list(s['chosen_on'])}"
+                  + (f"; seeds {_seed_list(s['looked_at']['seeds'])} were in view for "
                      f"{s['looked_at']['for']}" if "looked_at" in s else "") + ".", "",
                   f"- path deviation RMS: {_fmt(s['path_deviation_rms_m'], 'm')}",
                   f"- rudder saturated: {_fmt(s['rudder_saturated_pct'], '%')}",
                   f"- steady cross-track RMS: {_fmt(s['cross_track_steady_rms_m'], 'm')}", ""]
         if "design" in s:
             g = s["design"]
+            ramp = (f"ramps {_nums(g['turn_rate_ramp'])} m" if s.get("fillet_ramp") != "course"
+                    else "`fillet_ramp = \"course\"`: the commanded rate of turn builds up "
+                    "over the run in which the test's course curvature reaches 63 % of its "
+                    f"steady value ({_nums(g['course_ramp_m'])} m to starboard and port), cut "
+                    f"to each arc's length: ramps {_nums(g['turn_rate_ramp'])} m")
             lines[-4:-4] = [
                 "The fillet is derived from the plant's turning test (`fillet_rudder_fraction "
                 f"= {g['fraction']:.3f}` of the limit, {g['design_rudder_deg']:.2f} deg; "
-                f"`maneuver_turn`): radius {g['turn_radius']:.0f} m, wheel-over leads "
-                + ", ".join(f"{v:.0f}" for v in g["wheel_over_lead"])
-                + f" m, ramp {g['turn_rate_ramp']:.0f} m, rate limit U/"
-                f"{g['min_turn_radius']:.0f} m, drift lead {g['drift_lead']:.0f} m.", ""]
+                f"`maneuver_turn`; {ramp}): radius {g['turn_radius']:.0f} m, wheel-over leads "
+                f"{_nums(g['wheel_over_lead'])} m, rate limit U/{g['min_turn_radius']:.0f} m, "
+                f"drift lead {g['drift_lead']:.0f} m; the fraction chosen on seeds "
+                f"{_seed_list(s['chosen_on'])}, the design frozen before the scored seeds "
+                "were run.", ""]
         if "tuned" in s:
             d = s["tuned"]
-            lines += ["The tuned fillet it replaces (615 m arcs, lead 525 m, ramp 200 m, rate "
-                      "limit U/887 m; chosen on seeds 1-3 and 11-13), same seeds:", "",
+            lines += ["The tuned fillet it replaced (615 m arcs, lead 525 m, ramp 200 m, rate "
+                      "limit U/887 m; chosen on seeds 1-3 and 11-13; overrides of the scenario's "
+                      "fillet keys), same seeds:", "",
                       f"- path deviation RMS: {_fmt(d['path_deviation_rms_m'], 'm')}",
                       f"- rudder saturated: {_fmt(d['rudder_saturated_pct'], '%')}",
                       f"- steady cross-track RMS: {_fmt(d['cross_track_steady_rms_m'], 'm')}",
                       ""]
         if "maneuver" in s:
             d, g = s["maneuver"], s["maneuver"]["design"]
-            lines += ["The whole fillet derived from the plant's turning test instead "
-                      "(`fillet_rudder_fraction = "
+            lines += ["The same fillet from the plant's turning test with the ramp of the "
+                      "test's yaw rate instead (`fillet_ramp = \"yaw\"`, "
+                      "`fillet_rudder_fraction = "
                       f"{d['overrides']['controller.fillet_rudder_fraction']:.3f}` of the "
                       f"limit, {g['design_rudder_deg']:.2f} deg; `maneuver_turn`: radius "
                       f"{g['turn_radius']:.0f} m, wheel-over leads "
@@ -798,28 +785,9 @@ def render(doc: Mapping[str, Any]) -> str:
         if "derived" in s:
             d = s["derived"]
             lines += ["The fillet derived from the autopilot's feed-forward model instead of "
-                      "the tuned one (`turn_design_rudder = "
+                      "the turning test (`turn_design_rudder = "
                       f"{d['overrides']['controller.turn_design_rudder']:.2f}` deg, 2/3 of the "
                       "limit; `design_turn`), same seeds:", "",
-                      f"- path deviation RMS: {_fmt(d['path_deviation_rms_m'], 'm')}",
-                      f"- rudder saturated: {_fmt(d['rudder_saturated_pct'], '%')}",
-                      f"- steady cross-track RMS: {_fmt(d['cross_track_steady_rms_m'], 'm')}",
-                      ""]
-        if "course" in s:
-            d, g = s["course"], s["course"]["design"]
-            lines += [f"The second scenario `{d['scenario']}`: the whole fillet from the plant's "
-                      f"turning test at `fillet_rudder_fraction = {g['fraction']:.3f}` of the "
-                      f"limit ({g['design_rudder_deg']:.2f} deg) with `fillet_ramp = "
-                      f"\"{d['fillet_ramp']}\"`: the commanded rate of turn builds up over the "
-                      "run in which the test's course curvature reaches 63 % of its steady value "
-                      "(" + ", ".join(f"{v:.0f}" for v in g["course_ramp_m"]) + " m to "
-                      "starboard and port), cut to each arc's length: ramps "
-                      + ", ".join(f"{v:.0f}" for v in g["turn_rate_ramp"]) + " m; radius "
-                      f"{g['turn_radius']:.0f} m, wheel-over leads "
-                      + ", ".join(f"{v:.0f}" for v in g["wheel_over_lead"])
-                      + f" m, rate limit U/{g['min_turn_radius']:.0f} m, drift lead "
-                      f"{g['drift_lead']:.0f} m; the fraction chosen on seeds "
-                      f"{_seed_list(d['chosen_on'])}; same seeds:", "",
                       f"- path deviation RMS: {_fmt(d['path_deviation_rms_m'], 'm')}",
                       f"- rudder saturated: {_fmt(d['rudder_saturated_pct'], '%')}",
                       f"- steady cross-track RMS: {_fmt(d['cross_track_steady_rms_m'], 'm')}",
@@ -828,6 +796,11 @@ def render(doc: Mapping[str, Any]) -> str:
         if key in st and "markdown" in st[key]:
             lines += st[key]["markdown"] + [""]
     return "\n".join(lines).rstrip() + "\n"
+
+
+def _nums(values: Sequence[float]) -> str:
+    """``[416.6, 562.8]`` -> ``"417, 563"``."""
+    return ", ".join(f"{v:.0f}" for v in values)
 
 
 def _seed_list(seeds: Sequence[int]) -> str:
@@ -850,34 +823,42 @@ def readme_blocks(doc: Mapping[str, Any]) -> dict[str, str]:
         d, r, c = (s["path_deviation_rms_m"], s["rudder_saturated_pct"],
                    s["cross_track_steady_rms_m"])
         out["los"] = (
-            f"On `kvlcc2-los-gnss-ekf`, over the held-out seeds {s['seeds'][0]}-"
+            f"On `{s['scenario']}`, over the held-out seeds {s['seeds'][0]}-"
             f"{s['seeds'][-1]} (its parameters were chosen on seeds "
-            f"{', '.join(map(str, s['chosen_on']))}), the path deviation RMS is "
+            f"{_seed_list(s['chosen_on'])}), the path deviation RMS is "
             f"{d['min']:.1f}-{d['max']:.1f} m (median {d['median']:.1f} m; target 0.1 L = "
             f"{d['target']:.0f} m: met on {100 * d['met_fraction']:.0f} % of the seeds"
-            f"{'' if d['met'] else ', so NOT met'}), the rudder is at its limit "
-            f"{r['min']:.1f}-{r['max']:.1f} % of the run (median {r['median']:.1f} %; target "
-            f"{r['target']:.0f} %: met on {100 * r['met_fraction']:.0f} % of the seeds"
+            f"{'' if d['met'] else ', so NOT met'}, worst-seed margin {d['margin']:+.1f} m), "
+            f"the rudder is at its limit {r['min']:.1f}-{r['max']:.1f} % of the run (median "
+            f"{r['median']:.1f} %; target {r['target']:.0f} %: met on "
+            f"{100 * r['met_fraction']:.0f} % of the seeds"
             f"{'' if r['met'] else ', so NOT met'}, worst-seed margin "
             f"{r['margin']:+.1f} points) and the steady cross-track RMS "
-            f"{c['min']:.1f}-{c['max']:.1f} m (target {c['target']:.0f} m).")
+            f"{c['min']:.1f}-{c['max']:.1f} m (target {c['target']:.0f} m: met on "
+            f"{100 * c['met_fraction']:.0f} % of the seeds).")
         if "design" in s:
+            ramp = ("; `fillet_ramp = \"course\"`: the commanded rate of turn built up over "
+                    "the run of the test's course curvature rather than its yaw rate"
+                    if s.get("fillet_ramp") == "course" else "")
             out["los"] = out["los"].replace(
                 " (its parameters were chosen on seeds",
-                " with the fillet derived from the ship's turning test (`maneuver_turn`; its "
+                " with the fillet derived from the ship's turning test at "
+                f"{s['design']['fraction']:.3f} of the rudder limit (`maneuver_turn`{ramp}; its "
                 "one constant and the other parameters chosen on seeds")
         if "tuned" in s:
             dd, dr = s["tuned"]["path_deviation_rms_m"], s["tuned"]["rudder_saturated_pct"]
             out["los"] += (
-                " The tuned fillet it replaces has the rudder at its limit "
+                " The tuned fillet it replaced has the rudder at its limit "
                 f"{dr['min']:.1f}-{dr['max']:.1f} % of the run (met on "
-                f"{100 * dr['met_fraction']:.0f} % of the seeds) and the path deviation RMS "
+                f"{100 * dr['met_fraction']:.0f} % of the seeds"
+                f"{'' if dr['met'] else ', so NOT met'}) and the path deviation RMS "
                 f"{dd['min']:.1f}-{dd['max']:.1f} m on the same seeds.")
         if "maneuver" in s:
             dd, dr = s["maneuver"]["path_deviation_rms_m"], s["maneuver"]["rudder_saturated_pct"]
             out["los"] += (
-                " With the whole fillet derived from the ship's turning test at 0.625 of the "
-                f"rudder limit (`maneuver_turn`) the rudder is at its limit {dr['min']:.1f}-"
+                " With the ramp of the test's yaw rate instead (`fillet_ramp = \"yaw\"`) at "
+                f"{s['maneuver']['design']['fraction']:.3f} of the rudder limit the rudder is at "
+                f"its limit {dr['min']:.1f}-"
                 f"{dr['max']:.1f} % of the run (met on {100 * dr['met_fraction']:.0f} % of the "
                 f"seeds) and the path deviation RMS is {dd['min']:.1f}-{dd['max']:.1f} m (met "
                 f"on {100 * dd['met_fraction']:.0f} %).")
@@ -885,28 +866,12 @@ def readme_blocks(doc: Mapping[str, Any]) -> dict[str, str]:
             dd, dr = s["derived"]["path_deviation_rms_m"], s["derived"]["rudder_saturated_pct"]
             out["los"] += (
                 " With the fillet derived from the autopilot's own model at 2/3 of the rudder "
-                f"limit instead of the tuned one, the rudder is at its limit {dr['min']:.1f}-"
+                f"limit instead of the turning test, the rudder is at its limit {dr['min']:.1f}-"
                 f"{dr['max']:.1f} % of the run (met on {100 * dr['met_fraction']:.0f} % of the "
                 f"seeds) and the path deviation RMS is {dd['min']:.1f}-{dd['max']:.1f} m (met "
                 f"on {100 * dd['met_fraction']:.0f} %"
                 + ("" if dd["met"] else "; NOT met: the model's steady radius at that rudder, "
                    f"{s['derived']['turn_radius_m']:.0f} m, cuts the corners") + ").")
-        if "course" in s:
-            c = s["course"]
-            dd, dr, dc = (c["path_deviation_rms_m"], c["rudder_saturated_pct"],
-                          c["cross_track_steady_rms_m"])
-            out["los"] += (
-                f" The second scenario `{c['scenario']}` derives the whole fillet from the "
-                f"ship's turning test at {c['design']['fraction']:.3f} of the rudder limit with "
-                "the commanded rate of turn built up over the run of the test's course "
-                "curvature rather than its yaw rate (`fillet_ramp = \"course\"`; the fraction "
-                f"chosen on seeds {_seed_list(c['chosen_on'])}): on the same seeds the rudder "
-                f"is at its limit {dr['min']:.1f}-{dr['max']:.1f} % of the run (met on "
-                f"{100 * dr['met_fraction']:.0f} % of the seeds, worst-seed margin "
-                f"{dr['margin']:+.1f} points), the path deviation RMS is {dd['min']:.1f}-"
-                f"{dd['max']:.1f} m (met on {100 * dd['met_fraction']:.0f} %, margin "
-                f"{dd['margin']:+.1f} m) and the steady cross-track RMS {dc['min']:.1f}-"
-                f"{dc['max']:.1f} m (met on {100 * dc['met_fraction']:.0f} %).")
     if "windup" in st:
         parts = []
         for case, c in st["windup"]["cases"].items():
@@ -1037,9 +1002,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--studies", nargs="*", default=list(STUDIES))
     ap.add_argument("--seeds", default=SCORED_SEEDS)
     ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
-    ap.add_argument("--los-rows", default="scenario,tuned,maneuver,derived,course",
+    ap.add_argument("--los-rows", default="scenario,tuned,maneuver,derived",
                     help="rows of the los study: scenario and any of tuned, maneuver, "
-                    "derived, course")
+                    "derived")
     ap.add_argument("--dp-duration", type=float, default=3600.0, help="s, DP run length")
     ap.add_argument("--dp-few", type=int, default=DP_FEW,
                     help="seeds of the DP sensitivity rows (the first of --seeds)")

@@ -18,14 +18,24 @@ Bounds come from the design requirement, not from a recorded run:
   the held-out seeds 101 and 102 (no parameter of the scenario was chosen on seeds
   >= 100).
 
-Held-out distribution (``benchmarks/claims.py``, study ``los``, ``docs/claims.md``),
-seeds 101-110: rudder at its limit 7.8-10.7 %, median 8.4 %: the target is NOT met on
-every seed (9 of 10; seed 107 at 10.7 %, margin -0.7 points); path deviation RMS
-24.3-29.7 m (margin +2.3 m); steady cross-track RMS 6.3-8.9 m; every path finished.
-Seeds 200-209: 7.4-10.2 %, mean 8.7 %, seed 200 at 10.2 % (margin -0.2 points); path
-deviation RMS 24.3-28.4 m. The fillet (radius, wheel-over lead, ramp, rate limit) is
-the tuned one (seeds 1-3 and 11-13). Two derivations from the ship's data were scored
-against it:
+The fillet of ``kvlcc2-los-gnss-ekf`` is derived wholly from the plant's turning test
+at 0.65 of the rudder limit with the commanded rate of turn built up over the run of the
+test's COURSE curvature (``fillet_rudder_fraction = 0.65``, ``fillet_ramp = "course"``;
+``maneuver_turn``: radius 534 m, ramps 419/839/559/280 m, each the arc's length, since the
+course curvature reaches 63 % only after 916-970 m; the fraction chosen on seeds 1-4 and
+21-30, worst of those 14 seeds 6.8 %, 26.7 m, 8.1 m; design frozen before seeds 501-510
+were run). Held-out distribution (``benchmarks/claims.py``, study ``los``,
+``docs/claims.md``), seeds 501-510: saturation 4.6-7.9 % (margin +2.1 points), deviation
+23.6-26.7 m (margin +5.3 m), steady cross-track 4.4-8.9 m: every target met on every seed.
+
+The tuned fillet it replaced (radius 615 m, wheel-over lead 525 m, ramp 200 m, rate
+limit U/887 m; seeds 1-3 and 11-13; the claims row ``tuned``), scored before on seeds
+101-110: rudder at its limit 7.8-10.7 %, median 8.4 %: the target NOT met on every seed
+(9 of 10; seed 107 at 10.7 %, margin -0.7 points); path deviation RMS 24.3-29.7 m
+(margin +2.3 m); steady cross-track RMS 6.3-8.9 m. Seeds 200-209: 7.4-10.2 %, seed 200
+at 10.2 %; seeds 301-310: 7.3-9.3 %, deviation 23.8-29.3 m; seeds 501-510: 7.6-10.7 %
+(seed 510 at 10.7 %, NOT met), deviation 24.2-27.7 m. Other derivations from the ship's
+data scored against it:
 
 - from the turning test (``turn_rudder = 20``, lead = advance - transfer) with the
   turning tests' feed-forward (``feedforward = "turning"``, ``min_turn_rudder = 12``):
@@ -38,29 +48,16 @@ against it:
   200-209 saturation 3.4-5.7 %, deviation 55.3-61.4 m, steady 15.1-22.2 m. Its arcs
   alone lie 40 m RMS from the polyline (the linear model under-states how tightly the
   ship turns). Its test below pins that level;
-- the whole fillet from the plant's turning test (``fillet_rudder_fraction = 0.625``,
-  ``maneuver_turn``: steady radius 550 m at 21.9 deg, wheel-over leads 421/563/481/348 m
-  from the navigator's WOP construction less the drift lead's course gain, ramp 278 m,
-  rate limit U/854 m, drift lead 146 m; the fraction chosen on seeds 1-4, design frozen
-  before seeds 301-310 were run): seeds 301-310 saturation 7.8-10.2 % (seed 301 at
-  10.16 %, NOT met), deviation 27.6-33.3 m (seed 306 at 33.3 m, NOT met), steady
-  cross-track 5.6-9.3 m; seeds 101-110 deviation 26.8-36.0 m (101, 102, 105, 108 NOT
-  met), saturation 7.9-9.3 %. Its test below is on seed 301.
-
-- the same fillet with the commanded rate of turn built up over the run of the test's
-  COURSE curvature rather than its yaw rate (``fillet_ramp = "course"``, scenario
-  ``kvlcc2-los-gnss-ekf-course``: at 0.65 of the limit ramps 419/839/559/280 m, each the
-  arc's length, since the course curvature reaches 63 % only after 916-970 m; the fraction
-  chosen on seeds 1-4 and 21-30, worst of those 14 seeds 6.8 %, 26.7 m, 8.1 m; design
-  frozen before seeds 501-510 were run): seeds 501-510 saturation 4.6-7.9 % (margin +2.1
-  points), deviation 23.6-26.7 m (margin +5.3 m), steady cross-track 4.4-8.9 m: every
-  target met on every seed. Its test below is on the held-out seeds 101 and 102.
-
-The tuned scenario on seeds 301-310 (never used before): saturation 7.3-9.3 %, deviation
-23.8-29.3 m, steady cross-track 6.2-10.3 m, every target met on every seed; on seeds
-501-510 saturation 7.6-10.7 % (seed 510 at 10.7 %, NOT met), deviation 24.2-27.7 m; the
-yaw-ramp fillet at 0.625 there: saturation 7.6-9.6 %, deviation 25.9-32.7 m (507 and 508
-NOT met).
+- the whole fillet from the plant's turning test with the ramp of the test's YAW RATE
+  (``fillet_rudder_fraction = 0.625``, ``fillet_ramp = "yaw"``, ``maneuver_turn``:
+  steady radius 550 m at 21.9 deg, wheel-over leads 421/563/481/348 m from the
+  navigator's WOP construction less the drift lead's course gain, ramp 278 m, rate limit
+  U/854 m, drift lead 146 m; the fraction chosen on seeds 1-4, design frozen before seeds
+  301-310 were run): seeds 301-310 saturation 7.8-10.2 % (seed 301 at 10.16 %, NOT met),
+  deviation 27.6-33.3 m (seed 306 at 33.3 m, NOT met), steady cross-track 5.6-9.3 m;
+  seeds 101-110 deviation 26.8-36.0 m (101, 102, 105, 108 NOT met), saturation
+  7.9-9.3 %; seeds 501-510 saturation 7.6-9.6 %, deviation 25.9-32.7 m (507 and 508 NOT
+  met). Its test below is on seed 301.
 """
 
 from __future__ import annotations
@@ -113,8 +110,10 @@ def test_kvlcc2_metrics_keys_are_the_contract(kvlcc2_seed1) -> None:
 
 @pytest.mark.parametrize("seed", [101, 102])
 def test_kvlcc2_los_gnss_ekf_other_seeds(seed) -> None:
-    """The same bounds on held-out noise and gust realisations (seeds that chose nothing)."""
-    _check_kvlcc2(run("kvlcc2-los-gnss-ekf", seed=seed))
+    """The same bounds, each at its target, on held-out noise and gust realisations (seeds
+    that chose nothing): the fillet from the turning test with the course-curvature ramp
+    (scored on seeds 501-510: benchmarks/claims.py, study ``los``)."""
+    _check_kvlcc2(cached_run("kvlcc2-los-gnss-ekf", seed=seed))
 
 
 def test_mariner_fossen2022_case_follows_all_legs() -> None:
@@ -134,8 +133,8 @@ def test_mariner_fossen2022_case_follows_all_legs() -> None:
 def test_kvlcc2_fillet_derived_from_the_autopilot_model() -> None:
     """The fillet derived from the course autopilot's own model (``turn_design_rudder`` =
     2/3 of the 35 deg limit; ``workbench.sim.factories.controllers.design_turn``) instead
-    of the tuned one, seed 1. Saturation at the target (<= 10 %). The deviation target
-    (0.1 L) is NOT reached by this design and is pinned at its honest level, 0.2 L: the
+    of the scenario's turning-test one, seed 1. Saturation at the target (<= 10 %). The
+    deviation target (0.1 L) is NOT reached by this design and is pinned at its honest level, 0.2 L: the
     linear model's steady radius at that rudder (1068 m) is a fillet whose own path lies
     more than 0.1 L RMS from the waypoint polyline (asserted below, geometry only), so no
     tracking reaches 0.1 L on it."""
@@ -148,7 +147,7 @@ def test_kvlcc2_fillet_derived_from_the_autopilot_model() -> None:
 
     sc = copy.deepcopy(load_scenario("kvlcc2-los-gnss-ekf"))
     for k in ("turn_radius", "wheel_over_lead", "turn_rate_ramp", "min_turn_radius",
-              "fillet_rudder_fraction"):
+              "fillet_rudder_fraction", "fillet_ramp"):
         sc.data["controller"].pop(k, None)
     sc = sc.with_overrides({"controller.turn_design_rudder": 35.0 * 2 / 3})
     res = run(sc, seed=1)
@@ -170,7 +169,8 @@ def test_kvlcc2_fillet_derived_from_the_autopilot_model() -> None:
 def test_kvlcc2_fillet_derived_from_the_turning_test() -> None:
     """The whole fillet derived from the plant's own turning test
     (``fillet_rudder_fraction = 0.625``: ``workbench.sim.factories.controllers.maneuver_turn``,
-    with the drift lead) instead of the tuned one, on the held-out seed 301 (the first of
+    with the drift lead) with the ramp of the test's yaw rate (``fillet_ramp = "yaw"``,
+    the default) instead of the scenario's, on the held-out seed 301 (the first of
     the seeds 301-310 it is scored on; its one constant was chosen on seeds 1-4). The
     deviation and steady cross-track targets are asserted at the target (0.1 L, 0.05 L).
     The saturation target (10 %) is NOT met on this seed (10.16 %) and is pinned at its
@@ -178,7 +178,8 @@ def test_kvlcc2_fillet_derived_from_the_turning_test() -> None:
     import copy
 
     sc = copy.deepcopy(load_scenario("kvlcc2-los-gnss-ekf"))
-    for k in ("turn_radius", "wheel_over_lead", "turn_rate_ramp", "min_turn_radius"):
+    for k in ("turn_radius", "wheel_over_lead", "turn_rate_ramp", "min_turn_radius",
+              "fillet_rudder_fraction", "fillet_ramp"):
         sc.data["controller"].pop(k, None)
     sc = sc.with_overrides({"controller.fillet_rudder_fraction": 0.625})
     res = run(sc, seed=301)
@@ -189,13 +190,3 @@ def test_kvlcc2_fillet_derived_from_the_turning_test() -> None:
     assert m["cross_track_steady_rms_m"] <= 0.05 * KVLCC2_L
     assert m["rudder_saturated_fraction"] <= 0.105
 
-
-@pytest.mark.parametrize("seed", [101, 102])
-def test_kvlcc2_fillet_from_the_turning_tests_course_curvature(seed) -> None:
-    """``kvlcc2-los-gnss-ekf-course``: the whole fillet from the plant's turning test at
-    0.65 of the rudder limit with the commanded rate of turn built up over the run of the
-    test's course curvature (``fillet_ramp = "course"``; the fraction chosen on seeds 1-4
-    and 21-30), on the suite's held-out seeds: every bound of the tuned scenario at its
-    target (saturation <= 10 %, deviation RMS <= 0.1 L, steady cross-track RMS <= 0.05 L,
-    the rest as above). Scored on seeds 501-510 (benchmarks/claims.py, row ``course``)."""
-    _check_kvlcc2(cached_run("kvlcc2-los-gnss-ekf-course", seed=seed))

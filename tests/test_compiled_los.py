@@ -34,26 +34,41 @@ def _python_run(sc: Any, monkeypatch: pytest.MonkeyPatch) -> tuple[Any, Any]:
         return cl, engine.execute(cl)
 
 
-def _maneuver_fillet(sc: Any) -> Any:
-    """The scenario with the whole fillet from the plant's turning test (drift lead on)."""
+def _fillet(sc: Any, over: dict[str, Any]) -> Any:
+    """The scenario with its fillet keys replaced by ``over``."""
     import copy
 
     sc = copy.deepcopy(sc)
-    for k in ("turn_radius", "wheel_over_lead", "turn_rate_ramp", "min_turn_radius"):
+    for k in ("turn_radius", "wheel_over_lead", "turn_rate_ramp", "min_turn_radius",
+              "fillet_rudder_fraction", "fillet_ramp"):
         sc.data["controller"].pop(k, None)
-    return sc.with_overrides({"controller.fillet_rudder_fraction": 0.625})
+    return sc.with_overrides(over)
 
 
-@pytest.mark.parametrize("fillet", ["tuned", "turning-test"])
+#: the fillets run: the scenario's (from the turning test, one ramp per corner from the
+#: test's course curvature), the tuned one it replaced (one lead and ramp, no drift
+#: lead) and the turning test's with the yaw-rate ramp (per-corner leads, one ramp)
+FILLETS = {"scenario": None,
+           "tuned": {"controller.turn_radius": 615.0, "controller.wheel_over_lead": 525.0,
+                     "controller.turn_rate_ramp": 200.0, "controller.min_turn_radius": 887.0},
+           "turning-test": {"controller.fillet_rudder_fraction": 0.625}}
+
+
+@pytest.mark.parametrize("fillet", list(FILLETS))
 def test_compiled_equals_python_path_bit_for_bit(monkeypatch: pytest.MonkeyPatch,
                                                  fillet: str) -> None:
     """Invariant: the compiled tick's log and metrics are the Python fast path's, every
     array bit for bit (NaN where NaN), and the parts are left in the same state; with
-    the scenario's tuned fillet and with the turning test's (per-corner leads, the
-    drift lead on the course rate)."""
-    sc = _scenario() if fillet == "tuned" else _maneuver_fillet(_scenario())
+    the scenario's fillet (per-corner leads and ramps, the drift lead on the course
+    rate), the tuned one it replaced and the turning test's with the yaw-rate ramp."""
+    over = FILLETS[fillet]
+    sc = _scenario() if over is None else _fillet(_scenario(), over)
+    if fillet == "scenario":
+        assert len(set(build(sc).controller.wpm.ramps)) == 4
     if fillet != "tuned":
         assert build(sc).controller.drift_lead is not None
+    else:
+        assert build(sc).controller.drift_lead is None
     cl = build(sc)
     fast = engine.execute(cl)
     ref_cl, ref = _python_run(sc, monkeypatch)

@@ -242,15 +242,28 @@ def test_fillet_arcs_that_do_not_fit_are_refused():
         FilletWaypointManager([(0, 0), (1000, 0)], radius=50.0, turn_radius=100.0, lead=-1.0)
 
 
-def test_scenario_turn_radius_is_the_ships_turning_radius_at_20_deg():
-    """kvlcc2-los-gnss-ekf plans its arcs with R = 615 m: half the steady turning
-    diameter of the MMG KVLCC2 at 20 deg rudder from the service speed (turning-circle
-    test, workbench.design.maneuvers), within 1 %."""
+def _los_tuned_row() -> dict:
+    """The tuned fillet's overrides: the row ``tuned`` of the claims study (the fillet
+    kvlcc2-los-gnss-ekf had before the one from the turning test)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "claims.py"
+    spec = importlib.util.spec_from_file_location("claims_script_los", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return dict(mod.LOS_TUNED)
+
+
+def test_tuned_turn_radius_is_the_ships_turning_radius_at_20_deg():
+    """The tuned fillet (the claims row ``tuned``, kvlcc2-los-gnss-ekf's before the
+    turning-test one) plans its arcs with R = 615 m: half the steady turning diameter of
+    the MMG KVLCC2 at 20 deg rudder from the service speed (turning-circle test,
+    workbench.design.maneuvers), within 1 %."""
     from plants.registry import load_ship
     from workbench.design.maneuvers import turning_circle
-    from workbench.sim.scenario import load_scenario
 
-    R = float(load_scenario("kvlcc2-los-gnss-ekf").data["controller"]["turn_radius"])
+    R = float(_los_tuned_row()["controller.turn_radius"])
     tc = turning_circle(load_ship("kvlcc2"), math.radians(20.0))
     assert R == pytest.approx(0.5 * tc.metrics["steady_diameter_m"], rel=0.01)
 

@@ -39,7 +39,7 @@ def test_los_factory_takes_the_fillet_from_the_plant_and_refuses_both(kvlcc2) ->
     sc = load_scenario("kvlcc2-los-gnss-ekf")
     sec = {k: v for k, v in sc.data["controller"].items()
            if k not in ("turn_radius", "wheel_over_lead", "turn_rate_ramp",
-                        "fillet_rudder_fraction")}
+                        "fillet_rudder_fraction", "fillet_ramp")}
     f = make_path_follower(kvlcc2, {**sec, "turn_rudder": 20.0}, sc)
     assert f.wpm.turn_radius == pytest.approx(f.turn_design["transfer_m"])
     assert f.wpm.lead == pytest.approx(f.turn_design["wheel_over_lead"])
@@ -79,7 +79,7 @@ def test_los_factory_designs_the_fillet_from_the_autopilot_model(kvlcc2) -> None
     (LOS observer 1/K_f, command filter, rudder dead time)."""
     sc = load_scenario("kvlcc2-los-gnss-ekf")
     tuned = ("turn_radius", "wheel_over_lead", "turn_rate_ramp", "min_turn_radius",
-             "fillet_rudder_fraction")
+             "fillet_rudder_fraction", "fillet_ramp")
     sec = {k: v for k, v in sc.data["controller"].items() if k not in tuned}
     f = make_path_follower(kvlcc2, {**sec, "turn_design_rudder": 35.0 * 2 / 3}, sc)
     d, g = f.turn_design, f.autopilot.gains
@@ -134,7 +134,7 @@ def test_maneuver_turn_follows_the_plant_and_its_limit(kvlcc2) -> None:
 
     sc = load_scenario("kvlcc2-los-gnss-ekf")
     tuned = ("turn_radius", "wheel_over_lead", "turn_rate_ramp", "min_turn_radius",
-             "fillet_rudder_fraction")
+             "fillet_rudder_fraction", "fillet_ramp")
     sec = {k: v for k, v in sc.data["controller"].items() if k not in tuned}
     f35 = make_path_follower(kvlcc2, {**sec, "fillet_rudder_fraction": 2 / 3}, sc)
     f25 = make_path_follower(kvlcc2, {**sec, "fillet_rudder_fraction": 2 / 3, "limit": 25.0},
@@ -193,9 +193,10 @@ def test_maneuver_turn_course_ramp_is_the_build_up_of_the_tests_course_curvature
 
 
 def test_fillet_ramp_key_reads_the_course_ramp_and_needs_the_fraction(kvlcc2) -> None:
-    """``fillet_ramp = "course"`` gives the follower one ramp per corner (those of
-    maneuver_turn); without ``fillet_rudder_fraction`` it is an error naming the key."""
-    sc = load_scenario("kvlcc2-los-gnss-ekf-course")
+    """``fillet_ramp = "course"`` (kvlcc2-los-gnss-ekf) gives the follower one ramp per
+    corner (those of maneuver_turn); without ``fillet_rudder_fraction`` it is an error
+    naming the key."""
+    sc = load_scenario("kvlcc2-los-gnss-ekf")
     sec = dict(sc.data["controller"])
     f = make_path_follower(kvlcc2, sec, sc)
     assert f.wpm.ramps == pytest.approx(f.turn_design["turn_rate_ramp"])

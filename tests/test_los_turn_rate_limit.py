@@ -63,14 +63,21 @@ def test_limit_needs_a_positive_radius_and_the_sog() -> None:
         _follower(800.0).step(0.0, _est(0.0, sog=math.nan))
 
 
-def test_scenario_min_turn_radius_is_the_ships_turning_radius_at_12_deg() -> None:
-    """kvlcc2-los-gnss-ekf limits the command's rate of turn to U/887 m: half the
-    steady turning diameter of the MMG KVLCC2 at 12 deg rudder from the service speed
+def test_tuned_min_turn_radius_is_the_ships_turning_radius_at_12_deg() -> None:
+    """The tuned fillet (the claims row ``tuned``, kvlcc2-los-gnss-ekf's before the
+    turning-test one) limits the command's rate of turn to U/887 m: half the steady
+    turning diameter of the MMG KVLCC2 at 12 deg rudder from the service speed
     (turning-circle test, workbench.design.maneuvers), within 1 %."""
+    import importlib.util
+    from pathlib import Path
+
     from plants.registry import load_ship
     from workbench.design.maneuvers import turning_circle
-    from workbench.sim.scenario import load_scenario
 
-    R = float(load_scenario("kvlcc2-los-gnss-ekf").data["controller"]["min_turn_radius"])
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "claims.py"
+    spec = importlib.util.spec_from_file_location("claims_script_los_rate", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    R = float(mod.LOS_TUNED["controller.min_turn_radius"])
     tc = turning_circle(load_ship("kvlcc2"), math.radians(12.0))
     assert R == pytest.approx(0.5 * tc.metrics["steady_diameter_m"], rel=0.01)

@@ -26,11 +26,22 @@ def test_user_plant_rudder_limit_is_the_limit_scored():
 
     Reference: the share of logged ticks with |act.delta| >= 20 deg - 1e-6 rad,
     computed here from the log; and the run really saturates (a level above 20 %
-    on the first 45 deg turn, which 20 deg of rudder cannot fly on the 615 m arc).
+    on the first 45 deg turn, which 20 deg of rudder cannot fly on the 615 m arc of the
+    fixed fillet set here: the scenario's own fillet, derived from the turning test of
+    the plant that runs, would widen its arcs for the smaller rudder).
     """
+    import copy
+
     plant = wb.load_ship("kvlcc2")
     plant.p["delta_max"] = math.radians(20.0)
-    res = wb.run("kvlcc2-los-gnss-ekf", plant=plant, duration=800.0, progress=False,
+    sc = copy.deepcopy(wb.load_scenario("kvlcc2-los-gnss-ekf"))
+    for k in ("fillet_rudder_fraction", "fillet_ramp"):
+        sc.data["controller"].pop(k, None)
+    sc = sc.with_overrides({"controller.turn_radius": 615.0,
+                            "controller.wheel_over_lead": 525.0,
+                            "controller.turn_rate_ramp": 200.0,
+                            "controller.min_turn_radius": 887.0})
+    res = wb.run(sc, plant=plant, duration=800.0, progress=False,
                  actuators=[wb.Actuator("rudder", dead_time=0.5, rate=2.32)])
     assert res.status == "ok"
     d = np.abs(res.log.series("act.delta"))

@@ -242,15 +242,28 @@ def test_fillet_arcs_that_do_not_fit_are_refused():
         FilletWaypointManager([(0, 0), (1000, 0)], radius=50.0, turn_radius=100.0, lead=-1.0)
 
 
-def test_scenario_turn_radius_is_the_ships_turning_radius_at_20_deg():
-    """kvlcc2-los-gnss-ekf plans its arcs with R = 615 m: half the steady turning
-    diameter of the MMG KVLCC2 at 20 deg rudder from the service speed (turning-circle
-    test, workbench.design.maneuvers), within 1 %."""
+def _los_tuned_row() -> dict:
+    """The tuned fillet's overrides: the row ``tuned`` of the claims study (the fillet
+    kvlcc2-los-gnss-ekf had before the one from the turning test)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "claims.py"
+    spec = importlib.util.spec_from_file_location("claims_script_los", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return dict(mod.LOS_TUNED)
+
+
+def test_tuned_turn_radius_is_the_ships_turning_radius_at_20_deg():
+    """The tuned fillet (the claims row ``tuned``, kvlcc2-los-gnss-ekf's before the
+    turning-test one) plans its arcs with R = 615 m: half the steady turning diameter of
+    the MMG KVLCC2 at 20 deg rudder from the service speed (turning-circle test,
+    workbench.design.maneuvers), within 1 %."""
     from plants.registry import load_ship
     from workbench.design.maneuvers import turning_circle
-    from workbench.sim.scenario import load_scenario
 
-    R = float(load_scenario("kvlcc2-los-gnss-ekf").data["controller"]["turn_radius"])
+    R = float(_los_tuned_row()["controller.turn_radius"])
     tc = turning_circle(load_ship("kvlcc2"), math.radians(20.0))
     assert R == pytest.approx(0.5 * tc.metrics["steady_diameter_m"], rel=0.01)
 
@@ -282,3 +295,33 @@ def test_fillet_turn_rate_ramp_keeps_the_command_continuous_and_the_total_turn()
     with pytest.raises(InputError, match="ramp"):
         FilletWaypointManager([(0, 0), (1000, 0), (1000, 1000)], radius=50.0,
                               turn_radius=200.0, lead=40.0, ramp=100.0)
+
+
+def test_fillet_ramp_per_corner_is_each_corners_own():
+    """One ramp per corner: each corner's command rises over its own ramp (the angle is
+    run^2/(2 R l_k) on the ramp), still reaching the full sweep of that corner at
+    R sweep + l_k; each ramp within twice its own corner's lead, one value or one per
+    corner."""
+    from controllers.los import FilletWaypointManager
+
+    wp = [(0, 0), (1000, 0), (1000, 1000), (0, 1000)]
+    m = FilletWaypointManager(wp, radius=50.0, turn_radius=200.0, lead=[150.0, 60.0],
+                              ramp=[250.0, 100.0])
+    assert m.ramps == [250.0, 100.0] and m.ramp == 250.0
+    sweep, R = math.pi / 2, 200.0
+    for k, l in enumerate((250.0, 100.0)):
+        assert m._preview_angle(50.0, sweep, k) == pytest.approx(50.0**2 / (2 * R * l))
+        assert m._preview_angle(R * sweep + l, sweep, k) == pytest.approx(sweep)
+    # a ramp longer than the arc is cut to it: the rate rises over the arc, falls at once
+    # (a triangle of peak 1/R, total turn the sweep)
+    t = FilletWaypointManager(wp, radius=50.0, turn_radius=200.0, lead=[300.0, 300.0],
+                              ramp=[600.0, 100.0])
+    arc = R * sweep
+    assert t._preview_angle(arc, sweep, 0) == pytest.approx(0.5 * sweep)
+    assert t._preview_angle(2 * arc, sweep, 0) == pytest.approx(sweep)
+    with pytest.raises(InputError, match="corner 1"):
+        FilletWaypointManager(wp, radius=50.0, turn_radius=200.0, lead=[150.0, 40.0],
+                              ramp=[100.0, 100.0])
+    with pytest.raises(InputError, match="one per corner"):
+        FilletWaypointManager(wp, radius=50.0, turn_radius=200.0, lead=150.0,
+                              ramp=[100.0, 100.0, 100.0])

@@ -111,6 +111,7 @@ class _ModelFilter(Observer):
                 raise InputError(f"u0: {k!r} is not an input of {self.model.input_names}")
             self.u_default[self.model.input_names.index(k)] = float(v)
         self._steps: dict[float, tuple[FastFunction, FastFunction]] = {}
+        self._steps_jac: dict[float, FastFunction] = {}
         self._build_measurements()
         self.reset({})
 
@@ -131,6 +132,8 @@ class _ModelFilter(Observer):
                    for c, e in exprs.items()}
         self._hfast = {c: FastFunction(ca.Function(f"hf_{c}", [xs], [ca.densify(e)]))
                        for c, e in exprs.items()}
+        # the same functions through the buffer interface (the EKF's update, every sample)
+        self._hbuf = {c: FastFunction(f) for c, f in self._h.items()}
 
     def _step_functions(self, dt: float) -> tuple[FastFunction, FastFunction]:
         key = round(dt, 9)
@@ -145,6 +148,27 @@ class _ModelFilter(Observer):
             Fd = ca.Function("Fd", [xs, us], [ca.densify(xn)])
             self._steps[key] = (FastFunction(Fd), FastFunction(Fx))
         return self._steps[key]
+
+    def _step_and_jacobian(self, dt: float) -> FastFunction:
+        """The step over ``dt`` and its Jacobian in one function (outputs ``x+``, ``A``).
+
+        The same expression graph as :meth:`_step_functions` (``Fd`` and ``Fx``), so
+        each output is the same operations on the same values, bit for bit; the RK4
+        step is evaluated once instead of twice.
+        """
+        key = round(dt, 9)
+        f = self._steps_jac.get(key)
+        if f is None:
+            nsub = max(1, math.ceil(dt / self.h - 1e-9))
+            xs = ca.SX.sym("x", self.model.nx)
+            us = ca.SX.sym("u", self.model.nu)
+            xn = self.model.step_expression(xs, us, dt, nsub)
+            if len(self._steps_jac) > 32:
+                self._steps_jac.clear()
+            f = FastFunction(ca.Function("Fdx", [xs, us], [ca.densify(xn),
+                                                           ca.densify(ca.jacobian(xn, xs))]))
+            self._steps_jac[key] = f
+        return f
 
     def _inputs(self, inputs: Mapping[str, float] | None) -> Array:
         u = self.u_default.copy()
@@ -211,10 +235,11 @@ class ModelEKF(_ModelFilter):
         dt = check_dt(dt)
         if dt == 0.0:
             return
-        F, Fx = self._step_functions(dt)
-        u = self._inputs(inputs)
-        A = Fx(self.x, u).reshape(self.model.nx, self.model.nx, order="F").copy()
-        self.x = F(self.x, u).copy()
+        F = self._step_and_jacobian(dt)
+        x = F(self.x, self._inputs(inputs)).copy()
+        # the dense Jacobian comes out of the buffer column-major
+        A = F.res[1].reshape(self.model.nx, self.model.nx, order="F").copy()
+        self.x = x
         self.x[self.idx["psi"]] = wrap_to_pi(self.x[self.idx["psi"]])
         self.P = A @ self.P @ A.T + self.Q * dt
 
@@ -223,9 +248,10 @@ class ModelEKF(_ModelFilter):
         zz = self._measurement(channel, z)
         if zz is None:
             return
-        hz, Hj = self._h[channel](self.x)
-        hz = np.array(hz, dtype=float).ravel()
-        H = np.array(Hj, dtype=float).reshape(zz.size, self.model.nx)
+        hf = self._hbuf[channel]
+        hz = hf(self.x).copy()
+        # the dense Jacobian comes out of the buffer column-major
+        H = hf.res[1].reshape(zz.size, self.model.nx, order="F").copy()
         res = zz - hz
         if channel == "heading":
             res = np.asarray(wrap_to_pi(res), dtype=float)

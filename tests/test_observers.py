@@ -213,3 +213,53 @@ def test_bad_channels_and_shapes_are_rejected() -> None:
         GNSSEKF(R=(1.0, 2.0, 3.0))
     with pytest.raises(ShapeError, match="innovation shape"):
         nis(np.zeros(2), np.eye(3))
+
+
+def test_model_ekf_buffer_evaluation_is_bit_identical_to_the_plain_casadi_call() -> None:
+    """The EKF evaluates its step, its Jacobians and h through CasADi's buffer interface
+    (one function for the step and its Jacobian). Reference: the same filter written
+    with the plain calls of the separate CasADi functions (step, step Jacobian, h and
+    its Jacobian); state and covariance must agree bit for bit over a noisy run of the
+    full low-speed MMG with a GNSS lever arm (every channel, gated and wrapped)."""
+    from observers.kalman import gate_of, joseph_update
+    from plants.registry import load_ship
+
+    plant = load_ship("esso-osaka-3m")
+    model = EmbeddedModel.from_plant(plant)
+    kw = {"Q": [1e-6, 1e-6, 1e-8, 1e-6, 1e-6, 1e-7],
+          "R": {"gnss": (1e-4, 1e-4), "heading": 1e-5}, "P0": (1e-3, 1e-3, 1e-3, 1e-2, 1e-2,
+                                                                1e-4),
+          "lever_arm": (0.5, 0.1), "h": 0.1}
+    fast, plain = ModelEKF(model, **kw), ModelEKF(model, **kw)
+    start = {"x": 1.0, "y": -0.5, "psi": 3.1, "u": 0.15, "v": 0.01, "r": 0.02}
+    fast.reset(start)
+    plain.reset(start)
+    Fd, Fx = (f.function for f in plain._step_functions(0.1))
+    n = plain.model.nx
+    rng = np.random.default_rng(11)
+    for k in range(60):
+        inputs = {"delta": 0.3 * math.sin(0.1 * k), "n": 8.0, "n_bt": 5.0 * math.cos(0.2 * k)}
+        fast.predict(0.1, inputs)
+        u = plain._inputs(inputs)
+        A = np.array(Fx(plain.x, u), dtype=float)
+        plain.x = np.array(Fd(plain.x, u), dtype=float).ravel()
+        plain.x[plain.idx["psi"]] = wrap_to_pi(plain.x[plain.idx["psi"]])
+        plain.P = A @ plain.P @ A.T + plain.Q * 0.1
+        for channel, z in (("gnss", plain.x[:2] + 0.01 * rng.standard_normal(2)),
+                           ("heading", [wrap_to_pi(plain.x[2] + 0.01 * rng.standard_normal())]),
+                           ("rot", [plain.x[5]]), ("log", [plain.x[3] + 1.0 * (k == 30)])):
+            fast.update(channel, z)
+            zz = np.asarray(z, dtype=float)
+            hz, Hj = plain._h[channel](plain.x)
+            res = zz - np.array(hz, dtype=float).ravel()
+            if channel == "heading":
+                res = np.asarray(wrap_to_pi(res), dtype=float)
+            gate = gate_of(plain)
+            gate.channel = channel
+            plain.x, plain.P, _ = joseph_update(
+                plain.x, plain.P, res, np.array(Hj, dtype=float).reshape(zz.size, n),
+                plain.R[channel], gate)
+            plain.x[plain.idx["psi"]] = wrap_to_pi(plain.x[plain.idx["psi"]])
+            assert np.array_equal(fast.x, plain.x) and np.array_equal(fast.P, plain.P), (k,
+                                                                                        channel)
+    assert gate_of(fast).gated == gate_of(plain).gated >= 1  # the jump of the log at k = 30

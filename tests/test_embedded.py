@@ -127,3 +127,27 @@ def test_linear_3dof_embedded_model_drives_the_model_ekf():
     assert est["u"] == pytest.approx(U, rel=1e-9)
     assert est["x"] == pytest.approx(10 * U, rel=1e-9)
     assert est["y"] == pytest.approx(10 * op.x[full.state_index("v")], abs=1e-9)
+
+
+def test_berthing_fit_is_kept_per_process_and_equal_to_a_fresh_fit():
+    """A repeated :func:`fit_berthing_model` with the same plant content, wind and
+    arguments returns the kept fit: the same CasADi function, a new ``info`` of its own.
+    Reference: the fit made afresh (the store emptied) serialises to the same function
+    bit for bit; another seed or wind is another fit."""
+    from workbench.design import reduction
+
+    plant = load_ship("esso-osaka-3m")
+    w = plant.disturbance_vector(wind_speed=0.7, wind_dir=math.radians(280.0))
+    reduction._FITS = reduction.BoundedCache(8)
+    a = reduction.fit_berthing_model(plant, w, samples=2000)
+    b = reduction.fit_berthing_model(load_ship("esso-osaka-3m"), w.copy(), samples=2000)
+    assert b.f is a.f and b.info == a.info
+    assert b.info is not a.info and b.info["fit"] is not a.info["fit"]
+    b.info["held_out"] = {}
+    assert "held_out" not in reduction.fit_berthing_model(plant, w, samples=2000).info
+    reduction._FITS = reduction.BoundedCache(8)
+    fresh = reduction.fit_berthing_model(plant, w, samples=2000)
+    assert fresh.f is not a.f and fresh.f.serialize() == a.f.serialize()
+    assert fresh.info == a.info
+    assert reduction.fit_berthing_model(plant, w, samples=2000, seed=1).f is not fresh.f
+    assert reduction.fit_berthing_model(plant, 0 * w, samples=2000).f is not fresh.f

@@ -317,3 +317,26 @@ def test_bad_settings_are_rejected_with_the_name():
     with pytest.raises(InputError, match="berth"):
         BerthingNMPC(small_ship(), (0.0, 0.0), NMPCConfig(input_lower=BOUNDS_LO,
                                                             input_upper=BOUNDS_HI))
+
+
+def test_identical_problems_share_one_ipopt_solver_with_the_same_results():
+    """Controllers built alike (each with its own symbols) share their IPOPT solvers
+    (``solvers._shared_nlpsol``: keyed by the problem's content and the options); any
+    other option gets its own. Reference: a solver built afresh (the per-thread store
+    emptied), so the shared solver, already used by another run, must give the same
+    closed loop bit for bit: the same commands, states and last iteration count."""
+    from controllers.nmpc import solvers
+
+    x0 = np.array([-2.0, -4.0, 0.3, 0.2, 0.0, 0.0])
+    solvers._SOLVERS.cache = None
+    fresh = make_controller("ipopt")
+    xs_fresh, us_fresh = closed_loop(fresh, x0, 4)
+    shared = make_controller("ipopt")
+    assert shared.solver._warm is fresh.solver._warm
+    assert shared.solver._cold is fresh.solver._cold
+    assert make_controller("ipopt", ipopt_options={"max_iter": 7}).solver._warm \
+        is not fresh.solver._warm
+    xs_shared, us_shared = closed_loop(shared, x0, 4)
+    assert np.array_equal(us_shared, us_fresh) and np.array_equal(xs_shared, xs_fresh)
+    assert shared.solves == fresh.solves == 4 and shared.failures == fresh.failures
+    assert shared.diagnostics()["iterations"] == fresh.diagnostics()["iterations"]

@@ -30,6 +30,8 @@ when its iterate satisfies the constraints to 1e-4; each acceptance is counted
 
 from __future__ import annotations
 
+import hashlib
+import threading
 from dataclasses import dataclass
 from typing import Any
 
@@ -41,6 +43,7 @@ from controllers.nmpc.config import NMPCConfig
 from controllers.nmpc.ocp import BerthingOCP
 from plants.core import compile_function
 from plants.errors import InputError
+from plants.lru import BoundedCache
 
 __all__ = ["SolveOutcome", "NLPSolver", "IpoptSolver", "RTISolver", "make_solver",
            "bound_violation", "FAILURE_REASONS", "failure_reason", "FatropSolver"]
@@ -149,6 +152,36 @@ class NLPSolver:
         raise NotImplementedError
 
 
+#: IPOPT solvers kept per thread (:func:`_shared_nlpsol`)
+_SOLVERS = threading.local()
+
+
+def _shared_nlpsol(name: str, nlp: dict[str, Any], opts: dict[str, Any]) -> ca.Function:
+    """``ca.nlpsol(name, "ipopt", nlp, opts)``, shared with earlier identical problems.
+
+    Every run of a scenario builds the same problem; a campaign or a test session makes
+    many runs in one process. The key is the content: the serialised CasADi function
+    of ``x, p -> f, g`` (the whole expression graph) with the name and the options,
+    so an equal key builds an equal solver (``nlpsol`` is a deterministic function of
+    them, and each solve is one of its arguments: a warm start is passed in, the
+    statistics are read after each call). Kept per thread (a solver's statistics are
+    those of its last call) and at most four per thread; options with a CasADi
+    function (the compiled or Gauss-Newton derivatives) are not shared.
+    """
+    if not all(isinstance(v, str | int | float | bool) for v in opts.values()):
+        return ca.nlpsol(name, "ipopt", nlp, opts)
+    graph = ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]]).serialize()
+    key = hashlib.sha256((name + repr(sorted(opts.items())) + graph).encode()).hexdigest()
+    kept = getattr(_SOLVERS, "cache", None)
+    if kept is None:
+        kept = _SOLVERS.cache = BoundedCache(4)
+    solver = kept.get(key)
+    if solver is None:
+        solver = ca.nlpsol(name, "ipopt", nlp, opts)
+        kept.put(key, solver)
+    return solver
+
+
 def bound_violation(lo: Array, v: Array, hi: Array) -> float:
     """Largest amount by which ``v`` leaves ``[lo, hi]`` (0 inside)."""
     return max(float(np.max(lo - v, initial=0.0)), float(np.max(v - hi, initial=0.0)))
@@ -196,7 +229,7 @@ class IpoptSolver(NLPSolver):
                 "nlp_hess_l", [ocp.z, ocp.p, lam_f, lam_g],
                 [ca.triu(lam_f * ca.mtimes(Jr.T, Jr))],
                 ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
-        self._warm = ca.nlpsol("nmpc", "ipopt", nlp, opts)
+        self._warm = _shared_nlpsol("nmpc", nlp, opts)
         # cold starts (no previous solution): IPOPT's default barrier start, more iterations
         cold = {k: v for k, v in opts.items() if "warm_start" not in k and k != "ipopt.mu_init"}
         cold["ipopt.max_iter"] = max(3 * cfg.max_iter, 300)
@@ -204,7 +237,7 @@ class IpoptSolver(NLPSolver):
             # a wall-time cap of ipopt_options bounds the warm solves only: a cold start
             # has no previous plan to fall back on
             cold.pop("ipopt.max_wall_time", None)
-        self._cold = ca.nlpsol("nmpc_cold", "ipopt", nlp, cold)
+        self._cold = _shared_nlpsol("nmpc_cold", nlp, cold)
         self._lam_g: Array | None = None
         self._lam_x: Array | None = None
 

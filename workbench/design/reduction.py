@@ -41,13 +41,12 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from plants.core import FastFunction, Plant
+from plants.core import FastFunction, Plant, plant_key
 from plants.embedded import EmbeddedModel
 from plants.errors import InputError
+from plants.lru import BoundedCache
 from plants.nomoto import Nomoto1, Nomoto2
 from plants.parameters import ParameterSet
-from workbench.data.identify import YawData, fit_kt
-from workbench.design.linearize import linearize, nomoto_from_plant, straight_run
 from workbench.design.maneuvers import zigzag
 
 __all__ = ["ReducedModel", "nomoto_model", "fitted_nomoto", "linear_3dof", "departure",
@@ -114,6 +113,8 @@ def nomoto_model(full: Plant, speed: float | None = None, order: int = 1) -> Red
     """
     if order not in (1, 2):
         raise InputError(f"order = {order!r}: expected 1 or 2")
+    from workbench.design.linearize import nomoto_from_plant  # python-control: on use
+
     nom = nomoto_from_plant(full, speed)
     U = nom.speed
     tl = full.length / U
@@ -160,6 +161,8 @@ def fitted_nomoto(full: Plant, angle: float = math.radians(10.0),
         U = float(np.mean(np.hypot(X[:, nav["u"]], v)))
     else:
         U = full.service_speed
+    from workbench.data.identify import YawData, fit_kt  # python-control: imported on use
+
     d = YawData(tr.t, X[:, nav["psi"]], X[:, nav["r"]], tr.input("delta"), U, full.name,
                 (0.0, float(tr.t[-1])))
     fit = fit_kt(d)
@@ -191,6 +194,8 @@ def linear_3dof(full: Plant, speed: float | None = None) -> ReducedModel:
     """
     for n in ("u", "v", "r"):
         full.state_index(n)
+    from workbench.design.linearize import linearize, straight_run  # python-control: on use
+
     op = straight_run(full, speed)
     vel = ["u", "v", "r"]
     sysl = linearize(full, op, states=vel)
@@ -352,6 +357,12 @@ def fit_berthing_model(plant: Any, w: ArrayLike | None = None, envelope: Sequenc
     for n_ in need_u:
         plant.input_index(n_)
     wv = np.zeros(plant.nw) if w is None else np.asarray(w, dtype=float)
+    key = plant_key(plant)
+    if key is not None:
+        key = (key, wv.tobytes(), tuple(float(e) for e in envelope), int(samples), int(seed))
+        kept = _FITS.get(key)
+        if kept is not None:
+            return _fitted(plant, *kept, envelope, samples, seed, wv)
     wind_dir = float(wv[plant.disturbance_names.index("wind_dir")]) \
         if "wind_dir" in plant.disturbance_names else 0.0
     rng = np.random.Generator(np.random.PCG64(seed))
@@ -399,10 +410,27 @@ def fit_berthing_model(plant: Any, w: ArrayLike | None = None, envelope: Sequenc
     xdot = ca.vertcat(u * ca.cos(psi) - v * ca.sin(psi), u * ca.sin(psi) + v * ca.cos(psi), r,
                       *acc)
     f = ca.Function("emb_reduced_berthing", [xs, us], [xdot], ["x", "u"], ["xdot"])
-    return EmbeddedModel("reduced_berthing", f, list(need_x), plant.input_names,
+    if key is not None:
+        _FITS.put(key, (f, errors))
+    return _fitted(plant, f, errors, envelope, samples, seed, wv)
+
+
+#: fits kept per process (:func:`fit_berthing_model`), keyed by the plant's content
+#: (:func:`plants.core.plant_key`), the disturbances and the fit's arguments: every run
+#: of a berthing scenario fits the same model, and a campaign or a test session makes
+#: many such runs in one process. The fit is deterministic, so a kept one is the fit.
+_FITS: BoundedCache[tuple[ca.Function, dict[str, float]]] = BoundedCache(8)
+
+
+def _fitted(plant: Any, f: ca.Function, errors: dict[str, float], envelope: Sequence[float],
+            samples: int, seed: int, wv: Array) -> EmbeddedModel:
+    """The fitted model as a new :class:`EmbeddedModel` with its own ``info`` (callers
+    add to it, e.g. :func:`score_along_trajectories`); the CasADi function is shared."""
+    return EmbeddedModel("reduced_berthing", f, ["x", "y", "psi", "u", "v", "r"],
+                         plant.input_names,
                          {"source": plant.name, "method": "least-squares fit to the plant RHS",
                           "envelope": list(envelope), "samples": samples, "seed": seed,
-                          "fit": errors, "disturbances": wv.tolist()})
+                          "fit": dict(errors), "disturbances": wv.tolist()})
 
 
 def _r2(y: Array, yhat: Array) -> tuple[float, float]:

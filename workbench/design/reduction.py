@@ -329,7 +329,9 @@ def fit_berthing_model(plant: Any, w: ArrayLike | None = None, envelope: Sequenc
     (sqrt(a^2 + eps^2)), so the model is smooth and its thrust terms keep a
     gradient at zero rpm. ``info["fit"]`` records the fit error on the fitting
     points (in sample); :func:`score_along_trajectories` adds the out-of-sample
-    score along closed-loop runs as ``info["held_out"]``.
+    score along closed-loop runs as ``info["held_out"]``. The fit is kept per process:
+    a repeated call for a plant of the same content (:func:`plants.core.plant_key`),
+    the same ``w`` and arguments returns the same CasADi function with a new ``info``.
 
     Parameters
     ----------

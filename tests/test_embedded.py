@@ -129,25 +129,40 @@ def test_linear_3dof_embedded_model_drives_the_model_ekf():
     assert est["y"] == pytest.approx(10 * op.x[full.state_index("v")], abs=1e-9)
 
 
-def test_berthing_fit_is_kept_per_process_and_equal_to_a_fresh_fit():
-    """A repeated :func:`fit_berthing_model` with the same plant content, wind and
-    arguments returns the kept fit: the same CasADi function, a new ``info`` of its own.
-    Reference: the fit made afresh (the store emptied) serialises to the same function
-    bit for bit; another seed or wind is another fit."""
-    from workbench.design import reduction
 
-    plant = load_ship("esso-osaka-3m")
-    w = plant.disturbance_vector(wind_speed=0.7, wind_dir=math.radians(280.0))
-    reduction._FITS = reduction.BoundedCache(8)
-    a = reduction.fit_berthing_model(plant, w, samples=2000)
-    b = reduction.fit_berthing_model(load_ship("esso-osaka-3m"), w.copy(), samples=2000)
-    assert b.f is a.f and b.info == a.info
-    assert b.info is not a.info and b.info["fit"] is not a.info["fit"]
+def test_berthing_fit_is_kept_per_process_and_pool_and_equal_to_a_fresh_fit(monkeypatch):
+    """The berthing factory keeps the reduced model per process: a build for a plant of
+    the same content, the same wind and the same native thread pools gets the kept fit
+    (the same CasADi function, a new ``info`` of its own). Reference: the fit made
+    afresh (the store emptied) serialises to the same function bit for bit; a fit under
+    other thread pools (the least-squares round-off depends on the BLAS thread count)
+    is not shared. The fit here has 2000 points (the factory's 20000 are the same code)."""
+    from workbench.design import reduction
+    from workbench.sim.factories import berthing_nmpc as factory
+    from workbench.sim.scenario import load_scenario
+    from workbench.sim.threads import pinned_threads, pool_threads
+
+    fit = reduction.fit_berthing_model
+    monkeypatch.setattr(reduction, "fit_berthing_model",
+                        lambda plant, w: fit(plant, w, samples=2000))
+    monkeypatch.setattr(factory, "_FITS", factory.BoundedCache(8))
+    sc = load_scenario("esso-berthing-nmpc")
+    section = sc.data["controller"]
+
+    def model():
+        return factory.berthing_embedded_model(load_ship("esso-osaka-3m"), section, sc)
+
+    with pinned_threads({}):
+        a, b = model(), model()
+        pinned = pool_threads()
+    assert b.f is a.f and b.info == a.info and b.info is not a.info
     b.info["held_out"] = {}
-    assert "held_out" not in reduction.fit_berthing_model(plant, w, samples=2000).info
-    reduction._FITS = reduction.BoundedCache(8)
-    fresh = reduction.fit_berthing_model(plant, w, samples=2000)
+    with pinned_threads({}):
+        assert "held_out" not in model().info
+    unpinned = model()
+    assert (unpinned.f is a.f) == (pool_threads() == pinned)
+    monkeypatch.setattr(factory, "_FITS", factory.BoundedCache(8))
+    with pinned_threads({}):
+        fresh = model()
     assert fresh.f is not a.f and fresh.f.serialize() == a.f.serialize()
-    assert fresh.info == a.info
-    assert reduction.fit_berthing_model(plant, w, samples=2000, seed=1).f is not fresh.f
-    assert reduction.fit_berthing_model(plant, 0 * w, samples=2000).f is not fresh.f
+    assert fresh.info == a.info and a.info["samples"] == 2000

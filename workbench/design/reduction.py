@@ -41,10 +41,9 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from plants.core import FastFunction, Plant, plant_key
+from plants.core import FastFunction, Plant
 from plants.embedded import EmbeddedModel
 from plants.errors import InputError
-from plants.lru import BoundedCache
 from plants.nomoto import Nomoto1, Nomoto2
 from plants.parameters import ParameterSet
 from workbench.design.maneuvers import zigzag
@@ -329,9 +328,7 @@ def fit_berthing_model(plant: Any, w: ArrayLike | None = None, envelope: Sequenc
     (sqrt(a^2 + eps^2)), so the model is smooth and its thrust terms keep a
     gradient at zero rpm. ``info["fit"]`` records the fit error on the fitting
     points (in sample); :func:`score_along_trajectories` adds the out-of-sample
-    score along closed-loop runs as ``info["held_out"]``. The fit is kept per process:
-    a repeated call for a plant of the same content (:func:`plants.core.plant_key`),
-    the same ``w`` and arguments returns the same CasADi function with a new ``info``.
+    score along closed-loop runs as ``info["held_out"]``.
 
     Parameters
     ----------
@@ -359,12 +356,6 @@ def fit_berthing_model(plant: Any, w: ArrayLike | None = None, envelope: Sequenc
     for n_ in need_u:
         plant.input_index(n_)
     wv = np.zeros(plant.nw) if w is None else np.asarray(w, dtype=float)
-    key = plant_key(plant)
-    if key is not None:
-        key = (key, wv.tobytes(), tuple(float(e) for e in envelope), int(samples), int(seed))
-        kept = _FITS.get(key)
-        if kept is not None:
-            return _fitted(plant, *kept, envelope, samples, seed, wv)
     wind_dir = float(wv[plant.disturbance_names.index("wind_dir")]) \
         if "wind_dir" in plant.disturbance_names else 0.0
     rng = np.random.Generator(np.random.PCG64(seed))
@@ -412,27 +403,10 @@ def fit_berthing_model(plant: Any, w: ArrayLike | None = None, envelope: Sequenc
     xdot = ca.vertcat(u * ca.cos(psi) - v * ca.sin(psi), u * ca.sin(psi) + v * ca.cos(psi), r,
                       *acc)
     f = ca.Function("emb_reduced_berthing", [xs, us], [xdot], ["x", "u"], ["xdot"])
-    if key is not None:
-        _FITS.put(key, (f, errors))
-    return _fitted(plant, f, errors, envelope, samples, seed, wv)
-
-
-#: fits kept per process (:func:`fit_berthing_model`), keyed by the plant's content
-#: (:func:`plants.core.plant_key`), the disturbances and the fit's arguments: every run
-#: of a berthing scenario fits the same model, and a campaign or a test session makes
-#: many such runs in one process. The fit is deterministic, so a kept one is the fit.
-_FITS: BoundedCache[tuple[ca.Function, dict[str, float]]] = BoundedCache(8)
-
-
-def _fitted(plant: Any, f: ca.Function, errors: dict[str, float], envelope: Sequence[float],
-            samples: int, seed: int, wv: Array) -> EmbeddedModel:
-    """The fitted model as a new :class:`EmbeddedModel` with its own ``info`` (callers
-    add to it, e.g. :func:`score_along_trajectories`); the CasADi function is shared."""
-    return EmbeddedModel("reduced_berthing", f, ["x", "y", "psi", "u", "v", "r"],
-                         plant.input_names,
+    return EmbeddedModel("reduced_berthing", f, list(need_x), plant.input_names,
                          {"source": plant.name, "method": "least-squares fit to the plant RHS",
                           "envelope": list(envelope), "samples": samples, "seed": seed,
-                          "fit": dict(errors), "disturbances": wv.tolist()})
+                          "fit": errors, "disturbances": wv.tolist()})
 
 
 def _r2(y: Array, yhat: Array) -> tuple[float, float]:

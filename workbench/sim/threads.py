@@ -17,7 +17,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-__all__ = ["RUN_THREADS", "pinned_threads"]
+__all__ = ["RUN_THREADS", "pinned_threads", "pool_threads"]
 
 #: Threads per native pool during a run.
 RUN_THREADS = 1
@@ -49,6 +49,16 @@ def pinned_threads(record: dict[str, Any]) -> Iterator[None]:
             yield
         finally:
             record.update(limit=RUN_THREADS, pinned=True, pools=_pools())
+
+
+def pool_threads() -> tuple[tuple[str, int], ...]:
+    """(library, threads) of every native thread pool loaded now (empty without
+    :mod:`threadpoolctl`): part of the key of a result kept per process that a
+    multi-threaded BLAS computed (its round-off depends on the thread count)."""
+    try:
+        return tuple((p["library"], p["threads"]) for p in _pools())
+    except ImportError:  # pragma: no cover - a dependency of the project
+        return ()
 
 
 def _pools() -> list[dict[str, Any]]:

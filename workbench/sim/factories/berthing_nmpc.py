@@ -14,14 +14,45 @@ and builds the controller with
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from controllers.nmpc import BerthingNMPC
 from controllers.nmpc.factory import berthing_nmpc_from_scenario, forecast_disturbance
+from plants.core import plant_key
 from plants.embedded import EmbeddedModel
+from plants.lru import BoundedCache
 
 __all__ = ["make_berthing_nmpc", "berthing_embedded_model"]
+
+#: reduced models kept per process (:func:`berthing_embedded_model`): every run of a
+#: berthing scenario fits the same model, and a campaign or a test session makes many
+#: runs in one process. Keyed by the plant's content (:func:`plants.core.plant_key`),
+#: the wind of the fit and the native thread pools in effect (the least-squares fit
+#: sums in an order that depends on the BLAS thread count: a fit made outside a run's
+#: pinned pools is not the fit of a run).
+_FITS: BoundedCache[EmbeddedModel] = BoundedCache(8)
+
+
+def _reduced(plant: Any, w: Any) -> EmbeddedModel:
+    """:func:`workbench.design.reduction.fit_berthing_model` of ``plant`` and ``w``, kept
+    per process (:data:`_FITS`); each call gets its own ``info``."""
+    from workbench.design.reduction import fit_berthing_model
+    from workbench.sim.threads import pool_threads
+
+    key = plant_key(plant)
+    if key is None:
+        return fit_berthing_model(plant, w)
+    key = (key, b"" if w is None else np.asarray(w, dtype=float).tobytes(), pool_threads())
+    kept = _FITS.get(key)
+    if kept is None:
+        kept = fit_berthing_model(plant, w)
+        _FITS.put(key, kept)
+    return EmbeddedModel(kept.name, kept.f, list(kept.state_names), plant.input_names,
+                         copy.deepcopy(kept.info))
 
 
 def berthing_embedded_model(plant: Any, section: Mapping[str, Any],
@@ -36,11 +67,9 @@ def berthing_embedded_model(plant: Any, section: Mapping[str, Any],
     scenario : Scenario
         For the forecast wind.
     """
-    from workbench.design.reduction import fit_berthing_model
-
     w = forecast_disturbance(plant, section, scenario.data)
     if str(section.get("embedded", "reduced")).startswith("reduced"):
-        return fit_berthing_model(plant, w)
+        return _reduced(plant, w)
     return EmbeddedModel.from_plant(plant, w)
 
 

@@ -54,7 +54,13 @@ def pinned_threads(record: dict[str, Any]) -> Iterator[None]:
 def pool_threads() -> tuple[tuple[str, int], ...]:
     """(library, threads) of every native thread pool loaded now (empty without
     :mod:`threadpoolctl`): part of the key of a result kept per process that a
-    multi-threaded BLAS computed (its round-off depends on the thread count)."""
+    multi-threaded BLAS computed (its round-off depends on the thread count).
+
+    Returns
+    -------
+    tuple of (str, int)
+        Library path and threads of each pool, in :mod:`threadpoolctl`'s order.
+    """
     try:
         return tuple((p["library"], p["threads"]) for p in _pools())
     except ImportError:  # pragma: no cover - a dependency of the project

@@ -46,8 +46,6 @@ from plants.embedded import EmbeddedModel
 from plants.errors import InputError
 from plants.nomoto import Nomoto1, Nomoto2
 from plants.parameters import ParameterSet
-from workbench.data.identify import YawData, fit_kt
-from workbench.design.linearize import linearize, nomoto_from_plant, straight_run
 from workbench.design.maneuvers import zigzag
 
 __all__ = ["ReducedModel", "nomoto_model", "fitted_nomoto", "linear_3dof", "departure",
@@ -114,6 +112,8 @@ def nomoto_model(full: Plant, speed: float | None = None, order: int = 1) -> Red
     """
     if order not in (1, 2):
         raise InputError(f"order = {order!r}: expected 1 or 2")
+    from workbench.design.linearize import nomoto_from_plant  # python-control: on use
+
     nom = nomoto_from_plant(full, speed)
     U = nom.speed
     tl = full.length / U
@@ -160,6 +160,8 @@ def fitted_nomoto(full: Plant, angle: float = math.radians(10.0),
         U = float(np.mean(np.hypot(X[:, nav["u"]], v)))
     else:
         U = full.service_speed
+    from workbench.data.identify import YawData, fit_kt  # python-control: imported on use
+
     d = YawData(tr.t, X[:, nav["psi"]], X[:, nav["r"]], tr.input("delta"), U, full.name,
                 (0.0, float(tr.t[-1])))
     fit = fit_kt(d)
@@ -191,6 +193,8 @@ def linear_3dof(full: Plant, speed: float | None = None) -> ReducedModel:
     """
     for n in ("u", "v", "r"):
         full.state_index(n)
+    from workbench.design.linearize import linearize, straight_run  # python-control: on use
+
     op = straight_run(full, speed)
     vel = ["u", "v", "r"]
     sysl = linearize(full, op, states=vel)

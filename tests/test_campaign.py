@@ -53,6 +53,23 @@ def reference(scen, tmp_path_factory):
     return run_campaign(scen, RUNS, AXES, executor="serial", out_dir=out, progress=False)
 
 
+@pytest.fixture(scope="module")
+def dask_cluster():
+    """One plain two-worker ``LocalCluster`` and a client of it for the tests that hand a
+    cluster to the campaign (a pool given, or its address): started once for the file.
+    The campaigns that start their own private cluster (``executor="dask"`` without a
+    pool) are tested with it in :func:`test_interrupting_a_parallel_campaign_keeps_finished_runs`."""
+    pytest.importorskip("distributed")
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None, silence_logs=logging.ERROR,
+                      host="127.0.0.1") as cluster, Client(cluster) as client:
+        yield cluster, client
+
+
 def _metrics(res):
     return [(r["run_id"], r["status"], r["metrics"]) for r in res.records]
 
@@ -147,19 +164,6 @@ def test_seeds_and_variants_change_the_metrics(reference):
     assert set(reference.summary) >= {"rudder_rms_deg", "max_abs_rudder_deg"}
 
 
-def test_serial_processes_and_dask_give_identical_metrics(scen, reference, tmp_path):
-    procs = run_campaign(scen, RUNS, AXES, executor="processes", workers=2,
-                         out_dir=tmp_path / "p", progress=False)
-    dask = run_campaign(scen, RUNS, AXES, executor="dask", workers=2,
-                        out_dir=tmp_path / "d", progress=False)
-    assert _metrics(procs) == _metrics(reference)
-    assert _metrics(dask) == _metrics(reference)
-    # the work really was spread over two worker processes
-    assert len({r["worker"] for r in procs.records}) == 2
-    assert len({r["worker"] for r in dask.records}) == 2
-    assert procs.summary == reference.summary == dask.summary
-
-
 def test_store_files_match_returned_records(reference):
     store = CampaignStore(reference.out_dir)
     manifest = store.read_manifest()
@@ -227,7 +231,10 @@ def test_ctrl_c_leaves_a_consistent_store_and_the_command_resumes(tmp_path, exec
     scen_file = tmp_path / "short.toml"
     scen_file.write_text(text)
     out = tmp_path / "store"
-    cmd = [sys.executable, "-m", "workbench", "campaign", str(scen_file), "--runs", "60",
+    # 20 seeds x 2 variants: chunks of 5 runs (auto_chunk_size), so the first chunk stored
+    # leaves seven to interrupt
+    runs = 20
+    cmd = [sys.executable, "-m", "workbench", "campaign", str(scen_file), "--runs", str(runs),
            "--vary", "environment.wind.speed=5,12", "--executor", executor, "--workers", "2",
            "--out", str(out), "--json"]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
@@ -252,15 +259,15 @@ def test_ctrl_c_leaves_a_consistent_store_and_the_command_resumes(tmp_path, exec
     assert manifest["state"] == "interrupted"
     files = sorted(store.runs_dir.glob("*.json"))
     finished = len(files)
-    assert 2 <= finished < 120  # enough runs that the signal lands mid-campaign
+    assert 2 <= finished < 2 * runs  # enough runs that the signal lands mid-campaign
     for f in files:  # every stored record is complete
         rec = json.loads(f.read_text())
         assert rec["run_id"] == f.stem and rec["status"] == "ok"
     res = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
     assert res.returncode == 0, res.stderr
     doc = json.loads(res.stdout)
-    assert doc["skipped"] == finished and doc["executed"] == 120 - finished
-    assert doc["counts"]["ok"] == 120 and store.read_manifest()["state"] == "complete"
+    assert doc["skipped"] == finished and doc["executed"] == 2 * runs - finished
+    assert doc["counts"]["ok"] == 2 * runs and store.read_manifest()["state"] == "complete"
 
 
 # ----------------------------------------------------------------------------- failures
@@ -373,27 +380,37 @@ def test_worst_run_replot_is_identical(scen, reference, tmp_path):
     assert out["identical"] is True
 
 
-def test_an_existing_dask_cluster_by_address_and_a_reused_client(scen, reference, tmp_path):
+def test_serial_processes_and_dask_give_identical_metrics(scen, reference, tmp_path,
+                                                         dask_cluster):
+    procs = run_campaign(scen, RUNS, AXES, executor="processes", workers=2,
+                         out_dir=tmp_path / "p", progress=False)
+    # on the file's two-worker cluster (the executor's own private cluster gives the
+    # reference's metrics too: test_interrupting_a_parallel_campaign_keeps_finished_runs)
+    dask = run_campaign(scen, RUNS, AXES, executor="dask", pool=dask_cluster[1],
+                        out_dir=tmp_path / "d", progress=False)
+    assert _metrics(procs) == _metrics(reference)
+    assert _metrics(dask) == _metrics(reference)
+    # the work really was spread over two worker processes
+    assert len({r["worker"] for r in procs.records}) == 2
+    assert len({r["worker"] for r in dask.records}) == 2
+    assert procs.summary == reference.summary == dask.summary
+
+
+def test_an_existing_dask_cluster_by_address_and_a_reused_client(scen, reference, tmp_path,
+                                                                 dask_cluster):
     # regression: a scattered scenario with a content-hashed key was released by the
     # first campaign while the second one's tasks depended on it
-    import logging
-
-    from distributed import Client, LocalCluster
-
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=logging.ERROR,
-                      host="127.0.0.1") as cluster, \
-            Client(cluster) as client:
-        for i in range(2):
-            res = run_campaign(scen, RUNS, AXES, executor="dask", pool=client,
-                               out_dir=tmp_path / str(i), progress=False)
-            assert _metrics(res) == _metrics(reference)
-        assert client.status == "running"  # a pool given is not closed
-        res = run_campaign(scen, RUNS, AXES, executor="dask",
-                           scheduler=cluster.scheduler_address, out_dir=tmp_path / "addr",
-                           progress=False)
+    cluster, client = dask_cluster
+    for i in range(2):
+        res = run_campaign(scen, RUNS, AXES, executor="dask", pool=client,
+                           out_dir=tmp_path / str(i), progress=False)
         assert _metrics(res) == _metrics(reference)
-        assert len(cluster.scheduler_info["workers"]) == 2  # the cluster outlives the campaign
+    assert client.status == "running"  # a pool given is not closed
+    res = run_campaign(scen, RUNS, AXES, executor="dask",
+                       scheduler=cluster.scheduler_address, out_dir=tmp_path / "addr",
+                       progress=False)
+    assert _metrics(res) == _metrics(reference)
+    assert len(cluster.scheduler_info["workers"]) == 2  # the cluster outlives the campaign
 
 
 @pytest.mark.parametrize("executor", ["processes", "dask"])

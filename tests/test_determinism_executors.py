@@ -9,7 +9,6 @@ each run records that its BLAS/OpenMP pools were pinned to one thread.
 
 from __future__ import annotations
 
-import multiprocessing as mp
 from concurrent.futures import ProcessPoolExecutor
 
 import pytest
@@ -32,8 +31,10 @@ def _builtin() -> list[str]:
 def pools():
     pytest.importorskip("distributed")
     from workbench.campaign.dask_local import local_cluster
+    from workbench.campaign.executors import _process_context
 
-    procs = ProcessPoolExecutor(2, mp_context=mp.get_context("forkserver"))
+    # the campaign's own context: forkserver workers forked with the engine imported
+    procs = ProcessPoolExecutor(2, mp_context=_process_context())
     cluster, client = local_cluster(2)
     yield {"processes": procs, "dask": client}
     client.close()

@@ -116,14 +116,21 @@ def _iter_serial(fn: Worker, scenario: Any, specs: Sequence[RunSpec], **_: Any) 
         yield [(s, run_chunk(fn, scenario, [(s.variant, s.seed)])[0])]
 
 
+#: Modules the forkserver imports once, before it forks the workers: the engine and the
+#: built-in controller factories (they bring python-control, which imports matplotlib's
+#: pyplot), which every worker of every pool would otherwise import again on its first run.
+WORKER_PRELOAD: tuple[str, ...] = ("workbench.campaign.runner", "workbench.sim.engine",
+                                   "workbench.sim.factories.controllers")
+
+
 def _process_context() -> Any:
     import multiprocessing as mp
 
     # forkserver: workers fork from a clean server process (no threads inherited
-    # from the parent, unlike plain fork) that has imported the engine once.
+    # from the parent, unlike plain fork) that has imported WORKER_PRELOAD once.
     if "forkserver" in mp.get_all_start_methods():
         ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["workbench.campaign.runner", "workbench.sim.engine"])
+        ctx.set_forkserver_preload(list(WORKER_PRELOAD))
         return ctx
     return mp.get_context("spawn")
 

@@ -135,6 +135,21 @@ def _process_context() -> Any:
     return mp.get_context("spawn")
 
 
+def start_process_server() -> None:
+    """Start the forkserver of the ``processes`` executor now, without waiting for it.
+
+    Its :data:`WORKER_PRELOAD` imports then run while the caller prepares the campaign
+    (the caller's own first build imports the same modules), instead of after it; later
+    pools of this process fork their workers from the same server. Nothing happens
+    where there is no forkserver start method.
+    """
+    ctx = _process_context()
+    if ctx.get_start_method() == "forkserver":
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()
+
+
 def _iter_processes(fn: Worker, scenario: Any, specs: Sequence[RunSpec], workers: int,
                     chunk_size: int, pool: Any = None, **_: Any) -> Chunks:
     from concurrent.futures import ProcessPoolExecutor, as_completed

@@ -54,7 +54,7 @@ from typing import Any
 import numpy as np
 
 from plants.errors import InputError
-from workbench.campaign.executors import EXECUTORS, auto_chunk_size, run_chunk
+from workbench.campaign.executors import EXECUTORS, auto_chunk_size, run_chunk, start_process_server
 from workbench.campaign.executors import ITERATORS as _ITERATORS
 from workbench.campaign.guard import foreign, intact, seal, store_lock
 from workbench.campaign.results import CampaignResult, status_counts, summarize
@@ -209,6 +209,8 @@ def run_campaign(
     if base_seed is None:
         base_seed = int((getattr(scen, "data", {}) or {}).get("scenario", {}).get("seed", 0) or 0)
     specs = plan_runs(variants, runs, base_seed)
+    if executor == "processes" and pool is None:
+        start_process_server()  # its imports run alongside the build check below
     check_some_variant_builds(scen, variants, base_seed, worker)
     fp = scenario_fingerprint(scen)
     if parts_identity:

@@ -96,6 +96,11 @@ class NMPCConfig:
         Forward speed above which the safe stop reverses the propeller, m/s.
     ipopt_options : dict
         Extra IPOPT options.
+    ipopt_warm_options : dict
+        IPOPT options of the warm-started solves only, over ``ipopt_options`` (for
+        instance looser ``acceptable_*`` termination): the cold solves (the first
+        sample, a reset, the initialisation of the real-time iteration) keep
+        ``ipopt_options``.
     fatrop_options : dict
         Options of FATROP (``solver = "fatrop"``), by FATROP's names
         (:data:`FATROP_OPTIONS`), over the defaults of
@@ -163,6 +168,12 @@ class NMPCConfig:
         default qpOASES, an active-set solver hot-started from the previous call).
     condensed_qp_options : dict
         Extra options of that solver.
+    inexact_tolerance : float
+        Largest constraint violation (shooting gaps in state units, keep-out in m, the
+        other rows in their units) with which an iterate of IPOPT or FATROP stopped at
+        its iteration cap is still used as the plan (default 1e-4); above it the solve
+        counts as failed (the shifted previous plan applies). The keep-out rows are
+        hard: the plan's hull may enter the quay by at most this much.
     """
 
     dt: float = 1.0
@@ -209,6 +220,8 @@ class NMPCConfig:
     condensing: str = "none"
     condensed_qp_solver: str = "qpoases"
     condensed_qp_options: dict[str, Any] = field(default_factory=dict)
+    inexact_tolerance: float = 1e-4
+    ipopt_warm_options: dict[str, Any] = field(default_factory=dict)
 
     @property
     def reproducible(self) -> bool:
@@ -217,7 +230,8 @@ class NMPCConfig:
         False with a ``deadline`` or an IPOPT ``max_wall_time``: then whether a
         solve is cut short depends on the machine and its load.
         """
-        wall = any(k.removeprefix("ipopt.") == "max_wall_time" for k in self.ipopt_options)
+        wall = any(k.removeprefix("ipopt.") == "max_wall_time"
+                   for k in (*self.ipopt_options, *self.ipopt_warm_options))
         return self.deadline is None and not wall
 
     def validate(self, inputs: Sequence[str]) -> None:
@@ -238,6 +252,7 @@ class NMPCConfig:
                              "value >= 0")
         if self.rti_tolerance is not None:
             positive("rti_tolerance", self.rti_tolerance)
+        positive("inexact_tolerance", self.inexact_tolerance)
         if not (isinstance(self.rti_steps, int) and self.rti_steps >= 1):
             raise InputError(f"NMPC rti_steps = {self.rti_steps!r}; expected an integer >= 1")
         if self.compile_optimisation not in ("-O1", "-O2", "-O3"):

@@ -35,6 +35,7 @@ _FACTORY_KEYS = {
     "condensing", "condensed_qp_solver", "condensed_qp_options",
 }
 _FACTORY_KEYS |= {"fatrop_options"}
+_FACTORY_KEYS |= {"inexact_tolerance", "ipopt_warm_options"}
 
 
 def berthing_pose_and_quay(data: Mapping[str, Any]) -> tuple[tuple[float, float, float], Quay]:
@@ -192,6 +193,9 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
         condensed_qp_options=dict(section.get("condensed_qp_options", {})),
     )
     cfg.fatrop_options = dict(section.get("fatrop_options", {}))
+    if "inexact_tolerance" in section:
+        cfg.inexact_tolerance = float(section["inexact_tolerance"])
+    cfg.ipopt_warm_options = dict(section.get("ipopt_warm_options", {}))
     ctl = BerthingNMPC(model, pose, cfg)
     x0, u0 = plant.straight_run(float(data["ship"].get("speed", plant.service_speed)))
     ctl.set_last_command(dict(zip(names, np.asarray(u0, dtype=float).tolist(), strict=True)))

@@ -24,7 +24,8 @@ data (RTI) as generated C, derived from :attr:`BerthingOCP.structured`.
 
 Every solve returns a :class:`SolveOutcome`. A solve cut short (IPOPT at its
 iteration or wall-time cap, an interior-point QP stopped early) is accepted only
-when its iterate satisfies the constraints to 1e-4; each acceptance is counted
+when its iterate satisfies the constraints to 1e-4 (IPOPT and FATROP:
+:attr:`NMPCConfig.inexact_tolerance`); each acceptance is counted
 (:attr:`NLPSolver.inexact`), so a run reports how many of its plans were inexact.
 """
 
@@ -196,7 +197,10 @@ class IpoptSolver(NLPSolver):
                 "nlp_hess_l", [ocp.z, ocp.p, lam_f, lam_g],
                 [ca.triu(lam_f * ca.mtimes(Jr.T, Jr))],
                 ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
-        self._warm = ca.nlpsol("nmpc", "ipopt", nlp, opts)
+        warm = dict(opts)
+        warm.update({k if k.startswith("ipopt.") else f"ipopt.{k}": v
+                     for k, v in cfg.ipopt_warm_options.items()})
+        self._warm = ca.nlpsol("nmpc", "ipopt", nlp, warm)
         # cold starts (no previous solution): IPOPT's default barrier start, more iterations
         cold = {k: v for k, v in opts.items() if "warm_start" not in k and k != "ipopt.mu_init"}
         cold["ipopt.max_iter"] = max(3 * cfg.max_iter, 300)
@@ -231,9 +235,9 @@ class IpoptSolver(NLPSolver):
         if not ok and capped and np.isfinite(z).all():
             # as in a real-time iteration, an unconverged iterate (iteration cap, or the
             # wall-time cap of ipopt_options max_wall_time) is a usable plan when it is
-            # feasible: constraints to 1e-4, the keep-out to its margin
+            # feasible: constraints to inexact_tolerance (1e-4 by default)
             gv = np.asarray(sol["g"], dtype=float).ravel()
-            if bound_violation(ocp.lbg, gv, ocp.ubg) <= 1e-4:
+            if bound_violation(ocp.lbg, gv, ocp.ubg) <= self.cfg.inexact_tolerance:
                 ok = inexact = True
                 status = f"{status} (feasible iterate used)"
                 self.inexact += 1
@@ -559,9 +563,9 @@ class FatropSolver(NLPSolver):
         inexact = False
         if not ok and flag == 1 and np.isfinite(z).all():
             # as IpoptSolver: an iterate at the iteration cap is a usable plan when it is
-            # feasible (constraints to 1e-4, the keep-out to its margin)
+            # feasible (constraints to inexact_tolerance, 1e-4 by default)
             gv = np.asarray(sol["g"], dtype=float).ravel() / self._rows
-            if bound_violation(ocp.lbg, gv, ocp.ubg) <= 1e-4:
+            if bound_violation(ocp.lbg, gv, ocp.ubg) <= self.cfg.inexact_tolerance:
                 ok = inexact = True
                 status = f"{status} (feasible iterate used)"
                 self.inexact += 1

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_nmpc import BOUNDS_HI, BOUNDS_LO, make_controller
+from test_nmpc import BERTH, BOUNDS_HI, BOUNDS_LO, make_controller
 
 from controllers.nmpc import NMPCConfig
 from controllers.nmpc.solvers import bound_violation
@@ -54,3 +54,26 @@ def test_inexact_tolerance_is_checked():
     cfg = NMPCConfig(input_lower=BOUNDS_LO, input_upper=BOUNDS_HI, inexact_tolerance=0.0)
     with pytest.raises(InputError, match="inexact_tolerance = 0.0"):
         cfg.validate(list(BOUNDS_LO))
+
+
+def test_approach_options_reach_the_approach_solves_only():
+    """``ipopt_approach_options`` ``max_iter = 1``: the warm solves with the target
+    farther than ``reach`` (the berth 10 m ahead, reach 1.5 m) stop after one
+    iteration; near the berth (within reach) the warm solves keep the cap of 15.
+
+    Invariants: the iteration counts against the two caps; the controller's flag
+    follows its approach mode.
+    """
+    c = make_controller("ipopt", horizon=10, max_iter=15,
+                        ipopt_approach_options={"max_iter": 1})
+    c.step(0.0, EST, {})
+    assert c.solver.approach and c.diagnostics()["iterations"] > 1  # cold: its own cap
+    c.step(1.0, MOVED, {})
+    assert c.diagnostics()["iterations"] == 1
+    near = make_controller("ipopt", horizon=10, max_iter=15,
+                           ipopt_approach_options={"max_iter": 1})
+    est = dict(EST, x=BERTH[0] - 1.0, y=BERTH[1] - 0.3, u=0.05)
+    near.step(0.0, est, {})
+    near.step(1.0, dict(est, x=BERTH[0] - 0.9, u=0.05, psi=0.05), {})
+    assert not near.solver.approach
+    assert near.diagnostics()["iterations"] > 1

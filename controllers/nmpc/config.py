@@ -101,6 +101,10 @@ class NMPCConfig:
         instance looser ``acceptable_*`` termination): the cold solves (the first
         sample, a reset, the initialisation of the real-time iteration) keep
         ``ipopt_options``.
+    ipopt_approach_options : dict
+        IPOPT options of the warm solves of the approach (the target farther than
+        ``reach``: a point on the way, no terminal set), over ``ipopt_warm_options``;
+        the solves within ``reach`` of the berth keep ``ipopt_warm_options``.
     fatrop_options : dict
         Options of FATROP (``solver = "fatrop"``), by FATROP's names
         (:data:`FATROP_OPTIONS`), over the defaults of
@@ -222,6 +226,7 @@ class NMPCConfig:
     condensed_qp_options: dict[str, Any] = field(default_factory=dict)
     inexact_tolerance: float = 1e-4
     ipopt_warm_options: dict[str, Any] = field(default_factory=dict)
+    ipopt_approach_options: dict[str, Any] = field(default_factory=dict)
 
     @property
     def reproducible(self) -> bool:
@@ -231,7 +236,8 @@ class NMPCConfig:
         solve is cut short depends on the machine and its load.
         """
         wall = any(k.removeprefix("ipopt.") == "max_wall_time"
-                   for k in (*self.ipopt_options, *self.ipopt_warm_options))
+                   for k in (*self.ipopt_options, *self.ipopt_warm_options,
+                             *self.ipopt_approach_options))
         return self.deadline is None and not wall
 
     def validate(self, inputs: Sequence[str]) -> None:

@@ -349,9 +349,9 @@ class BerthingNMPC(Controller):
         if dist <= reach:
             if self._mode_far:
                 self.solver.forget()  # other active set: drop the multipliers
-            self._mode_far = False
+            self._mode_far = self.solver.approach = False
             return berth, tol, 1.0
-        self._mode_far = True
+        self._mode_far = self.solver.approach = True
         carrot = np.array([x0[ix], x0[iy]]) + d / dist * reach
         return np.array([carrot[0], carrot[1], berth[2]]), np.full(3, 1e3), 0.0
 

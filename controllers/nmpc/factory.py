@@ -35,7 +35,7 @@ _FACTORY_KEYS = {
     "condensing", "condensed_qp_solver", "condensed_qp_options",
 }
 _FACTORY_KEYS |= {"fatrop_options"}
-_FACTORY_KEYS |= {"inexact_tolerance", "ipopt_warm_options"}
+_FACTORY_KEYS |= {"inexact_tolerance", "ipopt_warm_options", "ipopt_approach_options"}
 
 
 def berthing_pose_and_quay(data: Mapping[str, Any]) -> tuple[tuple[float, float, float], Quay]:
@@ -196,6 +196,7 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
     if "inexact_tolerance" in section:
         cfg.inexact_tolerance = float(section["inexact_tolerance"])
     cfg.ipopt_warm_options = dict(section.get("ipopt_warm_options", {}))
+    cfg.ipopt_approach_options = dict(section.get("ipopt_approach_options", {}))
     ctl = BerthingNMPC(model, pose, cfg)
     x0, u0 = plant.straight_run(float(data["ship"].get("speed", plant.service_speed)))
     ctl.set_last_command(dict(zip(names, np.asarray(u0, dtype=float).tolist(), strict=True)))

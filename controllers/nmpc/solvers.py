@@ -109,6 +109,8 @@ class NLPSolver:
     """
 
     name = "base"
+    #: set by the controller: the target is the approach point, not the berth
+    approach = False
 
     def __init__(self, ocp: BerthingOCP, cfg: NMPCConfig) -> None:
         self.ocp = ocp
@@ -201,6 +203,12 @@ class IpoptSolver(NLPSolver):
         warm.update({k if k.startswith("ipopt.") else f"ipopt.{k}": v
                      for k, v in cfg.ipopt_warm_options.items()})
         self._warm = ca.nlpsol("nmpc", "ipopt", nlp, warm)
+        # the warm solves of the approach (NMPCConfig.ipopt_approach_options)
+        self._approach = self._warm
+        if cfg.ipopt_approach_options:
+            warm.update({k if k.startswith("ipopt.") else f"ipopt.{k}": v
+                         for k, v in cfg.ipopt_approach_options.items()})
+            self._approach = ca.nlpsol("nmpc_approach", "ipopt", nlp, warm)
         # cold starts (no previous solution): IPOPT's default barrier start, more iterations
         cold = {k: v for k, v in opts.items() if "warm_start" not in k and k != "ipopt.mu_init"}
         cold["ipopt.max_iter"] = max(3 * cfg.max_iter, 300)
@@ -221,7 +229,7 @@ class IpoptSolver(NLPSolver):
         ocp = self.ocp
         args: dict[str, Any] = {"x0": z0, "p": p, "lbx": ocp.lbz, "ubx": ocp.ubz,
                                 "lbg": ocp.lbg, "ubg": ocp.ubg}
-        solver = self._cold if cold else self._warm
+        solver = self._cold if cold else self._approach if self.approach else self._warm
         if self._lam_g is not None and not cold:
             args["lam_g0"] = self._lam_g
             args["lam_x0"] = self._lam_x

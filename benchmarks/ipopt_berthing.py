@@ -1,0 +1,161 @@
+"""IPOPT in the berthing NMPC: variants of its settings against the scenario's, per seed.
+
+``esso-berthing-nmpc`` with ``solver = "ipopt"`` and ``compiled = true``, run side by
+side in one process per seed: each variant (overrides of the scenario, below) on
+the same seed one after the other, so that a seed's variants share the machine's
+load. Per run: the berthing figures against the targets of the tests and the
+claims (final position within 0.06 m, heading within 2 deg, no quay contact, no
+safe-stop fallback), the work per warm sample (IPOPT iterations: median, p95,
+the share at the cap) and the solve CPU time of the solving thread per warm sample
+(``diag.solve_cpu_s``: median, p95; the first, cold solve left out), failures and
+inexact (capped, feasible) plans.
+
+The variants' settings were chosen on the seeds given with ``--seeds`` (1-10 by
+default); the claims study scores seeds 101-110, which this script must not be
+used on for choosing. Solve times are machine figures, reported with the load
+average (1 min) at each run's start. Not in CI (two 200 s closed loops per seed);
+``tests/test_berthing_closed_loop.py`` holds seeds 1-3 of the scenario.
+
+Usage::
+
+    .venv/bin/python benchmarks/ipopt_berthing.py [--seeds 1-10] [--jobs 2]
+        [--out docs]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+SCENARIO = "esso-berthing-nmpc"
+TARGETS = {"final_position_error_m": 0.06, "final_heading_error_deg": 2.0}
+#: variants: overrides of the scenario. ``scenario``: as the file is (warm solves capped
+#: at 15 iterations, a capped iterate used when feasible to 1e-4); ``acceptable-cap10``:
+#: warm solves stop at IPOPT's acceptable level after one iteration there (``tol`` 1e-2,
+#: constraints to 1e-3), cap 10, capped iterates used to 1e-3; ``approach-cap10``: the
+#: same termination and cap in the approach only (target beyond ``reach``); ``acceptable``:
+#: that termination at the cap of 15; ``h10-cap10`` / ``h10-cap8``: 10 intervals (20 s
+#: horizon), cap 10 / 8 (a new compiled build: minutes, once per machine)
+ACCEPTABLE = {"acceptable_iter": 1, "acceptable_tol": 1e-2, "acceptable_constr_viol_tol": 1e-3}
+VARIANTS: dict[str, dict[str, Any]] = {
+    "scenario": {},
+    "acceptable-cap10": {"controller.max_iter": 10, "controller.inexact_tolerance": 1e-3,
+                         "controller.ipopt_warm_options": ACCEPTABLE},
+    "approach-cap10": {"controller.ipopt_approach_options": {**ACCEPTABLE, "max_iter": 10}},
+    "acceptable": {"controller.ipopt_warm_options": ACCEPTABLE},
+    "h10-cap10": {"controller.horizon": 10, "controller.max_iter": 10},
+    "h10-cap8": {"controller.horizon": 10, "controller.max_iter": 8},
+}
+
+
+def one(seed: int, variants: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    """The closed loops of ``seed``, one per variant, in this process."""
+    from workbench.sim.engine import run
+    from workbench.sim.scenario import load_scenario
+
+    rows = []
+    for name, overrides in variants.items():
+        sc = load_scenario(SCENARIO).with_overrides(
+            {"controller.solver": "ipopt", "controller.compiled": True, **overrides})
+        cap = int(sc.data["controller"]["max_iter"])
+        load = os.getloadavg()[0]
+        r = run(sc, seed=seed)
+        m = r.metrics
+        it = r.log.series("diag.iterations")
+        solved = np.isfinite(it)
+        it = it[solved][1:]  # the warm samples: the first (cold) solve left out
+        cpu = r.log.series("diag.solve_cpu_s")[solved][1:] * 1e3
+        met = (r.status == "ok" and not m["contact"] and int(m["fallback_stop"]) == 0
+               and all(float(m[k]) <= v for k, v in TARGETS.items()))
+        rows.append({
+            "seed": seed, "variant": name, "max_iter": cap, "targets_met": bool(met),
+            **{k: float(m[k]) for k in ("final_position_error_m", "final_heading_error_deg",
+                                          "min_quay_clearance_m")},
+            "contact": bool(m["contact"]), "fallback_stop": int(m["fallback_stop"]),
+            "solver_failures": int(m["solver_failures"]),
+            "inexact_solves_accepted": int(m.get("inexact_solves_accepted", -1)),
+            "iterations_median": float(np.median(it)),
+            "iterations_p95": float(np.percentile(it, 95)),
+            "share_at_cap": float(np.mean(it >= cap)),
+            "solve_cpu_ms_warm_median": float(np.median(cpu)),
+            "solve_cpu_ms_warm_p95": float(np.percentile(cpu, 95)),
+            "load_average_1min": load,
+        })
+    return rows
+
+
+def _seeds(text: str) -> list[int]:
+    if "-" in text:
+        a, b = (int(s) for s in text.split("-"))
+        return list(range(a, b + 1))
+    return [int(s) for s in text.split(",")]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the study, write the JSON and Markdown; exit 1 if a target is missed."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seeds", default="1-10")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", default=str(ROOT / "docs"))
+    ap.add_argument("--variants", default=",".join(VARIANTS),
+                    help="comma-separated names of VARIANTS (the first is the baseline)")
+    args = ap.parse_args(argv)
+    seeds = _seeds(args.seeds)
+    chosen = {v: VARIANTS[v] for v in args.variants.split(",")}
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        rows = [r for rs in pool.map(one, seeds, [chosen] * len(seeds)) for r in rs]
+    doc = {"scenario": SCENARIO, "seeds": seeds, "chosen_on": seeds, "targets": TARGETS,
+           "variants": chosen, "runs": rows, "cpu_count": os.cpu_count(),
+           "jobs": args.jobs}
+    out = Path(args.out)
+    (out / "ipopt_berthing.json").write_text(json.dumps(doc, indent=2) + "\n")
+    md = [f"# IPOPT berthing on seeds {args.seeds}: variants of its settings", "",
+          f"`python benchmarks/ipopt_berthing.py --seeds {args.seeds} --jobs {args.jobs} "
+          f"--variants {args.variants}`: `{SCENARIO}`, IPOPT with `compiled = true`; per "
+          "seed the variants (`VARIANTS` of the script) run one after the other in one "
+          "process. Targets: final position within "
+          "0.06 m, heading within 2 deg, no contact, no safe stop. Chosen on these seeds. "
+          "CPU: the solving thread per warm sample (the cold first solve left out); "
+          "machine figures at the load average given (1 min, "
+          f"{os.cpu_count()} CPUs, shared).", "",
+          "| seed | variant | cap | targets | position (m) | heading (deg) | min clearance (m) "
+          "| failures | inexact used | iterations median / p95 | at cap | CPU median / p95 "
+          "(ms) | load |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(rows, key=lambda r: (r["seed"], list(chosen).index(r["variant"]))):
+        md.append(f"| {r['seed']} | {r['variant']} | {r['max_iter']} | "
+                  f"{'met' if r['targets_met'] else 'MISSED'} | "
+                  f"{r['final_position_error_m']:.4f} | {r['final_heading_error_deg']:.2f} | "
+                  f"{r['min_quay_clearance_m']:.3f} | {r['solver_failures']} | "
+                  f"{r['inexact_solves_accepted']} | {r['iterations_median']:g} / "
+                  f"{r['iterations_p95']:g} | {100 * r['share_at_cap']:.0f} % | "
+                  f"{r['solve_cpu_ms_warm_median']:.1f} / {r['solve_cpu_ms_warm_p95']:.1f} | "
+                  f"{r['load_average_1min']:.1f} |")
+    md.append("")
+    first = next(iter(chosen))
+    base = {r["seed"]: r for r in rows if r["variant"] == first}
+    for v in chosen:
+        sel = [r for r in rows if r["variant"] == v]
+        p95 = [r["solve_cpu_ms_warm_p95"] for r in sel]
+        ratio = [r["solve_cpu_ms_warm_p95"] / base[r["seed"]]["solve_cpu_ms_warm_p95"]
+                 for r in sel]
+        md.append(f"- `{v}`: targets met on {sum(r['targets_met'] for r in sel)} of "
+                  f"{len(sel)}; warm CPU p95 {min(p95):.1f}-{max(p95):.1f} ms, per seed "
+                  f"{min(ratio):.2f}-{max(ratio):.2f} times `{first}`'s.")
+    (out / "ipopt_berthing.md").write_text("\n".join(md) + "\n")
+    print("\n".join(md))
+    return 0 if all(r["targets_met"] for r in rows if r["variant"] == first) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -48,6 +48,7 @@ from numpy.typing import NDArray
 from controllers.nmpc.config import CONDENSED_QP_SOLVERS, NMPCConfig
 from controllers.nmpc.ocp import BerthingOCP
 from controllers.nmpc.solvers import RTISolver, bound_violation
+from plants.core import FastFunction, compile_function
 from plants.errors import InputError
 
 __all__ = ["CondensedQP", "CondensedRTISolver", "CONDENSED_QP_SOLVERS"]
@@ -304,18 +305,177 @@ class CondensedQP:
         self._ais_perm = self._csr_permutation(self.Ais)
         self._Jrs_csr = self.Jrs.tocsr()
         self._jrs_perm = self._csr_permutation(self.Jrs)
+        # move blocking of the input step and the fused (one-function) construction
+        self.Tb = self._blocking_matrix(ocp, cfg, wpos)
+        self.nd_b = self.Tb.shape[1]
+        self.nw_b = self.nd_b + self.nw - self.nd
+        self.fused = bool(cfg.compiled) or cfg.move_blocking is not None
+        if self.fused:
+            self.nw, self.nd, self._nw_full, self._nd_full = (self.nw_b, self.nd_b,
+                                                              self.nw, self.nd)
+            self._fused_fun = self._fused_function(ocp, cfg)  # sets na (rows kept)
         with _quiet_stdout():
             self._qp = self._conic(cfg)
             self._qbuf, self._qeval = self._qp.buffer()
         self._q_in = {n: np.zeros(self._qp.nnz_in(n)) for n in
                       ("g", "lba", "uba", "lbx", "ubx", "x0", "lam_x0", "lam_a0")}
-        self._q_in["h"] = self.H.reshape(-1)  # symmetric: row- and column-major alike
-        self._q_in["a"] = self._AT.reshape(-1)
+        if self.fused:
+            self._q_in["h"] = np.zeros(self.nw * self.nw)
+            self._q_in["a"] = np.zeros(self.na * self.nw)
+            self.H = self._q_in["h"].reshape(self.nw, self.nw)
+            self.A = self._q_in["a"].reshape(self.nw, self.na).T
+            self.G = np.zeros((self.nd, S.size)).T
+            self.c = np.zeros(S.size)
+            # H = [stack' stack + diag(Tb' reg_wd Tb), 0; 0, diag(reg_ws)]
+            self._stack_T = np.zeros((self.nd, self.res.size + S.size))
+            self._hdd = np.zeros((self.nd, self.nd))
+            self._hdd_diag = self.Tb.T @ self.reg_w[:self._nd_full]
+            self.H[np.arange(self.nd, self.nw), np.arange(self.nd, self.nw)] = \
+                self.reg_w[self._nd_full:]
+            self._fbuf, self._feval = self._fused_fun.buffer()
+            self._fbuf.set_arg(0, memoryview(self._z))
+            self._fbuf.set_arg(1, memoryview(self._p))
+            for i, arr in enumerate([self._stack_T.reshape(-1), self._q_in["g"], self._q_in["a"],
+                                     self._q_in["lba"], self._q_in["uba"], self._q_in["lbx"],
+                                     self._q_in["ubx"], self.G.T.reshape(-1), self.c]):
+                self._fbuf.set_res(i, memoryview(arr))
+        else:
+            self._q_in["h"] = self.H.reshape(-1)  # symmetric: row- and column-major alike
+            self._q_in["a"] = self._AT.reshape(-1)
         self._q_out = {n: np.zeros(self._qp.nnz_out(n)) for n in ("x", "lam_a", "lam_x")}
         for n, arr in self._q_in.items():
             self._qbuf.set_arg(self._qp.index_in(n), memoryview(arr))
         for n, arr in self._q_out.items():
             self._qbuf.set_res(self._qp.index_out(n), memoryview(arr))
+
+    def _blocking_matrix(self, ocp: BerthingOCP, cfg: NMPCConfig, wpos: Array) -> Array:
+        """``Tb`` (dynamic controls x reduced controls, 0/1): the input step of every
+        stage of a block of :attr:`NMPCConfig.move_blocking` is one reduced variable;
+        the other dynamic controls (terminal carry slacks) keep their own. The identity
+        without blocking. Columns in the order of first appearance."""
+        nd = self.nd
+        owner = [-1] * nd  # (block, input) id per dynamic control, or -1
+        blocks = cfg.move_blocking if cfg.move_blocking is not None else [1] * cfg.horizon
+        stage_block = np.repeat(np.arange(len(blocks)), blocks)
+        nu = ocp.zlay.length(("u", 0))
+        for k in range(cfg.horizon):
+            pos = wpos[np.arange(ocp.zlay["u", k].start, ocp.zlay["u", k].stop)]
+            for i, j in enumerate(pos):
+                if 0 <= j < nd:
+                    owner[int(j)] = int(stage_block[k]) * nu + i
+        cols: dict[Any, int] = {}
+        T = np.zeros((nd, nd))
+        for j in range(nd):
+            key = ("u", owner[j]) if owner[j] >= 0 else ("own", j)
+            col = cols.setdefault(key, len(cols))
+            T[j, col] = 1.0
+        return T[:, :len(cols)]
+
+    def _fused_function(self, ocp: BerthingOCP, cfg: NMPCConfig) -> ca.Function:
+        """One function ``(z, p) -> (H, g, A, lba, uba, lbx, ubx, G, c)`` of the
+        condensed (and move-blocked) QP: the elimination of :meth:`build` written
+        symbolically on the problem with one model call per stage
+        (:attr:`BerthingOCP.structured`) and compiled with
+        :func:`plants.core.compile_function` (``compiled``; else the SX problem in
+        CasADi's virtual machine). Dense outputs, column-major, as the QP solver
+        reads them."""
+        st = ocp.structured if cfg.compiled else None
+        if st is not None:
+            z, P, res_e, g_e = st.z, st.p, st.residuals, st.g
+        else:
+            z, P, res_e, g_e = ocp.z, ocp.p, ocp.residuals, ocp.g
+        Jr = ca.jacobian(res_e, z)
+        Jg = ca.jacobian(g_e, z)
+        Tb = ca.DM(self.Tb)
+        nd_f, nd, nw_f = self._nd_full, self.nd, self._nw_full
+        S, W = self.S.tolist(), self.W.tolist()
+        Wd, Ws = W[:nd_f], W[nd_f:]
+        lbg = self.ocp.lbg
+        init_of = {int(self.S[int(pos)]): int(r)
+                   for pos, r in zip(self.init_pos, self.init_rows, strict=True)}
+        # node 0: the initial-value rows, in the order of the states of node 0
+        cur0 = self._stages[0][0]
+        rows0 = [init_of[int(self.S[i])] for i in range(cur0.start, cur0.stop)]
+        c_k = ca.DM(lbg[rows0]) - g_e[rows0]
+        G_k = ca.MX(len(rows0), nd) if isinstance(z, ca.MX) else ca.SX(len(rows0), nd)
+        Gs, cs = [G_k], [c_k]
+        gap_of_pos = dict(zip(self._gap_pos.tolist(), self._gap_rows.tolist(), strict=True))
+        for cur, nxt, wd in self._stages:
+            rows = [gap_of_pos[i] for i in range(nxt.start, nxt.stop)]
+            cur_cols = [S[i] for i in range(cur.start, cur.stop)]
+            A_k = Jg[rows, cur_cols]
+            if wd.size:
+                B_k = ca.mtimes(Jg[rows, [W[int(j)] for j in wd]], Tb[wd.tolist(), :])
+                G_k = ca.mtimes(A_k, G_k) + B_k
+            else:
+                G_k = ca.mtimes(A_k, G_k)
+            c_k = ca.mtimes(A_k, c_k) + g_e[rows] - ca.DM(lbg[rows])
+            Gs.append(G_k)
+            cs.append(c_k)
+        G = ca.vertcat(*Gs)
+        c = ca.vertcat(*cs)
+        Jrs = Jr[:, S]
+        R = ca.mtimes(Jrs, G) + ca.mtimes(Jr[:, Wd], Tb)
+        r0 = res_e + ca.mtimes(Jrs, c)
+        reg_s = ca.DM(self.reg_s)
+        # the Hessian's dense block is stack' stack (+ a diagonal): the product is left
+        # to BLAS (:meth:`build`), which is faster at it than the generated loops
+        stack = ca.vertcat(R, ca.mtimes(ca.diag(ca.DM(self.sqrt_reg_s)), G))
+        grad_d = (ca.mtimes(Tb.T, ca.DM(self.lin_w[:nd_f])) + ca.mtimes(R.T, r0)
+                  + ca.mtimes(G.T, reg_s * c + ca.DM(self.lin_s)))
+        grad = ca.vertcat(grad_d, ca.DM(self.lin_w[nd_f:]))
+        ineq = self.ineq.tolist()
+        Ais = Jg[ineq, S]
+        A_top = ca.horzcat(ca.mtimes(Ais, G) + ca.mtimes(Jg[ineq, Wd], Tb), Jg[ineq, Ws])
+        gi = g_e[ineq] + ca.mtimes(Ais, c)
+        lba, uba = ca.DM(self.lbi) - gi, ca.DM(self.ubi) - gi
+        zs = z[S] + c
+        A_all = A_top
+        if self._rows_s_set:
+            rs = self._rows_s.tolist()
+            A_all = ca.vertcat(A_top, ca.horzcat(G[rs, :], ca.DM(len(rs), nw_f - nd_f)))
+            lba = ca.vertcat(lba, ca.DM(self.lbs[rs]) - zs[rs])
+            uba = ca.vertcat(uba, ca.DM(self.ubs[rs]) - zs[rs])
+        # rows that are zero in the controls at two random points are left out: the
+        # input rate rows inside a block (u_k - u_{k-1} with one step for both), which
+        # a blocked step cannot move and the shifted plan satisfies
+        a_fun = ca.Function("a_rows", [z, P], [A_all])
+        rng = np.random.default_rng(2)
+        nz_rows = np.zeros(A_all.shape[0], dtype=bool)
+        for _ in range(2):
+            a_num = np.asarray(a_fun(rng.standard_normal(z.numel()),
+                                     rng.standard_normal(P.numel())))
+            nz_rows |= np.any(a_num != 0.0, axis=1)
+        keep = np.flatnonzero(nz_rows)
+        self._kept_rows = keep
+        self.na = int(keep.size)
+        kl = keep.tolist()
+        A_all, lba, uba = A_all[kl, :], lba[kl], uba[kl]
+        zw = z[W]
+        lbx = [ca.DM(self.lbw[i]) - zw[i] for i in range(nw_f)]
+        ubx = [ca.DM(self.ubw[i]) - zw[i] for i in range(nw_f)]
+        for i, j in zip(self._merge_s.tolist(), self._merge_w.tolist(), strict=True):
+            lbx[j] = ca.fmax(lbx[j], ca.DM(self.lbs[i]) - zs[i])
+            ubx[j] = ca.fmin(ubx[j], ca.DM(self.ubs[i]) - zs[i])
+        # a blocked input: the intersection of its stages' bounds
+        lbr: list[Any] = [None] * nd
+        ubr: list[Any] = [None] * nd
+        for j in range(nd_f):
+            col = int(np.flatnonzero(self.Tb[j])[0])
+            lbr[col] = lbx[j] if lbr[col] is None else ca.fmax(lbr[col], lbx[j])
+            ubr[col] = ubx[j] if ubr[col] is None else ca.fmin(ubr[col], ubx[j])
+        # (the stages' bounds can cross by rounding where the plan sits on a bound)
+        ubr = [ub if ub is lb else ca.fmax(ub, lb) for lb, ub in zip(lbr, ubr, strict=True)]
+        lbx_v = ca.vertcat(*lbr, *lbx[nd_f:])
+        ubx_v = ca.vertcat(*ubr, *ubx[nd_f:])
+        fun = ca.Function("rti_condensed_qp_data", [z, P],
+                          [ca.densify(stack), ca.densify(grad), ca.densify(A_all),
+                           ca.densify(lba),
+                           ca.densify(uba), ca.densify(lbx_v), ca.densify(ubx_v),
+                           ca.densify(G), ca.densify(c)])
+        if st is not None:
+            return compile_function(fun, cfg.compile_optimisation)
+        return fun
 
     @staticmethod
     def _nz_positions(m: sps.csc_matrix) -> tuple[Array, Array]:
@@ -353,6 +513,13 @@ class CondensedQP:
         gradient, :attr:`A` and the bounds (held in the QP solver's inputs)."""
         self._z[:] = z
         self._p[:] = p
+        if self.fused:
+            self._feval()
+            X, hdd, nd = self._stack_T, self._hdd, self.nd
+            np.matmul(X, X.T, out=hdd)
+            hdd.reshape(-1)[::nd + 1] += self._hdd_diag
+            self.H[:nd, :nd] = hdd
+            return
         self._eval()
         G, c, gv, lbg = self.G, self.c, self.gv, self.ocp.lbg
         nd, ni = self.nd, self._ni
@@ -402,7 +569,8 @@ class CondensedQP:
             np.maximum.at(lbx, mw, self.lbs[ms] - zs[ms])
             np.minimum.at(ubx, mw, self.ubs[ms] - zs[ms])
 
-    def solve(self, z: Array, p: Array, warm: bool) -> tuple[Array, bool, float]:
+    def solve(self, z: Array, p: Array, warm: bool,
+              check: bool = True) -> tuple[Array, bool, float]:
         """The step ``dz`` of the QP at ``(z, p)``.
 
         Parameters
@@ -412,6 +580,9 @@ class CondensedQP:
         warm : bool
             Start the QP solver from the previous call's multipliers (solvers that
             keep their own active set, such as qpOASES, hot-start regardless).
+        check : bool
+            Compute ``violation`` (else NaN: the scheme checks the nonlinear
+            constraints itself).
 
         Returns
         -------
@@ -420,7 +591,8 @@ class CondensedQP:
         ok : bool
             The QP solver reported success.
         violation : float
-            Largest violation of the condensed constraints and bounds by the step.
+            Largest violation of the condensed constraints and bounds by the step
+            (NaN without ``check``).
         """
         self.build(z, p)
         q, o = self._q_in, self._q_out
@@ -435,10 +607,17 @@ class CondensedQP:
         self._qeval()
         ok = bool(self._qbuf.stats().get("success", False))
         w = o["x"]
-        a = self.A @ w
-        viol = max(bound_violation(q["lba"], a, q["uba"]), bound_violation(q["lbx"], w, q["ubx"]))
+        viol = np.nan
+        if check:
+            a = self.A @ w
+            viol = max(bound_violation(q["lba"], a, q["uba"]),
+                       bound_violation(q["lbx"], w, q["ubx"]))
         dz = np.empty(self._z.size)
-        dz[self.W] = w
+        if self.fused:
+            nd = self.nd
+            dz[self.W] = np.concatenate([self.Tb @ w[:nd], w[nd:]])
+        else:
+            dz[self.W] = w
         dz[self.S] = self.G @ w[:self.nd] + self.c
         return dz, ok, viol
 
@@ -468,6 +647,10 @@ class CondensedRTISolver(RTISolver):
         # steps are the condensed ones
         self._sparse_sqp_step = self._sqp_step
         self._sqp_step = self._condensed_sqp_step
+        # the constraint check of each step through the buffer interface (no DM
+        # conversions); it returns a (reused) array as the ordinary call's values
+        self._g_fast = FastFunction(self._g)
+        self._g = self._g_fast
 
     def reset(self) -> None:
         """Forget everything, counters included."""
@@ -476,7 +659,7 @@ class CondensedRTISolver(RTISolver):
         self.dense_qps = 0
 
     def _condensed_sqp_step(self, z: Array, p: Array) -> tuple[Array, bool, bool]:
-        dz, ok, _ = self.cqp.solve(z, p, warm=True)
+        dz, ok, _ = self.cqp.solve(z, p, warm=True, check=False)
         self.dense_qps += 1
         if ok and np.isfinite(dz).all():
             return z + dz, True, False

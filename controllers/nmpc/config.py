@@ -163,6 +163,14 @@ class NMPCConfig:
         default qpOASES, an active-set solver hot-started from the previous call).
     condensed_qp_options : dict
         Extra options of that solver.
+    move_blocking : list of int or None
+        With ``condensing = "full"``: the numbers of consecutive stages (summing to
+        ``horizon``) over which the condensed QP holds each input's step ``du``
+        (one QP variable per input and block instead of per stage; the slacks stay per
+        stage). The step is blocked, not the plan: the linearisation point (the
+        shifted previous plan) keeps its own inputs. None (default): no blocking.
+        With ``compiled`` or blocking the QP data and the elimination are one CasADi
+        function (:meth:`controllers.nmpc.condensing.CondensedQP.build`).
     """
 
     dt: float = 1.0
@@ -209,6 +217,7 @@ class NMPCConfig:
     condensing: str = "none"
     condensed_qp_solver: str = "qpoases"
     condensed_qp_options: dict[str, Any] = field(default_factory=dict)
+    move_blocking: list[int] | None = None
 
     @property
     def reproducible(self) -> bool:
@@ -268,11 +277,21 @@ class NMPCConfig:
             if self.solver != "rti":
                 raise InputError(f"NMPC condensing = 'full' needs solver = 'rti'; got solver "
                                  f"= {self.solver!r}")
+            if self.move_blocking is not None:
+                mb = self.move_blocking
+                if (not isinstance(mb, list | tuple) or not mb
+                        or not all(isinstance(b, int) and not isinstance(b, bool) and b >= 1
+                                   for b in mb) or sum(mb) != self.horizon):
+                    raise InputError(f"NMPC move_blocking = {mb!r}; expected a list of "
+                                     f"integers >= 1 summing to horizon = {self.horizon}")
             if (self.condensed_qp_solver not in CONDENSED_QP_SOLVERS
                     or not ca.has_conic(self.condensed_qp_solver)):
                 raise InputError(
                     f"NMPC condensed_qp_solver = {self.condensed_qp_solver!r}; expected one "
                     f"of {', '.join(CONDENSED_QP_SOLVERS)} (available in this CasADi build)")
+        if self.move_blocking is not None and self.condensing != "full":
+            raise InputError(f"NMPC move_blocking = {self.move_blocking!r} needs condensing = "
+                             f"'full'; got condensing = {self.condensing!r}")
         if self.deadline is not None:
             positive("deadline", self.deadline)
         if not (math.isfinite(self.delay) and self.delay >= 0):

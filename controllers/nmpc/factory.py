@@ -35,6 +35,7 @@ _FACTORY_KEYS = {
     "condensing", "condensed_qp_solver", "condensed_qp_options",
 }
 _FACTORY_KEYS |= {"fatrop_options"}
+_FACTORY_KEYS |= {"move_blocking"}
 
 
 def berthing_pose_and_quay(data: Mapping[str, Any]) -> tuple[tuple[float, float, float], Quay]:
@@ -103,7 +104,7 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
         largest actuator dead time), ``stop_propeller`` (rps), ``stop_speed`` (m/s),
         ``ipopt_options``, ``compiled`` (bool), ``compile_optimisation``, ``condensing``
         ("none" | "full"), ``condensed_qp_solver``, ``condensed_qp_options``,
-        ``fatrop_options`` (``solver = "fatrop"``).
+        ``fatrop_options`` (``solver = "fatrop"``), ``move_blocking`` (stages per block).
     scenario : Scenario
         For ``[reference.berth]`` (:func:`berthing_pose_and_quay`) and the
         actuator rates.
@@ -192,6 +193,8 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
         condensed_qp_options=dict(section.get("condensed_qp_options", {})),
     )
     cfg.fatrop_options = dict(section.get("fatrop_options", {}))
+    if section.get("move_blocking") is not None:
+        cfg.move_blocking = list(section["move_blocking"])
     ctl = BerthingNMPC(model, pose, cfg)
     x0, u0 = plant.straight_run(float(data["ship"].get("speed", plant.service_speed)))
     ctl.set_last_command(dict(zip(names, np.asarray(u0, dtype=float).tolist(), strict=True)))

@@ -372,20 +372,27 @@ class CondensedQP:
         return T[:, :len(cols)]
 
     def _fused_function(self, ocp: BerthingOCP, cfg: NMPCConfig) -> ca.Function:
-        """One function ``(z, p) -> (H, g, A, lba, uba, lbx, ubx, G, c)`` of the
+        """One function ``(z, p) -> (stack, g, A, lba, uba, lbx, ubx, G, c)`` of the
         condensed (and move-blocked) QP: the elimination of :meth:`build` written
         symbolically on the problem with one model call per stage
         (:attr:`BerthingOCP.structured`) and compiled with
         :func:`plants.core.compile_function` (``compiled``; else the SX problem in
-        CasADi's virtual machine). Dense outputs, column-major, as the QP solver
-        reads them."""
+        CasADi's virtual machine: the SX data, the elimination in MX). Dense outputs,
+        column-major, as the QP solver reads them; the Hessian's dense block as the
+        factor ``stack`` of ``stack' stack``."""
         st = ocp.structured if cfg.compiled else None
         if st is not None:
             z, P, res_e, g_e = st.z, st.p, st.residuals, st.g
+            Jr = ca.jacobian(res_e, z)
+            Jg = ca.jacobian(g_e, z)
         else:
-            z, P, res_e, g_e = ocp.z, ocp.p, ocp.residuals, ocp.g
-        Jr = ca.jacobian(res_e, z)
-        Jg = ca.jacobian(g_e, z)
+            # the data as one SX function, the elimination on its outputs in MX (an
+            # elimination written in SX would expand every product into scalars)
+            data = ca.Function("rti_fused_data", [ocp.z, ocp.p], [
+                ocp.residuals, ocp.g, ca.jacobian(ocp.residuals, ocp.z),
+                ca.jacobian(ocp.g, ocp.z)])
+            z, P = ca.MX.sym("z", ocp.z.numel()), ca.MX.sym("p", ocp.p.numel())
+            res_e, g_e, Jr, Jg = data(z, P)
         Tb = ca.DM(self.Tb)
         nd_f, nd, nw_f = self._nd_full, self.nd, self._nw_full
         S, W = self.S.tolist(), self.W.tolist()
@@ -397,7 +404,7 @@ class CondensedQP:
         cur0 = self._stages[0][0]
         rows0 = [init_of[int(self.S[i])] for i in range(cur0.start, cur0.stop)]
         c_k = ca.DM(lbg[rows0]) - g_e[rows0]
-        G_k = ca.MX(len(rows0), nd) if isinstance(z, ca.MX) else ca.SX(len(rows0), nd)
+        G_k = ca.MX(len(rows0), nd)
         Gs, cs = [G_k], [c_k]
         gap_of_pos = dict(zip(self._gap_pos.tolist(), self._gap_rows.tolist(), strict=True))
         for cur, nxt, wd in self._stages:

@@ -314,6 +314,7 @@ class CondensedQP:
             self.nw, self.nd, self._nw_full, self._nd_full = (self.nw_b, self.nd_b,
                                                               self.nw, self.nd)
             self._fused_fun = self._fused_function(ocp, cfg)  # sets na (rows kept)
+        self._ret_is_status = cfg.condensed_qp_solver == "qpoases"
         with _quiet_stdout():
             self._qp = self._conic(cfg)
             self._qbuf, self._qeval = self._qp.buffer()
@@ -612,7 +613,10 @@ class CondensedQP:
             q["lam_a0"][:] = 0.0
             q["x0"][:] = 0.0
         self._qeval()
-        ok = bool(self._qbuf.stats().get("success", False))
+        if self._ret_is_status:
+            ok = self._qbuf.ret() == 0  # qpOASES: nonzero unless solved (no stats dict)
+        else:
+            ok = bool(self._qbuf.stats().get("success", False))
         w = o["x"]
         viol = np.nan
         if check:

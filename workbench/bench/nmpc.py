@@ -45,6 +45,14 @@ PAIRS = (("ipopt-compiled", "ipopt"), ("rti-adaptive-compiled", "rti-adaptive"),
 #: same NLP with the SX functions, its CPU-time ratio to IPOPT's side by side
 VARIANTS["fatrop"] = ({"controller.solver": "fatrop"}, ("p95", 20.0))
 PAIRS = (*PAIRS, ("fatrop", "ipopt"))
+#: the condensed QP built by one compiled function, the input step held over blocks of
+#: 1, 2, 4 and 8 stages (``controller.move_blocking``), against the condensed scheme
+VARIANTS["rti-adaptive-blocked"] = ({"controller.solver": "rti", "controller.rti_steps": 3,
+                                     "controller.condensing": "full",
+                                     "controller.compiled": True,
+                                     "controller.move_blocking": [1, 2, 4, 8]},
+                                    ("median", 2.0))
+PAIRS = (*PAIRS, ("rti-adaptive-blocked", "rti-adaptive-condensed"))
 
 
 def nmpc_berthing_case(seed: int = 1) -> dict[str, Any]:

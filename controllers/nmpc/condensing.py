@@ -25,7 +25,14 @@ function called through :meth:`casadi.Function.buffer` into preallocated numpy
 arrays; the elimination is a numpy recursion over the stages. The dense QP is
 solved by a CasADi conic solver (``condensed_qp_solver``, default qpOASES, which the
 CasADi interface hot-starts from the previous call's active set); a QP it fails on
-is solved sparse by the scheme's ``qp_solver`` (HPIPM). ``docs/benchmarks.md`` has
+is solved sparse by the scheme's ``qp_solver`` (HPIPM).
+
+With ``compiled`` or ``move_blocking`` the data and the elimination are one CasADi
+function instead, compiled with ``compiled``, whose outputs are the QP solver's
+input buffers (the Hessian's dense block ``stack' stack`` by one BLAS product).
+``move_blocking`` holds each input's step over blocks of stages: one QP variable per
+input and block, the input-rate rows inside a block (which such a step cannot move)
+left out. ``docs/benchmarks.md`` has
 the figures: the same steps as the sparse QP, and where the time of a step goes.
 """
 
@@ -112,10 +119,11 @@ class CondensedQP:
     reg : ndarray
         Diagonal added to the Gauss-Newton Hessian (per entry of ``z``).
     cfg : NMPCConfig
-        ``condensed_qp_solver``, ``condensed_qp_options``. The data function stays
-        in CasADi's virtual machine with ``compiled`` (the rest of the scheme, the
-        IPOPT initialisation and the constraint check, is compiled as without
-        condensing).
+        ``condensed_qp_solver``, ``condensed_qp_options``, ``move_blocking``. Without
+        ``compiled`` and blocking, the QP data come from one SX function and the
+        elimination is the numpy recursion of :meth:`build`; with either, the data and
+        the elimination are one function (:meth:`_fused_function`; generated C with
+        ``compiled``, built from :attr:`BerthingOCP.structured`).
 
     Raises
     ------

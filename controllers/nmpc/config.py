@@ -178,6 +178,14 @@ class NMPCConfig:
         its iteration cap is still used as the plan (default 1e-4); above it the solve
         counts as failed (the shifted previous plan applies). The keep-out rows are
         hard: the plan's hull may enter the quay by at most this much.
+    move_blocking : list of int or None
+        With ``condensing = "full"``: the numbers of consecutive stages (summing to
+        ``horizon``) over which the condensed QP holds each input's step ``du``
+        (one QP variable per input and block instead of per stage; the slacks stay per
+        stage). The step is blocked, not the plan: the linearisation point (the
+        shifted previous plan) keeps its own inputs. None (default): no blocking.
+        With ``compiled`` or blocking the QP data and the elimination are one CasADi
+        function (:meth:`controllers.nmpc.condensing.CondensedQP.build`).
     """
 
     dt: float = 1.0
@@ -227,6 +235,7 @@ class NMPCConfig:
     inexact_tolerance: float = 1e-4
     ipopt_warm_options: dict[str, Any] = field(default_factory=dict)
     ipopt_approach_options: dict[str, Any] = field(default_factory=dict)
+    move_blocking: list[int] | None = None
 
     @property
     def reproducible(self) -> bool:
@@ -289,11 +298,21 @@ class NMPCConfig:
             if self.solver != "rti":
                 raise InputError(f"NMPC condensing = 'full' needs solver = 'rti'; got solver "
                                  f"= {self.solver!r}")
+            if self.move_blocking is not None:
+                mb = self.move_blocking
+                if (not isinstance(mb, list | tuple) or not mb
+                        or not all(isinstance(b, int) and not isinstance(b, bool) and b >= 1
+                                   for b in mb) or sum(mb) != self.horizon):
+                    raise InputError(f"NMPC move_blocking = {mb!r}; expected a list of "
+                                     f"integers >= 1 summing to horizon = {self.horizon}")
             if (self.condensed_qp_solver not in CONDENSED_QP_SOLVERS
                     or not ca.has_conic(self.condensed_qp_solver)):
                 raise InputError(
                     f"NMPC condensed_qp_solver = {self.condensed_qp_solver!r}; expected one "
                     f"of {', '.join(CONDENSED_QP_SOLVERS)} (available in this CasADi build)")
+        if self.move_blocking is not None and self.condensing != "full":
+            raise InputError(f"NMPC move_blocking = {self.move_blocking!r} needs condensing = "
+                             f"'full'; got condensing = {self.condensing!r}")
         if self.deadline is not None:
             positive("deadline", self.deadline)
         if not (math.isfinite(self.delay) and self.delay >= 0):

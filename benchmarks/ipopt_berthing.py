@@ -37,6 +37,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from claims import parse_seeds  # noqa: E402 - the seed ranges as the claims script reads them
 
 SCENARIO = "esso-berthing-nmpc"
 TARGETS = {"final_position_error_m": 0.06, "final_heading_error_deg": 2.0}
@@ -95,13 +98,6 @@ def one(seed: int, variants: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
     return rows
 
 
-def _seeds(text: str) -> list[int]:
-    if "-" in text:
-        a, b = (int(s) for s in text.split("-"))
-        return list(range(a, b + 1))
-    return [int(s) for s in text.split(",")]
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run the study, write the JSON and Markdown; exit 1 if a target is missed."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -111,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", default=",".join(VARIANTS),
                     help="comma-separated names of VARIANTS (the first is the baseline)")
     args = ap.parse_args(argv)
-    seeds = _seeds(args.seeds)
+    seeds = parse_seeds(args.seeds)
     chosen = {v: VARIANTS[v] for v in args.variants.split(",")}
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         rows = [r for rs in pool.map(one, seeds, [chosen] * len(seeds)) for r in rs]

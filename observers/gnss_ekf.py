@@ -38,6 +38,8 @@ from observers.consistency import as_matrix
 from observers.kalman import (
     CHANNELS,
     Buffers,
+    _joseph_buffers,
+    all_finite,
     check_channel,
     check_dt,
     gate_of,
@@ -216,6 +218,107 @@ class GNSSEKF(Observer):
     def estimate(self) -> dict[str, float]:
         """``x``, ``y`` (m), ``sog`` (m/s), ``cog`` (rad), ``course_rate`` (rad/s)."""
         return dict(zip(self.state_names, self.x.tolist(), strict=True))
+
+    def _replay(self, t: Array, px: Array, py: Array, every: int = 1) -> tuple[Array, Array]:
+        """SOG (m/s) and COG (rad) after each sample of a recorded replay, bit for bit
+        the public loop ``predict(t[k] - t[k-1])``, ``update("gnss", [px[k], py[k]])``
+        every ``every``-th sample, ``estimate()``.
+
+        The library's record replay calls it with the arrays it has checked; the
+        compiled step and update run in buffers fetched once, the constant inputs
+        (``Q_d``, ``alpha``, ``H``, ``R_d``) are written once, and any sample off the
+        common path (an interval that needs validating or several Euler steps, a
+        non-finite value, a gated or singular update) goes through the public
+        :meth:`predict` / :meth:`update` instead.
+
+        Parameters
+        ----------
+        t : ndarray, shape (n,)
+            Sample times, s.
+        px, py : ndarray, shape (n,)
+            GNSS north and east positions, m.
+        every : int
+            A fix every ``every`` samples (>= 1), from sample 0.
+
+        Returns
+        -------
+        sog, cog : ndarray, shape (n,)
+            The estimate after each sample, m/s and rad.
+        """
+        n = t.shape[0]
+        sog = np.empty(n)
+        cog = np.empty(n)
+        tl, xl, yl = t.tolist(), px.tolist(), py.tolist()
+        gate = gate_of(self)
+        bound = gate.bound(2)
+        runs = gate._runs
+        fin = math.isfinite
+        wrap_pi = wrap_to_pi
+        pi = math.pi
+        nis_log = self.nis_log
+        eb = thread_buffers("gnss_ekf_euler", _euler_buffers)
+        ex, eP, ec = eb.args
+        exo, ePo = eb.res
+        step = eb.evaluate
+        jb = thread_buffers(("joseph", 5, 2), lambda: _joseph_buffers(5, 2))
+        jx, jP, jnu, jH, jR = jb.args
+        jxo, jPo, jv, jdet = jb.res
+        update = jb.evaluate
+        h = self.h
+        # the constant inputs, once (the public methods below write the same values)
+        ec[1:3] = (self.alpha1, self.alpha2)
+        ec[3:] = self.Qd.reshape(-1)
+        jH[:] = self._H
+        jR[:] = self.Rd
+        for k in range(n):
+            if k > 0:
+                dt = tl[k] - tl[k - 1]
+                if not (0.0 < dt < math.inf) or math.ceil(dt / h - 1e-9) > 1:
+                    self.predict(dt)  # validation, several Euler steps, no step
+                else:
+                    ec[0] = dt
+                    ex[:] = self.x
+                    eP[:] = self.P
+                    step()
+                    x = exo.copy()
+                    x[3] = wrap_pi(float(exo[3]))
+                    self.x = x
+                    self.P = ePo.copy()
+            if k % every == 0:
+                zx, zy = xl[k], yl[k]
+                x = self.x
+                x0, x1 = x[:2].tolist()
+                rx, ry = zx - x0, zy - x1
+                if not (fin(zx) and fin(zy) and fin(rx) and fin(ry)):
+                    self.update("gnss", np.array([zx, zy]))
+                else:
+                    jx[:] = x
+                    jP[:] = self.P
+                    jnu[0] = rx
+                    jnu[1] = ry
+                    update()
+                    v = float(jv[0])
+                    if jdet[0] == 0.0 or not v <= bound or not (
+                            all_finite(jxo) and all_finite(jPo)):
+                        self.update("gnss", np.array([zx, zy]))  # off the common path
+                    else:
+                        gate.channel = "gnss"
+                        runs["gnss"] = 0
+                        x = jxo.copy()
+                        P = jPo.copy()
+                        if x[2] < 0.0:
+                            x[2] = -x[2]
+                            x[3] += pi
+                            P[2, :] *= -1.0
+                            P[:, 2] *= -1.0
+                        x[3] = wrap_pi(float(x[3]))
+                        self.x = x
+                        self.P = P
+                        self._residual = np.array([rx, ry])
+                        self._last_nis = v
+                        nis_log.append(v)
+            sog[k], cog[k] = self.x[2:4].tolist()
+        return sog, cog
 
     def diagnostics(self) -> dict[str, float]:
         """NIS of the last fix, standard deviations of SOG (m/s) and COG (rad)."""

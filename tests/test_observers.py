@@ -263,3 +263,44 @@ def test_model_ekf_buffer_evaluation_is_bit_identical_to_the_plain_casadi_call()
             assert np.array_equal(fast.x, plain.x) and np.array_equal(fast.P, plain.P), (k,
                                                                                         channel)
     assert gate_of(fast).gated == gate_of(plain).gated >= 1  # the jump of the log at k = 30
+
+
+def test_gnss_ekf_replay_is_bit_for_bit_the_public_loop() -> None:
+    """The record replay's own loop (``GNSSEKF._replay``) gives the public loop's
+    estimates, NIS log, covariance and gate counts exactly (invariant: the same
+    arithmetic), also off its common path: a time gap of several Euler steps, a
+    repeated time, a NaN fix, outliers that a tight gate drops until it
+    re-initialises, and a fix every second sample."""
+    rng = np.random.default_rng(11)
+    n = 400
+    t = 0.1 * np.arange(n)
+    t[200:] += 0.35  # a gap: four Euler steps
+    t[300] = t[299]  # a repeated time: no step
+    x, y, _ = _turn(t + 1.0, 2.0, 0.3, 0.02)
+    x = x + 0.05 * rng.standard_normal(n)
+    y = y + 0.05 * rng.standard_normal(n)
+    x[120] = math.nan
+    x[250:262] += 30.0  # outliers: gated, then a re-initialisation
+    y[40:200:20] += 30.0  # single outliers: each drop run ends at the next fix
+    for every, gate in ((1, 0.999), (2, 1.0)):
+        a, b = (GNSSEKF(Q=(1e-3, 1e-5), R=(0.01, 0.01), h=0.1) for _ in range(2))
+        for o in (a, b):
+            o.gate_probability = gate
+            o.reset({"x": x[0], "y": y[0], "sog": 1.0, "cog": 0.0})
+        sog, cog = a._replay(t, x, y, every)
+        ref = []
+        for k in range(n):
+            if k > 0:
+                b.predict(float(t[k] - t[k - 1]))
+            if k % every == 0:
+                b.update("gnss", np.array([x[k], y[k]]))
+            ref.append((b.estimate()["sog"], b.estimate()["cog"]))
+        assert sog.tolist() == [r[0] for r in ref] and cog.tolist() == [r[1] for r in ref]
+        assert a.x.tolist() == b.x.tolist() and a.P.tolist() == b.P.tolist()
+        # repr: exact for floats, and NaN equals NaN
+        assert repr(a.nis_log) == repr(b.nis_log) and len(a.nis_log) > 100
+        assert repr(a.diagnostics()) == repr(b.diagnostics())
+        d = a.diagnostics()
+        assert d["meas_rejected_nonfinite"] == 1
+        if gate < 1.0:  # the uncommon paths were taken
+            assert d["meas_gated"] > 0 and d["meas_reinitialised"] > 0

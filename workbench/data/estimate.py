@@ -191,7 +191,12 @@ def estimate_record(rec: Record, observer: str = "gnss-ekf", gnss_rate_hz: float
     cog = np.full(n, np.nan)
     psi = np.full(n, np.nan)
     t0 = time.perf_counter()
-    for k in range(n):
+    from observers.gnss_ekf import GNSSEKF
+
+    replay = type(obs) is GNSSEKF  # its own loop: the same arithmetic, less overhead
+    if replay:
+        sog, cog = obs._replay(rec.t, rec.x, rec.y, every)  # type: ignore[attr-defined]
+    for k in range(0 if replay else n):
         if k > 0:
             obs.predict(float(rec.t[k] - rec.t[k - 1]),
                         {"delta": float(rec.delta[k - 1]), "n": float(rec.n[k - 1]),

@@ -38,18 +38,18 @@ from observers.consistency import as_matrix
 from observers.kalman import (
     CHANNELS,
     Buffers,
-    _joseph_buffers,
     all_finite,
     check_channel,
     check_dt,
     gate_of,
+    joseph_buffers,
     joseph_update,
     measurement,
     thread_buffers,
 )
 from plants.angles import wrap_to_pi
 from plants.core import compile_function
-from plants.errors import InputError
+from plants.errors import InputError, ShapeError
 
 __all__ = ["GNSSEKF", "GNSSHeadingObserver", "joseph_update", "check_channel", "CHANNELS",
            "make_gnss_ekf", "make_gnss_heading_ekf", "froude_scaled_q", "TUNED_Q_ACC_3M",
@@ -219,17 +219,17 @@ class GNSSEKF(Observer):
         """``x``, ``y`` (m), ``sog`` (m/s), ``cog`` (rad), ``course_rate`` (rad/s)."""
         return dict(zip(self.state_names, self.x.tolist(), strict=True))
 
-    def _replay(self, t: Array, px: Array, py: Array, every: int = 1) -> tuple[Array, Array]:
+    def replay(self, t: ArrayLike, px: ArrayLike, py: ArrayLike,
+               every: int = 1) -> tuple[Array, Array]:
         """SOG (m/s) and COG (rad) after each sample of a recorded replay, bit for bit
         the public loop ``predict(t[k] - t[k-1])``, ``update("gnss", [px[k], py[k]])``
         every ``every``-th sample, ``estimate()``.
 
-        The library's record replay calls it with the arrays it has checked; the
-        compiled step and update run in buffers fetched once, the constant inputs
-        (``Q_d``, ``alpha``, ``H``, ``R_d``) are written once, and any sample off the
-        common path (an interval that needs validating or several Euler steps, a
-        non-finite value, a gated or singular update) goes through the public
-        :meth:`predict` / :meth:`update` instead.
+        The record replay of ``workbench estimate`` runs through it. The compiled
+        step and update run in buffers fetched once, the constant inputs (``Q_d``,
+        ``alpha``, ``H``, ``R_d``) are written once, and a sample off the common path
+        (an interval of no or several Euler steps or not valid, a non-finite value,
+        a gated or singular update) goes through :meth:`predict` / :meth:`update`.
 
         Parameters
         ----------
@@ -244,14 +244,26 @@ class GNSSEKF(Observer):
         -------
         sog, cog : ndarray, shape (n,)
             The estimate after each sample, m/s and rad.
+
+        Raises
+        ------
+        ShapeError
+            ``t``, ``px``, ``py`` are not 1-D arrays of one length.
+        InputError
+            ``every`` is not an integer >= 1, or an interval is negative or not finite.
         """
+        t, px, py = (np.asarray(a, dtype=float) for a in (t, px, py))
+        if t.ndim != 1 or px.shape != t.shape or py.shape != t.shape:
+            raise ShapeError(f"t, px, py: expected 1-D arrays of one length, got shapes "
+                             f"{t.shape}, {px.shape}, {py.shape}")
+        if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
+            raise InputError(f"every = {every!r}: expected an integer >= 1")
         n = t.shape[0]
         sog = np.empty(n)
         cog = np.empty(n)
         tl, xl, yl = t.tolist(), px.tolist(), py.tolist()
         gate = gate_of(self)
         bound = gate.bound(2)
-        runs = gate._runs
         fin = math.isfinite
         wrap_pi = wrap_to_pi
         pi = math.pi
@@ -260,7 +272,7 @@ class GNSSEKF(Observer):
         ex, eP, ec = eb.args
         exo, ePo = eb.res
         step = eb.evaluate
-        jb = thread_buffers(("joseph", 5, 2), lambda: _joseph_buffers(5, 2))
+        jb = joseph_buffers(5, 2)
         jx, jP, jnu, jH, jR = jb.args
         jxo, jPo, jv, jdet = jb.res
         update = jb.evaluate
@@ -303,7 +315,7 @@ class GNSSEKF(Observer):
                         self.update("gnss", np.array([zx, zy]))  # off the common path
                     else:
                         gate.channel = "gnss"
-                        runs["gnss"] = 0
+                        gate.accept(v, 2)  # inside the gate: ends the channel's run of drops
                         x = jxo.copy()
                         P = jPo.copy()
                         if x[2] < 0.0:

@@ -31,7 +31,7 @@ from plants.errors import InputError, ShapeError
 
 __all__ = ["CHANNELS", "check_channel", "check_dt", "all_finite", "measurement",
            "joseph_update", "Buffers", "thread_buffers", "InnovationGate", "gate_of",
-           "reinitialise", "inflate",
+           "reinitialise", "inflate", "joseph_buffers",
            "DEFAULT_GATE_PROBABILITY", "MAX_INFLATION"]
 
 Array = NDArray[np.float64]
@@ -421,6 +421,16 @@ def joseph_update(x: Array, P: Array, residual: Array, H: Array,
 def _joseph_buffers(n: int, m: int) -> Buffers:
     return Buffers(_joseph_function(n, m), ((n,), (n, n), (m,), (m, n), (m, m)),
                    ((n,), (n, n), (1,), (1,)))
+
+
+def joseph_buffers(n: int, m: int) -> Buffers:
+    """The calling thread's :class:`Buffers` of the compiled Joseph update (m = 1 or 2).
+
+    Arguments ``x`` (n), ``P`` (n, n), ``nu`` (m), ``H`` (m, n), ``R`` (m, m); results
+    ``x+``, ``P+``, the NIS and ``det S`` (:func:`joseph_update` uses the same ones,
+    so a filter's own loop can write its constant ``H`` and ``R`` once).
+    """
+    return thread_buffers(("joseph", n, m), lambda: _joseph_buffers(n, m))
 
 
 def _joseph_plain(x: Array, P: Array, residual: Array, H: Array,

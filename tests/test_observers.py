@@ -266,7 +266,7 @@ def test_model_ekf_buffer_evaluation_is_bit_identical_to_the_plain_casadi_call()
 
 
 def test_gnss_ekf_replay_is_bit_for_bit_the_public_loop() -> None:
-    """The record replay's own loop (``GNSSEKF._replay``) gives the public loop's
+    """The record replay's own loop (:meth:`GNSSEKF.replay`) gives the public loop's
     estimates, NIS log, covariance and gate counts exactly (invariant: the same
     arithmetic), also off its common path: a time gap of several Euler steps, a
     repeated time, a NaN fix, outliers that a tight gate drops until it
@@ -287,7 +287,7 @@ def test_gnss_ekf_replay_is_bit_for_bit_the_public_loop() -> None:
         for o in (a, b):
             o.gate_probability = gate
             o.reset({"x": x[0], "y": y[0], "sog": 1.0, "cog": 0.0})
-        sog, cog = a._replay(t, x, y, every)
+        sog, cog = a.replay(t, x, y, every)
         ref = []
         for k in range(n):
             if k > 0:
@@ -304,3 +304,16 @@ def test_gnss_ekf_replay_is_bit_for_bit_the_public_loop() -> None:
         assert d["meas_rejected_nonfinite"] == 1
         if gate < 1.0:  # the uncommon paths were taken
             assert d["meas_gated"] > 0 and d["meas_reinitialised"] > 0
+
+
+def test_gnss_ekf_replay_rejects_bad_input() -> None:
+    """``GNSSEKF.replay`` validates what the public loop validates: array shapes,
+    ``every`` and each interval (a clear error naming the argument)."""
+    ekf = GNSSEKF()
+    t = np.array([0.0, 0.1, 0.2])
+    with pytest.raises(ShapeError, match="t, px, py"):
+        ekf.replay(t, np.zeros(2), np.zeros(3))
+    with pytest.raises(InputError, match="every = 0"):
+        ekf.replay(t, np.zeros(3), np.zeros(3), every=0)
+    with pytest.raises(InputError, match="dt = "):
+        ekf.replay(np.array([0.0, 0.1, 0.05]), np.zeros(3), np.zeros(3))

@@ -195,7 +195,7 @@ def estimate_record(rec: Record, observer: str = "gnss-ekf", gnss_rate_hz: float
 
     replay = type(obs) is GNSSEKF  # its own loop: the same arithmetic, less overhead
     if replay:
-        sog, cog = obs._replay(rec.t, rec.x, rec.y, every)  # type: ignore[attr-defined]
+        sog, cog = obs.replay(rec.t, rec.x, rec.y, every)
     for k in range(0 if replay else n):
         if k > 0:
             obs.predict(float(rec.t[k] - rec.t[k - 1]),

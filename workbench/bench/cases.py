@@ -208,7 +208,14 @@ CASES: dict[str, Callable[[], dict[str, Any]]] = {
     "nmpc-berthing": lambda: nmpc_berthing_case(),
     "sbmpc-decision": lambda: _colav_case(),
     "gym-step-kvlcc2-10hz": lambda: _gym_case(),
+    "gnss-ekf-replay": lambda: _observer_case(),
 }
+
+
+def _observer_case() -> dict[str, Any]:
+    from workbench.bench.observer_cases import gnss_ekf_replay_case
+
+    return gnss_ekf_replay_case()
 
 
 def _colav_case() -> dict[str, Any]:

@@ -177,8 +177,10 @@ class GNSSEKF(Observer):
         b = thread_buffers("gnss_ekf_euler", _euler_buffers)
         bx, bP, bc = b.args
         xo, Po = b.res
-        bc[:3] = (dt / n, self.alpha1, self.alpha2)
-        bc[3:] = self.Qd.reshape(-1)
+        bc[0] = dt / n
+        bc[1] = self.alpha1
+        bc[2] = self.alpha2
+        bc[3:] = self.Qd.ravel()
         bx[:] = self.x
         bP[:] = self.P
         for i in range(n):

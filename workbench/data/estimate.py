@@ -193,10 +193,11 @@ def estimate_record(rec: Record, observer: str = "gnss-ekf", gnss_rate_hz: float
     t0 = time.perf_counter()
     from observers.gnss_ekf import GNSSEKF
 
-    replay = type(obs) is GNSSEKF  # its own loop: the same arithmetic, less overhead
-    if replay:
+    steps = n
+    if type(obs) is GNSSEKF:  # its own loop: the same arithmetic, less overhead
         sog, cog = obs.replay(rec.t, rec.x, rec.y, every)
-    for k in range(0 if replay else n):
+        steps = 0
+    for k in range(steps):
         if k > 0:
             obs.predict(float(rec.t[k] - rec.t[k - 1]),
                         {"delta": float(rec.delta[k - 1]), "n": float(rec.n[k - 1]),

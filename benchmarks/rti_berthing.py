@@ -41,11 +41,12 @@ TARGETS = {"final_position_error_m": 0.06, "final_heading_error_deg": 2.0}
 
 
 def one(seed: int, steps: int, compiled: bool = False,
-        condensing: str = "none", move_blocking: list[int] | None = None) -> dict[str, Any]:
+        condensing: str = "none", move_blocking: list[int] | None = None,
+        slack_blocking: str = "none") -> dict[str, Any]:
     """One closed-loop run of the real-time scheme; its berthing and work figures
     (``compiled``: the QP data as generated C, ``controller.compiled``;
     ``condensing``: ``controller.condensing``; ``move_blocking``:
-    ``controller.move_blocking``)."""
+    ``controller.move_blocking``; ``slack_blocking``: ``controller.slack_blocking``)."""
     from workbench.sim.engine import run
     from workbench.sim.scenario import load_scenario
 
@@ -54,6 +55,8 @@ def one(seed: int, steps: int, compiled: bool = False,
                             "controller.condensing": condensing}
     if move_blocking is not None:
         over["controller.move_blocking"] = move_blocking
+    if slack_blocking != "none":
+        over["controller.slack_blocking"] = slack_blocking
     sc = load_scenario(SCENARIO).with_overrides(over)
     r = run(sc, seed=seed)
     m = r.metrics
@@ -102,7 +105,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--move-blocking", default=None,
                     help="controller.move_blocking, e.g. 1,2,4,8 (with --condensing full; "
                     "writes rti_berthing_blocked.json and .md)")
+    ap.add_argument("--slack-blocking", default="none", choices=("none", "speed", "all"),
+                    help="controller.slack_blocking: the slacks' values held over the same "
+                    "blocks (with --move-blocking; writes rti_berthing_slack_blocked.json "
+                    "and .md)")
     args = ap.parse_args(argv)
+    if args.slack_blocking != "none" and args.move_blocking is None:
+        ap.error("--slack-blocking needs --move-blocking")
     seeds = _seeds(args.seeds)
     blocking = None if args.move_blocking is None else [
         int(b) for b in args.move_blocking.split(",")]
@@ -110,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         rows = list(pool.map(one, seeds, [args.rti_steps] * len(seeds),
                              [args.compiled] * len(seeds), [args.condensing] * len(seeds),
-                             [blocking] * len(seeds)))
+                             [blocking] * len(seeds), [args.slack_blocking] * len(seeds)))
     load1 = os.getloadavg()
     met = [r["status"] == "ok" and not r["contact"] and r["fallback_stop"] == 0
            and all(r[k] <= v for k, v in TARGETS.items()) for r in rows]
@@ -119,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     ctl = load_scenario(SCENARIO).data["controller"]
     doc = {"scenario": SCENARIO, "solver": "rti", "rti_steps": args.rti_steps,
            "compiled": args.compiled, "condensing": args.condensing,
-           "move_blocking": blocking,
+           "move_blocking": blocking, "slack_blocking": args.slack_blocking,
            "rti_tolerance": ctl.get("rti_tolerance"), "seeds": seeds,
            "chosen_on": [3, 4, 6], "targets": TARGETS, "runs": rows, "all_met": all(met),
            "contacts": sum(r["contact"] for r in rows),
@@ -132,12 +141,17 @@ def main(argv: list[str] | None = None) -> int:
     if blocking is not None:
         stem = "rti_berthing_blocked"
         cond_text += f" and `move_blocking = {blocking}`"
+    if args.slack_blocking != "none":
+        stem = "rti_berthing_slack_blocked"
+        cond_text += f" and `slack_blocking = \"{args.slack_blocking}\"`"
     (out / f"{stem}.json").write_text(json.dumps(doc, indent=2) + "\n")
+    sb_flag = f" --slack-blocking {args.slack_blocking}" if args.slack_blocking != "none" else ""
     md = ["# Real-time berthing scheme on seeds " f"{seeds[0]}-{seeds[-1]}", "",
           f"`python benchmarks/rti_berthing.py --seeds {args.seeds} --jobs {args.jobs} "
           f"--rti-steps {args.rti_steps}{' --compiled' if args.compiled else ''}"
           f"{' --condensing full' if args.condensing == 'full' else ''}"
-          f"{f' --move-blocking {args.move_blocking}' if blocking else ''}`: "
+          f"{f' --move-blocking {args.move_blocking}' if blocking else ''}"
+          f"{sb_flag}`: "
           f"`{SCENARIO}` with `solver = \"rti\"`"
           f"{' and `compiled = true`' if args.compiled else ''}"
           f"{cond_text}, at most "

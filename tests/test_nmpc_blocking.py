@@ -111,6 +111,56 @@ def test_blocked_step_is_the_unblocked_qp_restricted(points):
         assert f_blk >= f_opt - 1e-9 * max(1.0, abs(f_opt))
 
 
+def test_slack_blocked_step_is_the_unblocked_qp_restricted(points):
+    """With ``move_blocking`` [1, 2, 4, 8, 5] and ``slack_blocking = "all"``: the value
+    (plan plus step) of every speed and margin slack is the same over the stages of a
+    block (invariant, 1e-12), the step satisfies the unblocked condensed QP's
+    constraints and bounds to 1e-8, and its cost in that QP is at least the unblocked
+    optimum (less 1e-9 relative; optimality of the reference). The QP has one
+    variable per slack and block instead of per stage."""
+    c, pts = points
+    ref = c.solver.cqp
+    blk = _qp(c, move_blocking=BLOCKS)
+    sblk = _qp(c, move_blocking=BLOCKS, slack_blocking="all")
+    lay = c.solver.ocp.zlay
+    H = c.cfg.horizon
+    n_sl = lay.length(("s_speed", 0)) + lay.length(("s_margin", 0))
+    assert sblk.nw == blk.nw - n_sl * (H - len(BLOCKS))
+    assert sblk.na == blk.na
+    stage_block = np.repeat(np.arange(len(BLOCKS)), BLOCKS)
+    for z, p in pts:
+        dz, ok, viol = sblk.solve(z, p, warm=False)
+        assert ok and viol <= 1e-8
+        zn = z + dz
+        for name in ("s_speed", "s_margin"):
+            val = np.array([zn[lay[name, k]] for k in range(H)])
+            for b in range(len(BLOCKS)):
+                rows = val[stage_block == b]
+                assert float(np.max(np.abs(rows - rows[0]))) <= 1e-12
+        dz_r, ok_r, _ = ref.solve(z, p, warm=False)
+        assert ok_r
+        w = dz[ref.W]
+        ref.build(z, p)
+        q = ref._q_in
+        a = ref.A @ w
+        assert float(np.max(np.concatenate([q["lba"] - a, a - q["uba"], q["lbx"] - w,
+                                            w - q["ubx"]]))) <= 1e-8
+        f_blk, f_opt = _objective(ref, w), _objective(ref, dz_r[ref.W])
+        assert f_blk >= f_opt - 1e-9 * max(1.0, abs(f_opt))
+
+
+def test_bad_slack_blocking_is_rejected_with_the_name():
+    """An unknown mode, and slack blocking without move blocking: InputError naming
+    ``slack_blocking``."""
+    base = {"input_lower": BOUNDS_LO, "input_upper": BOUNDS_HI, "horizon": 10,
+            "solver": "rti", "condensing": "full"}
+    names = list(BOUNDS_LO)
+    with pytest.raises(InputError, match="slack_blocking = 'margin'"):
+        NMPCConfig(move_blocking=[5, 5], slack_blocking="margin", **base).validate(names)
+    with pytest.raises(InputError, match="slack_blocking = 'all' needs move_blocking"):
+        NMPCConfig(slack_blocking="all", **base).validate(names)
+
+
 def test_bad_move_blocking_is_rejected_with_the_name():
     """Blocks that do not sum to the horizon, a block of 0, and blocking without
     condensing: InputError naming ``move_blocking``."""

@@ -316,7 +316,9 @@ class CondensedQP:
         # move blocking of the input step and the fused (one-function) construction
         self.Tb = self._blocking_matrix(ocp, cfg, wpos)
         self.nd_b = self.Tb.shape[1]
-        self.nw_b = self.nd_b + self.nw - self.nd
+        self.Ts, self._ws_ref = self._slack_blocking_matrix(ocp, cfg, stage_of)
+        self._slack_blocked = cfg.slack_blocking != "none"
+        self.nw_b = self.nd_b + self.Ts.shape[1]
         self.fused = bool(cfg.compiled) or cfg.move_blocking is not None
         if self.fused:
             self.nw, self.nd, self._nw_full, self._nd_full = (self.nw_b, self.nd_b,
@@ -340,7 +342,7 @@ class CondensedQP:
             self._hdd = np.zeros((self.nd, self.nd))
             self._hdd_diag = self.Tb.T @ self.reg_w[:self._nd_full]
             self.H[np.arange(self.nd, self.nw), np.arange(self.nd, self.nw)] = \
-                self.reg_w[self._nd_full:]
+                self.Ts.T @ self.reg_w[self._nd_full:]
             self._fbuf, self._feval = self._fused_fun.buffer()
             self._fbuf.set_arg(0, memoryview(self._z))
             self._fbuf.set_arg(1, memoryview(self._p))
@@ -379,6 +381,39 @@ class CondensedQP:
             col = cols.setdefault(key, len(cols))
             T[j, col] = 1.0
         return T[:, :len(cols)]
+
+    def _slack_blocking_matrix(self, ocp: BerthingOCP, cfg: NMPCConfig,
+                               stage_of: Array) -> tuple[Array, Array]:
+        """``Ts`` (other controls x reduced slacks, 0/1) and, per other control, the
+        one whose value its group takes (``slack_blocking``: the i-th blocked slack of
+        every stage of a block of :attr:`NMPCConfig.move_blocking` is one reduced
+        variable, the value of the block's first stage's; ``"speed"`` blocks the
+        speed slacks, ``"all"`` also the keep-out margin slacks; else the identity)."""
+        mode = cfg.slack_blocking
+        blockable = np.zeros(ocp.zlay.size, dtype=bool)
+        for k in range(cfg.horizon):
+            names = [("s_speed", k)] + ([("s_margin", k)] if mode == "all" else [])
+            for name in names:
+                blockable[ocp.zlay[name]] = mode != "none"
+        ws = self.W[self.nd:]
+        blocks = cfg.move_blocking if cfg.move_blocking is not None else [1] * cfg.horizon
+        stage_block = np.repeat(np.arange(len(blocks)), blocks)
+        seen: dict[int, int] = {}
+        cols: dict[Any, int] = {}
+        first: dict[int, int] = {}
+        T = np.zeros((ws.size, ws.size))
+        ref = np.arange(ws.size)
+        for j, zj in enumerate(ws):
+            k = int(stage_of[zj])
+            i = seen.get(k, 0)
+            seen[k] = i + 1
+            key: Any = (int(stage_block[k]), i) if blockable[zj] and k < cfg.horizon \
+                else ("own", j)
+            col = cols.setdefault(key, len(cols))
+            first.setdefault(col, j)
+            T[j, col] = 1.0
+            ref[j] = first[col]
+        return T[:, :len(cols)], ref
 
     def _fused_function(self, ocp: BerthingOCP, cfg: NMPCConfig) -> ca.Function:
         """One function ``(z, p) -> (stack, g, A, lba, uba, lbx, ubx, G, c)`` of the
@@ -439,17 +474,28 @@ class CondensedQP:
         stack = ca.vertcat(R, ca.mtimes(ca.diag(ca.DM(self.sqrt_reg_s)), G))
         grad_d = (ca.mtimes(Tb.T, ca.DM(self.lin_w[:nd_f])) + ca.mtimes(R.T, r0)
                   + ca.mtimes(G.T, reg_s * c + ca.DM(self.lin_s)))
-        grad = ca.vertcat(grad_d, ca.DM(self.lin_w[nd_f:]))
         ineq = self.ineq.tolist()
         Ais = Jg[ineq, S]
-        A_top = ca.horzcat(ca.mtimes(Ais, G) + ca.mtimes(Jg[ineq, Wd], Tb), Jg[ineq, Ws])
         gi = g_e[ineq] + ca.mtimes(Ais, c)
+        if self._slack_blocked:
+            # the slacks' step: the group's value less the own (dws = Ts s + d)
+            Ts, zws = ca.DM(self.Ts), z[Ws]
+            d_ws = zws[self._ws_ref.tolist()] - zws
+            Aws = Jg[ineq, Ws]
+            grad = ca.vertcat(grad_d, ca.mtimes(Ts.T, ca.DM(self.lin_w[nd_f:])
+                                                + ca.DM(self.reg_w[nd_f:]) * d_ws))
+            A_top = ca.horzcat(ca.mtimes(Ais, G) + ca.mtimes(Jg[ineq, Wd], Tb),
+                               ca.mtimes(Aws, Ts))
+            gi = gi + ca.mtimes(Aws, d_ws)
+        else:
+            grad = ca.vertcat(grad_d, ca.DM(self.lin_w[nd_f:]))
+            A_top = ca.horzcat(ca.mtimes(Ais, G) + ca.mtimes(Jg[ineq, Wd], Tb), Jg[ineq, Ws])
         lba, uba = ca.DM(self.lbi) - gi, ca.DM(self.ubi) - gi
         zs = z[S] + c
         A_all = A_top
         if self._rows_s_set:
             rs = self._rows_s.tolist()
-            A_all = ca.vertcat(A_top, ca.horzcat(G[rs, :], ca.DM(len(rs), nw_f - nd_f)))
+            A_all = ca.vertcat(A_top, ca.horzcat(G[rs, :], ca.DM(len(rs), self.Ts.shape[1])))
             lba = ca.vertcat(lba, ca.DM(self.lbs[rs]) - zs[rs])
             uba = ca.vertcat(uba, ca.DM(self.ubs[rs]) - zs[rs])
         # rows that are zero in the controls at two random points are left out: the
@@ -482,8 +528,23 @@ class CondensedQP:
             ubr[col] = ubx[j] if ubr[col] is None else ca.fmin(ubr[col], ubx[j])
         # (the stages' bounds can cross by rounding where the plan sits on a bound)
         ubr = [ub if ub is lb else ca.fmax(ub, lb) for lb, ub in zip(lbr, ubr, strict=True)]
-        lbx_v = ca.vertcat(*lbr, *lbx[nd_f:])
-        ubx_v = ca.vertcat(*ubr, *ubx[nd_f:])
+        lbs_v, ubs_v = lbx[nd_f:], ubx[nd_f:]
+        if self._slack_blocked:
+            # a blocked slack: the intersection of its stages' bounds on the group value
+            ns_b = self.Ts.shape[1]
+            lbg_: list[Any] = [None] * ns_b
+            ubg_: list[Any] = [None] * ns_b
+            for j in range(nw_f - nd_f):
+                if nd_f + j in set(self._merge_w.tolist()):
+                    raise InputError("condensing: slack_blocking of a merged state bound")
+                col = int(np.flatnonzero(self.Ts[j])[0])
+                lo = ca.DM(self.lbw[nd_f + j]) - zw[nd_f + self._ws_ref[j]]
+                hi = ca.DM(self.ubw[nd_f + j]) - zw[nd_f + self._ws_ref[j]]
+                lbg_[col] = lo if lbg_[col] is None else ca.fmax(lbg_[col], lo)
+                ubg_[col] = hi if ubg_[col] is None else ca.fmin(ubg_[col], hi)
+            lbs_v, ubs_v = lbg_, ubg_
+        lbx_v = ca.vertcat(*lbr, *lbs_v)
+        ubx_v = ca.vertcat(*ubr, *ubs_v)
         fun = ca.Function("rti_condensed_qp_data", [z, P],
                           [ca.densify(stack), ca.densify(grad), ca.densify(A_all),
                            ca.densify(lba),
@@ -634,7 +695,11 @@ class CondensedQP:
         dz = np.empty(self._z.size)
         if self.fused:
             nd = self.nd
-            dz[self.W] = np.concatenate([self.Tb @ w[:nd], w[nd:]])
+            ws = w[nd:]
+            if self._slack_blocked:
+                zws = self._z[self.W[self._nd_full:]]
+                ws = self.Ts @ ws + (zws[self._ws_ref] - zws)
+            dz[self.W] = np.concatenate([self.Tb @ w[:nd], ws])
         else:
             dz[self.W] = w
         dz[self.S] = self.G @ w[:self.nd] + self.c

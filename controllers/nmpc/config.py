@@ -186,6 +186,12 @@ class NMPCConfig:
         shifted previous plan) keeps its own inputs. None (default): no blocking.
         With ``compiled`` or blocking the QP data and the elimination are one CasADi
         function (:meth:`controllers.nmpc.condensing.CondensedQP.build`).
+    slack_blocking : str
+        With ``move_blocking``: ``"speed"`` holds the value of each speed-limit slack
+        common over the stages of a block in the condensed QP (one QP variable per
+        slack and block; the step of a stage's slack is that value less its own),
+        ``"all"`` also the keep-out margin slacks; ``"none"`` (default): one QP
+        variable per slack and stage.
     """
 
     dt: float = 1.0
@@ -236,6 +242,7 @@ class NMPCConfig:
     ipopt_warm_options: dict[str, Any] = field(default_factory=dict)
     ipopt_approach_options: dict[str, Any] = field(default_factory=dict)
     move_blocking: list[int] | None = None
+    slack_blocking: str = "none"
 
     @property
     def reproducible(self) -> bool:
@@ -310,6 +317,12 @@ class NMPCConfig:
                 raise InputError(
                     f"NMPC condensed_qp_solver = {self.condensed_qp_solver!r}; expected one "
                     f"of {', '.join(CONDENSED_QP_SOLVERS)} (available in this CasADi build)")
+        if self.slack_blocking not in ("none", "speed", "all"):
+            raise InputError(f"NMPC slack_blocking = {self.slack_blocking!r}; expected "
+                             "'none', 'speed' or 'all'")
+        if self.slack_blocking != "none" and self.move_blocking is None:
+            raise InputError(f"NMPC slack_blocking = {self.slack_blocking!r} needs "
+                             "move_blocking (the blocks); got move_blocking = None")
         if self.move_blocking is not None and self.condensing != "full":
             raise InputError(f"NMPC move_blocking = {self.move_blocking!r} needs condensing = "
                              f"'full'; got condensing = {self.condensing!r}")

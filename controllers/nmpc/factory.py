@@ -37,6 +37,7 @@ _FACTORY_KEYS = {
 _FACTORY_KEYS |= {"fatrop_options"}
 _FACTORY_KEYS |= {"inexact_tolerance", "ipopt_warm_options", "ipopt_approach_options"}
 _FACTORY_KEYS |= {"move_blocking"}
+_FACTORY_KEYS |= {"slack_blocking"}
 
 
 def berthing_pose_and_quay(data: Mapping[str, Any]) -> tuple[tuple[float, float, float], Quay]:
@@ -105,7 +106,8 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
         largest actuator dead time), ``stop_propeller`` (rps), ``stop_speed`` (m/s),
         ``ipopt_options``, ``compiled`` (bool), ``compile_optimisation``, ``condensing``
         ("none" | "full"), ``condensed_qp_solver``, ``condensed_qp_options``,
-        ``fatrop_options`` (``solver = "fatrop"``), ``move_blocking`` (stages per block).
+        ``fatrop_options`` (``solver = "fatrop"``), ``move_blocking`` (stages per block),
+        ``slack_blocking``.
     scenario : Scenario
         For ``[reference.berth]`` (:func:`berthing_pose_and_quay`) and the
         actuator rates.
@@ -200,6 +202,7 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
     cfg.ipopt_approach_options = dict(section.get("ipopt_approach_options", {}))
     if section.get("move_blocking") is not None:
         cfg.move_blocking = list(section["move_blocking"])
+    cfg.slack_blocking = str(section.get("slack_blocking", "none"))
     ctl = BerthingNMPC(model, pose, cfg)
     x0, u0 = plant.straight_run(float(data["ship"].get("speed", plant.service_speed)))
     ctl.set_last_command(dict(zip(names, np.asarray(u0, dtype=float).tolist(), strict=True)))

@@ -53,6 +53,12 @@ VARIANTS["rti-adaptive-blocked"] = ({"controller.solver": "rti", "controller.rti
                                      "controller.move_blocking": [1, 2, 4, 8]},
                                     ("median", 2.0))
 PAIRS = (*PAIRS, ("rti-adaptive-blocked", "rti-adaptive-condensed"))
+#: the blocked scheme with the speed and margin slacks' values also held over the blocks
+#: (``controller.slack_blocking = "all"``: 39 QP variables instead of 83)
+VARIANTS["rti-adaptive-slack-blocked"] = (
+    {**VARIANTS["rti-adaptive-blocked"][0], "controller.slack_blocking": "all"},
+    ("median", 2.0))
+PAIRS = (*PAIRS, ("rti-adaptive-slack-blocked", "rti-adaptive-blocked"))
 
 
 def nmpc_berthing_case(seed: int = 1) -> dict[str, Any]:

@@ -192,3 +192,21 @@ def test_blocked_rti_berths_seed_1():
     assert m["final_heading_error_deg"] <= 2.0
     assert not m["contact"] and m["fallback_stop"] == 0
     assert m["min_quay_clearance_m"] > 0.0
+
+
+def test_slack_blocked_rti_berths_seed_1():
+    """``esso-berthing-nmpc``, seed 1, the blocked scheme with ``slack_blocking =
+    "all"`` (QP data in CasADi's virtual machine; seeds 1-10 of the compiled scheme in
+    ``docs/rti_berthing_slack_blocked.md``, where seed 2 misses the position target):
+    the berthing targets, final position within 0.06 m and heading within 2 deg, no
+    contact, no safe stop (measured: 0.034 m, 0.67 deg, clearance 0.042 m)."""
+    sc = load_scenario("esso-berthing-nmpc").with_overrides({
+        "controller.solver": "rti", "controller.condensing": "full",
+        "controller.move_blocking": [1, 2, 4, 8], "controller.slack_blocking": "all"})
+    r = cached_run(sc, seed=1)
+    m = r.metrics
+    assert r.status == "ok"
+    assert m["final_position_error_m"] <= 0.06
+    assert m["final_heading_error_deg"] <= 2.0
+    assert not m["contact"] and m["fallback_stop"] == 0
+    assert m["min_quay_clearance_m"] > 0.0

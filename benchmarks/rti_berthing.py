@@ -16,7 +16,8 @@ average. Writes ``docs/rti_berthing.json`` and ``docs/rti_berthing.md``; not in 
 Usage::
 
     .venv/bin/python benchmarks/rti_berthing.py [--seeds 1-10] [--jobs 2]
-        [--rti-steps 3] [--out docs] [--compiled]
+        [--rti-steps 3] [--out docs] [--compiled] [--condensing full]
+        [--move-blocking 1,2,4,8] [--slack-blocking all]
 """
 
 from __future__ import annotations

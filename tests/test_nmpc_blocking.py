@@ -50,6 +50,21 @@ def _objective(q, w):
     return 0.5 * w @ q.H @ w + q._q_in["g"] @ w
 
 
+def _assert_feasible_and_no_better(ref, z, p, dz):
+    """The step ``dz`` satisfies the unblocked condensed QP ``ref``'s constraints and
+    bounds to 1e-8 and costs in it at least its optimum (less 1e-9 relative)."""
+    dz_r, ok_r, _ = ref.solve(z, p, warm=False)
+    assert ok_r
+    w = dz[ref.W]
+    ref.build(z, p)
+    q = ref._q_in
+    a = ref.A @ w
+    assert float(np.max(np.concatenate([q["lba"] - a, a - q["uba"], q["lbx"] - w,
+                                        w - q["ubx"]]))) <= 1e-8
+    f_blk, f_opt = _objective(ref, w), _objective(ref, dz_r[ref.W])
+    assert f_blk >= f_opt - 1e-9 * max(1.0, abs(f_opt))
+
+
 def test_fused_qp_equals_the_numpy_condensed_qp(points):
     """Unblocked (``move_blocking`` of one stage per block), the fused function's
     Hessian, gradient, constraint matrix, bounds and state map ``G``, ``c`` equal the
@@ -99,16 +114,7 @@ def test_blocked_step_is_the_unblocked_qp_restricted(points):
         for b in range(len(BLOCKS)):
             rows = du[stage_block == b]
             assert float(np.max(np.abs(rows - rows[0]))) <= 1e-12
-        dz_r, ok_r, _ = ref.solve(z, p, warm=False)
-        assert ok_r
-        w = dz[ref.W]
-        ref.build(z, p)
-        q = ref._q_in
-        a = ref.A @ w
-        assert float(np.max(np.concatenate([q["lba"] - a, a - q["uba"], q["lbx"] - w,
-                                            w - q["ubx"]]))) <= 1e-8
-        f_blk, f_opt = _objective(ref, w), _objective(ref, dz_r[ref.W])
-        assert f_blk >= f_opt - 1e-9 * max(1.0, abs(f_opt))
+        _assert_feasible_and_no_better(ref, z, p, dz)
 
 
 def test_slack_blocked_step_is_the_unblocked_qp_restricted(points):
@@ -137,16 +143,7 @@ def test_slack_blocked_step_is_the_unblocked_qp_restricted(points):
             for b in range(len(BLOCKS)):
                 rows = val[stage_block == b]
                 assert float(np.max(np.abs(rows - rows[0]))) <= 1e-12
-        dz_r, ok_r, _ = ref.solve(z, p, warm=False)
-        assert ok_r
-        w = dz[ref.W]
-        ref.build(z, p)
-        q = ref._q_in
-        a = ref.A @ w
-        assert float(np.max(np.concatenate([q["lba"] - a, a - q["uba"], q["lbx"] - w,
-                                            w - q["ubx"]]))) <= 1e-8
-        f_blk, f_opt = _objective(ref, w), _objective(ref, dz_r[ref.W])
-        assert f_blk >= f_opt - 1e-9 * max(1.0, abs(f_opt))
+        _assert_feasible_and_no_better(ref, z, p, dz)
 
 
 def test_bad_slack_blocking_is_rejected_with_the_name():
@@ -175,6 +172,17 @@ def test_bad_move_blocking_is_rejected_with_the_name():
         NMPCConfig(move_blocking=[5, 5], **base).validate(names)
 
 
+def _assert_berths(r):
+    """The berthing targets: final position within 0.06 m (0.02 L) and heading within
+    2 deg, no contact, no safe stop, the hull outside the quay."""
+    m = r.metrics
+    assert r.status == "ok"
+    assert m["final_position_error_m"] <= 0.06
+    assert m["final_heading_error_deg"] <= 2.0
+    assert not m["contact"] and m["fallback_stop"] == 0
+    assert m["min_quay_clearance_m"] > 0.0
+
+
 def test_blocked_rti_berths_seed_1():
     """``esso-berthing-nmpc``, seed 1, the real-time scheme with condensed QPs and
     ``move_blocking = [1, 2, 4, 8]`` (the QP data in CasADi's virtual machine: the
@@ -185,13 +193,7 @@ def test_blocked_rti_berths_seed_1():
     sc = load_scenario("esso-berthing-nmpc").with_overrides({
         "controller.solver": "rti", "controller.condensing": "full",
         "controller.move_blocking": [1, 2, 4, 8]})
-    r = cached_run(sc, seed=1)
-    m = r.metrics
-    assert r.status == "ok"
-    assert m["final_position_error_m"] <= 0.06
-    assert m["final_heading_error_deg"] <= 2.0
-    assert not m["contact"] and m["fallback_stop"] == 0
-    assert m["min_quay_clearance_m"] > 0.0
+    _assert_berths(cached_run(sc, seed=1))
 
 
 def test_slack_blocked_rti_berths_seed_1():
@@ -203,10 +205,4 @@ def test_slack_blocked_rti_berths_seed_1():
     sc = load_scenario("esso-berthing-nmpc").with_overrides({
         "controller.solver": "rti", "controller.condensing": "full",
         "controller.move_blocking": [1, 2, 4, 8], "controller.slack_blocking": "all"})
-    r = cached_run(sc, seed=1)
-    m = r.metrics
-    assert r.status == "ok"
-    assert m["final_position_error_m"] <= 0.06
-    assert m["final_heading_error_deg"] <= 2.0
-    assert not m["contact"] and m["fallback_stop"] == 0
-    assert m["min_quay_clearance_m"] > 0.0
+    _assert_berths(cached_run(sc, seed=1))

@@ -14,7 +14,7 @@ from controllers.allocation import QPAllocator, pseudo_inverse
 from plants.errors import InputError
 from plants.registry import load_ship
 from workbench.design.capability import capability, environment_load
-from workbench.sim.engine import run
+from workbench.sim.result_cache import cached_run
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +87,6 @@ def test_qp_saturates_gracefully(supply) -> None:
 def test_station_keeping_footprint(seed: int) -> None:
     """Hs 2.5 m, 10 m/s wind, 0.5 m/s current: 95 % of the run within 2 m of the set point
     and heading RMS <= 1 deg (the DP target), on the LF state over the whole run."""
-    from workbench.sim.result_cache import cached_run
 
     # through the session's result cache: the notebook dp_station_keeping runs seeds 1-3 too
     res = cached_run("supply-dp-station-keeping", seed=seed)
@@ -108,10 +107,14 @@ def test_station_keeping_footprint(seed: int) -> None:
 
 def test_heading_waves_filter_targets() -> None:
     """Same autopilot, sea and seed: the wave filter cuts the rudder-rate RMS by >= 50 %
-    while the LF heading-error RMS grows by at most 20 %."""
-    for seed in (1, 2):
-        f = run("kvlcc2-heading-waves", seed=seed).metrics
-        u = run("kvlcc2-heading-waves-unfiltered", seed=seed).metrics
+    while the LF heading-error RMS grows by at most 20 %.
+
+    Seed 101 through the session's result cache: the notebook ``wave_filtering`` runs
+    both scenarios on it too and reads them back."""
+
+    for seed in (1, 101):
+        f = cached_run("kvlcc2-heading-waves", seed=seed).metrics
+        u = cached_run("kvlcc2-heading-waves-unfiltered", seed=seed).metrics
         assert f["heading_wf_rms_deg"] == pytest.approx(u["heading_wf_rms_deg"], rel=0.05)
         assert f["rudder_rate_rms_deg_s"] <= 0.5 * u["rudder_rate_rms_deg_s"]
         assert f["heading_error_lf_rms_deg"] <= 1.2 * u["heading_error_lf_rms_deg"]

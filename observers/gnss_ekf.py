@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -53,24 +54,36 @@ from plants.errors import InputError, ShapeError
 
 __all__ = ["GNSSEKF", "GNSSHeadingObserver", "joseph_update", "check_channel", "CHANNELS",
            "make_gnss_ekf", "make_gnss_heading_ekf", "froude_scaled_q", "TUNED_Q_ACC_3M",
-           "TUNED_Q_RATE_3M"]
+           "TUNED_Q_RATE_3M", "euler_expressions"]
 
 Array = NDArray[np.float64]
 
 
-def _euler_function() -> ca.Function:
-    """One Euler step of the model and its covariance, compiled.
+def euler_expressions(x: Any, P: Any, h: Any, a1: Any, a2: Any,
+                      Q: Any) -> tuple[Any, Any]:
+    """One Euler step of the filter's model and its covariance as CasADi SX expressions
+    (the arithmetic of :class:`GNSSEKF`'s compiled step, for any code that builds it
+    into a larger function).
 
-    Inputs ``x`` (5), ``P`` (25, row-major), ``c = [h, alpha1, alpha2, Q_d (4,
-    row-major)]``; outputs ``x+`` (COG not wrapped) and ``P+ = A P A^T + E_d Q_d E_d^T``
-    (row-major) with ``A`` the Jacobian of the step.
+    Parameters
+    ----------
+    x : casadi.SX, shape (5,)
+        ``[x, y, U, chi, w]`` (m, m, m/s, rad, rad/s).
+    P : casadi.SX, shape (5, 5)
+        Covariance.
+    h : casadi.SX
+        Step, s.
+    a1, a2 : casadi.SX
+        Decay rates of the speed and the course rate, 1/s.
+    Q : casadi.SX, shape (2, 2)
+        Discrete process noise of the speed and course-rate inputs.
+
+    Returns
+    -------
+    tuple
+        ``x+`` (COG not wrapped) and ``P+ = A P A^T + E_d Q E_d^T`` with ``A`` the
+        Jacobian of the step.
     """
-    x = ca.SX.sym("x", 5)
-    p = ca.SX.sym("P", 25)
-    c = ca.SX.sym("c", 7)
-    h, a1, a2 = c[0], c[1], c[2]
-    Q = ca.reshape(c[3:7], 2, 2).T
-    P = ca.reshape(p, 5, 5).T
     U, chi, w = x[2], x[3], x[4]
     co, si = ca.cos(chi), ca.sin(chi)
     A = ca.SX.eye(5)
@@ -86,7 +99,21 @@ def _euler_function() -> ca.Function:
     Ed[4, 1] = h
     xn = ca.vertcat(x[0] + h * U * co, x[1] + h * U * si, U - h * a1 * U, chi + h * w,
                     w - h * a2 * w)
-    Pn = A @ P @ A.T + Ed @ Q @ Ed.T
+    return xn, A @ P @ A.T + Ed @ Q @ Ed.T
+
+
+def _euler_function() -> ca.Function:
+    """One Euler step of the model and its covariance, compiled.
+
+    Inputs ``x`` (5), ``P`` (25, row-major), ``c = [h, alpha1, alpha2, Q_d (4,
+    row-major)]``; outputs ``x+`` (COG not wrapped) and ``P+ = A P A^T + E_d Q_d E_d^T``
+    (row-major) with ``A`` the Jacobian of the step.
+    """
+    x = ca.SX.sym("x", 5)
+    p = ca.SX.sym("P", 25)
+    c = ca.SX.sym("c", 7)
+    xn, Pn = euler_expressions(x, ca.reshape(p, 5, 5).T, c[0], c[1], c[2],
+                               ca.reshape(c[3:7], 2, 2).T)
     return compile_function(ca.Function("gnss_ekf_euler", [x, p, c],
                                         [xn, ca.reshape(Pn.T, 25, 1)]))
 

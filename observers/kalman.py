@@ -31,7 +31,7 @@ from plants.errors import InputError, ShapeError
 
 __all__ = ["CHANNELS", "check_channel", "check_dt", "all_finite", "measurement",
            "joseph_update", "Buffers", "thread_buffers", "InnovationGate", "gate_of",
-           "reinitialise", "inflate", "joseph_buffers",
+           "reinitialise", "inflate", "joseph_buffers", "joseph_expressions",
            "DEFAULT_GATE_PROBABILITY", "MAX_INFLATION"]
 
 Array = NDArray[np.float64]
@@ -273,6 +273,42 @@ def check_dt(dt: float) -> float:
     return d
 
 
+def joseph_expressions(x: Any, P: Any, nu: Any, H: Any, R: Any, n: int,
+                       m: int) -> tuple[Any, Any, Any, Any]:
+    """The Joseph-form update as CasADi SX expressions (the arithmetic of
+    :func:`joseph_update`'s compiled function, for any code that builds it into a larger
+    function).
+
+    Parameters
+    ----------
+    x, P, nu, H, R : casadi.SX
+        State (n), covariance (n, n), residual (m), measurement matrix (m, n) and
+        measurement noise (m, m), in the filter's units.
+    n, m : int
+        Number of states and of measurements (m = 1 or 2: ``S^-1`` in closed form,
+        the reciprocal or the adjugate over the determinant).
+
+    Returns
+    -------
+    tuple
+        ``x+``, ``P+`` (symmetrised), the NIS and ``det S``.
+    """
+    PHt = P @ H.T
+    S = H @ PHt + R
+    if m == 1:
+        det = S[0, 0]
+        Sinv = 1.0 / det
+    else:
+        det = S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0]
+        Sinv = ca.vertcat(ca.horzcat(S[1, 1], -S[0, 1]),
+                          ca.horzcat(-S[1, 0], S[0, 0])) / det
+    K = PHt @ Sinv
+    IKH = ca.SX.eye(n) - K @ H
+    Pn = IKH @ P @ IKH.T + K @ R @ K.T
+    Pn = 0.5 * (Pn + Pn.T)
+    return x + K @ nu, Pn, nu.T @ Sinv @ nu, det
+
+
 def _joseph_function(n: int, m: int) -> ca.Function:
     """The Joseph update for n states and m = 1 or 2 measurements as a compiled function.
 
@@ -292,22 +328,10 @@ def _joseph_function(n: int, m: int) -> ca.Function:
         P = ca.reshape(p, n, n).T  # CasADi reshapes column-major: the transpose is row-major
         H = ca.reshape(hh, n, m).T
         R = ca.reshape(rr, m, m).T
-        PHt = P @ H.T
-        S = H @ PHt + R
-        if m == 1:
-            det = S[0, 0]
-            Sinv = 1.0 / det
-        else:
-            det = S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0]
-            Sinv = ca.vertcat(ca.horzcat(S[1, 1], -S[0, 1]),
-                              ca.horzcat(-S[1, 0], S[0, 0])) / det
-        K = PHt @ Sinv
-        IKH = ca.SX.eye(n) - K @ H
-        Pn = IKH @ P @ IKH.T + K @ R @ K.T
-        Pn = 0.5 * (Pn + Pn.T)
+        xn, Pn, nis, det = joseph_expressions(x, P, nu, H, R, n, m)
         f = compile_function(ca.Function(
             f"joseph_{n}x{m}", [x, p, nu, hh, rr],
-            [x + K @ nu, ca.reshape(Pn.T, n * n, 1), nu.T @ Sinv @ nu, det],
+            [xn, ca.reshape(Pn.T, n * n, 1), nis, det],
             ["x", "P", "nu", "H", "R"], ["x_post", "P_post", "nis", "det_S"]))
         _FUNCTIONS[key] = f
     return f

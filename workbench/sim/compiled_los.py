@@ -47,6 +47,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
 
+from observers.gnss_ekf import euler_expressions
+from observers.kalman import joseph_expressions
 from plants.core import Plant, casadi_name, compile_function
 from workbench.dynamics.actuators import Actuators
 from workbench.dynamics.integrate import Stepper
@@ -95,24 +97,6 @@ def _pymax(a: Any, b: Any) -> Any:
     return ca.if_else(b > a, b, a)
 
 
-def _joseph(x: Any, P: Any, nu: Any, H: Any, R: Any, n: int, m: int) -> tuple[Any, ...]:
-    """``observers.kalman.joseph_update``'s compiled arithmetic (the same SX: ``H`` and
-    ``R`` symbolic, ``S^-1`` in closed form); returns ``x+``, ``P+``, NIS, ``det S``."""
-    PHt = P @ H.T
-    S = H @ PHt + R
-    if m == 1:
-        det = S[0, 0]
-        Sinv = 1.0 / det
-    else:
-        det = S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0]
-        Sinv = ca.vertcat(ca.horzcat(S[1, 1], -S[0, 1]), ca.horzcat(-S[1, 0], S[0, 0])) / det
-    K = PHt @ Sinv
-    IKH = ca.SX.eye(n) - K @ H
-    Pn = IKH @ P @ IKH.T + K @ R @ K.T
-    Pn = 0.5 * (Pn + Pn.T)
-    return x + K @ nu, Pn, nu.T @ Sinv @ nu, det
-
-
 def _finite(v: Any) -> Any:
     s = ca.sum1(ca.vec(v))
     return s - s == 0.0
@@ -124,7 +108,7 @@ def _gated(S: dict[str, Any], run: str, gated: str, x: Any, P: Any, nu: Any, H: 
     """The gated update of ``observers.kalman.joseph_update`` when ``flag`` (else the
     prior): ``x``, ``P``, NIS, runs, gated count and the fallback flag (a lost filter,
     a singular ``S``, a non-finite update: the Python path handles those)."""
-    xp, Pp, v, det = _joseph(x, P, nu, H, R, n, m)
+    xp, Pp, v, det = joseph_expressions(x, P, nu, H, R, n, m)
     accept = v <= bound
     lost = S[run] >= max_runs
     apply = ca.logic_and(flag, accept)
@@ -158,24 +142,9 @@ def _observe(xk: Any, S: dict[str, Any], I: dict[str, Any], P: dict[str, Any],  
     xh, Ph = S["xh"], ca.reshape(S["Ph"], 3, 3).T
     if predict:
         # GNSSEKF.predict: one Euler step (the gnss_ekf_euler arithmetic), COG wrapped
-        h, a1, a2 = P["eu_h"], P["alpha1"], P["alpha2"]
         Q = ca.reshape(ca.vertcat(P["Qg00"], P["Qg01"], P["Qg10"], P["Qg11"]), 2, 2).T
-        U, chi, w = xg[2], xg[3], xg[4]
-        co, si = ca.cos(chi), ca.sin(chi)
-        A = ca.SX.eye(5)
-        A[0, 2] = h * co
-        A[0, 3] = -h * U * si
-        A[1, 2] = h * si
-        A[1, 3] = h * U * co
-        A[2, 2] = 1.0 - h * a1
-        A[3, 4] = h
-        A[4, 4] = 1.0 - h * a2
-        Ed = ca.SX.zeros(5, 2)
-        Ed[2, 0] = h
-        Ed[4, 1] = h
-        xg = ca.vertcat(xg[0] + h * U * co, xg[1] + h * U * si, U - h * a1 * U,
-                        wrap_sx(chi + h * w), w - h * a2 * w)
-        Pg = A @ Pg @ A.T + Ed @ Q @ Ed.T
+        xg, Pg = euler_expressions(xg, Pg, P["eu_h"], P["alpha1"], P["alpha2"], Q)
+        xg = ca.vertcat(xg[0:3], wrap_sx(xg[3]), xg[4])
         # HeadingEKF.predict: x = Ad x + Bd delta, heading wrapped; P = Ad P Ad^T + Qd
         A3, B3, Q3 = M["Ad"], M["Bd"], M["Qd"]
         xs = [(A3[i, 0] * xh[0] + A3[i, 1] * xh[1]) + A3[i, 2] * xh[2] + B3[i] * delta

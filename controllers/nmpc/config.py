@@ -147,6 +147,12 @@ class NMPCConfig:
         that a further SQP step (a QP each) is spent only where one step leaves a
         large violation. ``None`` (default): take the steps until a step changes the
         decision vector by at most 1e-6.
+    rti_approach_tolerance : float or None
+        The tolerance of ``rti_tolerance`` (m; gaps in state units) during the
+        approach (the target farther than ``reach``: a point on the way, no terminal
+        set), where the plan's accuracy matters least: a larger value spends the
+        further QPs on the final phase. ``None`` (default): ``rti_tolerance``
+        throughout. Needs ``rti_tolerance``.
     hessian : {"exact", "gauss-newton"}
         Hessian given to IPOPT: the exact Lagrangian Hessian (default) or the
         Gauss-Newton matrix of the least-squares cost (cheaper per iteration; in
@@ -229,6 +235,7 @@ class NMPCConfig:
     rti_steps: int = 1
     rti_damping: float = 0.0
     rti_tolerance: float | None = None
+    rti_approach_tolerance: float | None = None
     margin_weight: float = 10.0
     qp_options: dict[str, Any] = field(default_factory=dict)
     bias_gain: float = 0.0
@@ -274,6 +281,12 @@ class NMPCConfig:
                              "value >= 0")
         if self.rti_tolerance is not None:
             positive("rti_tolerance", self.rti_tolerance)
+        if self.rti_approach_tolerance is not None:
+            positive("rti_approach_tolerance", self.rti_approach_tolerance)
+            if self.rti_tolerance is None:
+                raise InputError(f"NMPC rti_approach_tolerance = "
+                                 f"{self.rti_approach_tolerance!r} needs rti_tolerance (the "
+                                 "tolerance of the final phase); got rti_tolerance = None")
         positive("inexact_tolerance", self.inexact_tolerance)
         if not (isinstance(self.rti_steps, int) and self.rti_steps >= 1):
             raise InputError(f"NMPC rti_steps = {self.rti_steps!r}; expected an integer >= 1")

@@ -38,6 +38,7 @@ _FACTORY_KEYS |= {"fatrop_options"}
 _FACTORY_KEYS |= {"inexact_tolerance", "ipopt_warm_options", "ipopt_approach_options"}
 _FACTORY_KEYS |= {"move_blocking"}
 _FACTORY_KEYS |= {"slack_blocking"}
+_FACTORY_KEYS |= {"rti_approach_tolerance"}
 
 
 def berthing_pose_and_quay(data: Mapping[str, Any]) -> tuple[tuple[float, float, float], Quay]:
@@ -102,7 +103,7 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
         ``input_weight``/``rate_weight`` by input), ``speed_limit`` [m/s, m/s,
         deg/s], ``terminal_tolerance`` [m, deg, m/s], ``margin_weight``,
         ``qp_options``, ``rti_steps``, ``rti_damping``, ``rti_tolerance`` (m),
-        ``rti_slack_curvature``, ``reach`` (m), ``bias_gain``, ``delay`` (s, default: the
+        ``rti_approach_tolerance`` (m), ``rti_slack_curvature``, ``reach`` (m), ``bias_gain``, ``delay`` (s, default: the
         largest actuator dead time), ``stop_propeller`` (rps), ``stop_speed`` (m/s),
         ``ipopt_options``, ``compiled`` (bool), ``compile_optimisation``, ``condensing``
         ("none" | "full"), ``condensed_qp_solver``, ``condensed_qp_options``,
@@ -189,6 +190,8 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
         rti_tolerance=None if section.get("rti_tolerance") is None
         else float(section["rti_tolerance"]),
         rti_slack_curvature=float(section.get("rti_slack_curvature", 0.0)),
+        rti_approach_tolerance=None if section.get("rti_approach_tolerance") is None
+        else float(section["rti_approach_tolerance"]),
         compiled=bool(section.get("compiled", False)),
         compile_optimisation=str(section.get("compile_optimisation", "-O2")),
         condensing=str(section.get("condensing", "none")),

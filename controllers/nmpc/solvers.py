@@ -426,6 +426,8 @@ class RTISolver(NLPSolver):
             self.inexact += int(out.inexact)
             return out
         tol = self.cfg.rti_tolerance
+        if self.approach and self.cfg.rti_approach_tolerance is not None:
+            tol = self.cfg.rti_approach_tolerance  # the approach: a looser tolerance
         out = self._step(z0, p)
         taken = 1
         while (not out.ok and out.status == "keep-out violated"

@@ -18,6 +18,12 @@ Usage::
     .venv/bin/python benchmarks/rti_berthing.py [--seeds 1-10] [--jobs 2]
         [--rti-steps 3] [--out docs] [--compiled] [--condensing full]
         [--move-blocking 1,2,4,8] [--slack-blocking all]
+        [--approach-tolerance 1] [--fused-check]
+
+The real-time scheme (``--compiled --condensing full --move-blocking 1,2,4,8
+--slack-blocking all --approach-tolerance 1 --fused-check``) writes
+``docs/rti_berthing_realtime.json`` and ``.md``, with each seed's margin to the
+targets and to the 2 ms median solve time.
 """
 
 from __future__ import annotations
@@ -43,11 +49,14 @@ TARGETS = {"final_position_error_m": 0.06, "final_heading_error_deg": 2.0}
 
 def one(seed: int, steps: int, compiled: bool = False,
         condensing: str = "none", move_blocking: list[int] | None = None,
-        slack_blocking: str = "none") -> dict[str, Any]:
+        slack_blocking: str = "none", approach_tolerance: float | None = None,
+        fused_check: bool = False) -> dict[str, Any]:
     """One closed-loop run of the real-time scheme; its berthing and work figures
     (``compiled``: the QP data as generated C, ``controller.compiled``;
     ``condensing``: ``controller.condensing``; ``move_blocking``:
-    ``controller.move_blocking``; ``slack_blocking``: ``controller.slack_blocking``)."""
+    ``controller.move_blocking``; ``slack_blocking``: ``controller.slack_blocking``;
+    ``approach_tolerance``: ``controller.rti_approach_tolerance``, m;
+    ``fused_check``: ``controller.rti_fused_check``)."""
     from workbench.sim.engine import run
     from workbench.sim.scenario import load_scenario
 
@@ -58,6 +67,10 @@ def one(seed: int, steps: int, compiled: bool = False,
         over["controller.move_blocking"] = move_blocking
     if slack_blocking != "none":
         over["controller.slack_blocking"] = slack_blocking
+    if approach_tolerance is not None:
+        over["controller.rti_approach_tolerance"] = approach_tolerance
+    if fused_check:
+        over["controller.rti_fused_check"] = True
     sc = load_scenario(SCENARIO).with_overrides(over)
     r = run(sc, seed=seed)
     m = r.metrics
@@ -82,6 +95,27 @@ def one(seed: int, steps: int, compiled: bool = False,
         "solve_cpu_ms_warm_median": float(np.median(cpu[warm])),
         "solve_cpu_ms_warm_p95": float(np.percentile(cpu[warm], 95)),
     }
+
+
+def _margins(rows: list[dict[str, Any]], goal_ms: float = 2.0) -> list[str]:
+    """Lines of the margin of each seed to each target (target less the figure: > 0
+    where it is met) and to the solve-time goal (median warm solve CPU at most
+    ``goal_ms``)."""
+    out = ["", f"Margins (target less figure; > 0: met): position 0.06 m, heading 2 deg, "
+           f"min clearance 0 m (contact), median warm solve CPU {goal_ms:g} ms; safe stops "
+           "(target 0) as counted.", "",
+           "| seed | position (m) | heading (deg) | clearance (m) | safe stops | solve CPU "
+           "median (ms) |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        dp = TARGETS["final_position_error_m"] - r["final_position_error_m"]
+        dh = TARGETS["final_heading_error_deg"] - r["final_heading_error_deg"]
+        out.append(f"| {r['seed']} | {dp:+.4f} | {dh:+.2f} | "
+                   f"{r['min_quay_clearance_m']:+.4f} | {r['fallback_stop']} | "
+                   f"{goal_ms - r['solve_cpu_ms_warm_median']:+.2f} |")
+    within = sum(r["solve_cpu_ms_warm_median"] <= goal_ms for r in rows)
+    out += ["", f"Median warm solve CPU within {goal_ms:g} ms on {within} of {len(rows)} seeds "
+            f"(largest {max(r['solve_cpu_ms_warm_median'] for r in rows):.2f} ms)."]
+    return out
 
 
 def _seeds(text: str) -> list[int]:
@@ -110,9 +144,17 @@ def main(argv: list[str] | None = None) -> int:
                     help="controller.slack_blocking: the slacks' values held over the same "
                     "blocks (with --move-blocking; writes rti_berthing_slack_blocked.json "
                     "and .md)")
+    ap.add_argument("--approach-tolerance", type=float, default=None,
+                    help="controller.rti_approach_tolerance, m: the tolerance of the further "
+                    "QPs during the approach (writes rti_berthing_realtime.json and .md)")
+    ap.add_argument("--fused-check", action="store_true",
+                    help="controller.rti_fused_check: the step's recovery and constraint "
+                    "check as one function (with --move-blocking)")
     args = ap.parse_args(argv)
     if args.slack_blocking != "none" and args.move_blocking is None:
         ap.error("--slack-blocking needs --move-blocking")
+    if args.fused_check and args.move_blocking is None:
+        ap.error("--fused-check needs --move-blocking")
     seeds = _seeds(args.seeds)
     blocking = None if args.move_blocking is None else [
         int(b) for b in args.move_blocking.split(",")]
@@ -120,7 +162,9 @@ def main(argv: list[str] | None = None) -> int:
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         rows = list(pool.map(one, seeds, [args.rti_steps] * len(seeds),
                              [args.compiled] * len(seeds), [args.condensing] * len(seeds),
-                             [blocking] * len(seeds), [args.slack_blocking] * len(seeds)))
+                             [blocking] * len(seeds), [args.slack_blocking] * len(seeds),
+                             [args.approach_tolerance] * len(seeds),
+                             [args.fused_check] * len(seeds)))
     load1 = os.getloadavg()
     met = [r["status"] == "ok" and not r["contact"] and r["fallback_stop"] == 0
            and all(r[k] <= v for k, v in TARGETS.items()) for r in rows]
@@ -131,6 +175,8 @@ def main(argv: list[str] | None = None) -> int:
            "compiled": args.compiled, "condensing": args.condensing,
            "move_blocking": blocking, "slack_blocking": args.slack_blocking,
            "rti_tolerance": ctl.get("rti_tolerance"), "seeds": seeds,
+           "rti_approach_tolerance": args.approach_tolerance,
+           "rti_fused_check": args.fused_check,
            "chosen_on": [3, 4, 6], "targets": TARGETS, "runs": rows, "all_met": all(met),
            "contacts": sum(r["contact"] for r in rows),
            "machine": {"cpu": platform.processor() or platform.machine(),
@@ -145,8 +191,25 @@ def main(argv: list[str] | None = None) -> int:
     if args.slack_blocking != "none":
         stem = "rti_berthing_slack_blocked"
         cond_text += f" and `slack_blocking = \"{args.slack_blocking}\"`"
+    chosen = ("The tolerance was chosen on seeds 3, 4 and 6 (1 cm met the targets on 8 of "
+              "10, not on 4 and 6).")
+    if args.approach_tolerance is not None or args.fused_check:
+        stem = "rti_berthing_realtime"
+        doc["chosen_on"] = {"rti_tolerance": [3, 4, 6],
+                            "rti_approach_tolerance, rti_fused_check": list(range(11, 21))}
+        if args.approach_tolerance is not None:
+            cond_text += f" and `rti_approach_tolerance = {args.approach_tolerance:g}`"
+        if args.fused_check:
+            cond_text += " and `rti_fused_check = true`"
+        chosen += (" The approach tolerance and the fused check were chosen on seeds 11-20 "
+                   "(approach tolerance 1 m against 0.01 m and none; docs/benchmarks.md), "
+                   "so seeds 1-10 are held out for them.")
     (out / f"{stem}.json").write_text(json.dumps(doc, indent=2) + "\n")
     sb_flag = f" --slack-blocking {args.slack_blocking}" if args.slack_blocking != "none" else ""
+    if args.approach_tolerance is not None:
+        sb_flag += f" --approach-tolerance {args.approach_tolerance:g}"
+    if args.fused_check:
+        sb_flag += " --fused-check"
     md = ["# Real-time berthing scheme on seeds " f"{seeds[0]}-{seeds[-1]}", "",
           f"`python benchmarks/rti_berthing.py --seeds {args.seeds} --jobs {args.jobs} "
           f"--rti-steps {args.rti_steps}{' --compiled' if args.compiled else ''}"
@@ -159,8 +222,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.rti_steps} QPs per sample, a further one only while the nonlinear "
           f"constraints are violated by more than `rti_tolerance = "
           f"{ctl.get('rti_tolerance')}`. Targets: final position within 0.06 m (0.02 L), "
-          "heading within 2 deg, no contact, no safe stop. The tolerance was chosen on "
-          "seeds 3, 4 and 6 (1 cm met the targets on 8 of 10, not on 4 and 6).", "",
+          f"heading within 2 deg, no contact, no safe stop. {chosen}", "",
           f"Machine: {os.cpu_count()} CPUs, shared; load average (1, 5, 15 min) "
           f"{', '.join(f'{v:.1f}' for v in load0)} at the start, "
           f"{', '.join(f'{v:.1f}' for v in load1)} at the end; {args.jobs} runs at a time. "
@@ -179,6 +241,8 @@ def main(argv: list[str] | None = None) -> int:
                   f"{r['solve_cpu_ms_warm_p95']:.2f} |")
     md += ["", f"All targets met on {sum(met)} of {len(rows)} seeds; contact in "
            f"{doc['contacts']} of {len(rows)}."]
+    if stem == "rti_berthing_realtime":
+        md += _margins(rows)
     (out / f"{stem}.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
     return 0 if all(met) else 1

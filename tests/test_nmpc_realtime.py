@@ -59,3 +59,46 @@ def test_bad_approach_tolerance_is_rejected_with_the_name():
     with pytest.raises(InputError, match="rti_approach_tolerance = 0.05 needs rti_tolerance"):
         NMPCConfig(rti_approach_tolerance=0.05, **base).validate(names)
     NMPCConfig(rti_tolerance=0.002, rti_approach_tolerance=0.05, **base).validate(names)
+
+
+def test_fused_check_is_the_numpy_recovery_and_check():
+    """``rti_fused_check``: the new iterate, the largest constraint violation and the
+    largest keep-out violation from the one function equal the numpy recovery of the
+    step (:meth:`CondensedQP.solve`) and the check of :meth:`RTISolver._step` on it, to
+    rounding (1e-12 relative; the products are summed in another order), at 6
+    linearisation points of a slack-blocked closed loop of the small ship."""
+    from test_nmpc_condensing import _loop
+
+    from controllers.nmpc.solvers import bound_violation
+
+    blocks = {"condensing": "full", "move_blocking": [1, 2, 4, 8, 5],
+              "slack_blocking": "all"}
+    record: list = []
+    _loop(make_controller("rti", **blocks), 20, record)
+    c = make_controller("rti", rti_fused_check=True, **blocks)
+    cqp, ocp = c.solver.cqp, c.ocp
+    rows = ocp.safety_rows
+    assert rows.size > 0
+    for i in np.linspace(1, len(record) - 1, 6).astype(int):
+        z, p = record[i]
+        dz, ok, _ = cqp.solve(z, p, warm=False, check=False)
+        assert ok
+        z_new, viol, keep_out, finite = cqp.check_step()
+        ref = z + dz
+        g = np.asarray(ocp.g_function(ref, p), dtype=float).ravel()
+        assert finite
+        np.testing.assert_allclose(z_new, ref, rtol=1e-12, atol=1e-12)
+        assert viol == pytest.approx(bound_violation(ocp.lbg, g, ocp.ubg), rel=1e-9, abs=1e-12)
+        assert keep_out == pytest.approx(float(np.max(ocp.lbg[rows] - g[rows])), rel=1e-9,
+                                         abs=1e-12)
+
+
+def test_bad_fused_check_is_rejected_with_the_name():
+    """``rti_fused_check`` is a bool and needs ``move_blocking`` (the fused QP)."""
+    base = {"input_lower": BOUNDS_LO, "input_upper": BOUNDS_HI, "solver": "rti",
+            "condensing": "full"}
+    names = list(BOUNDS_LO)
+    with pytest.raises(InputError, match="rti_fused_check = 'yes'"):
+        NMPCConfig(rti_fused_check="yes", move_blocking=[10, 10], **base).validate(names)
+    with pytest.raises(InputError, match="rti_fused_check = True needs move_blocking"):
+        NMPCConfig(rti_fused_check=True, **base).validate(names)

@@ -41,6 +41,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import io
+import math
 import os
 import sys
 from collections.abc import Iterator
@@ -54,7 +55,7 @@ from numpy.typing import NDArray
 
 from controllers.nmpc.config import CONDENSED_QP_SOLVERS, NMPCConfig
 from controllers.nmpc.ocp import BerthingOCP
-from controllers.nmpc.solvers import RTISolver, bound_violation
+from controllers.nmpc.solvers import RTISolver, SolveOutcome, bound_violation
 from plants.core import FastFunction, compile_function
 from plants.errors import InputError
 
@@ -358,6 +359,8 @@ class CondensedQP:
             self._qbuf.set_arg(self._qp.index_in(n), memoryview(arr))
         for n, arr in self._q_out.items():
             self._qbuf.set_res(self._qp.index_out(n), memoryview(arr))
+        if self.fused and cfg.rti_fused_check:
+            self._setup_check(ocp, cfg)
 
     def _blocking_matrix(self, ocp: BerthingOCP, cfg: NMPCConfig, wpos: Array) -> Array:
         """``Tb`` (dynamic controls x reduced controls, 0/1): the input step of every
@@ -646,8 +649,8 @@ class CondensedQP:
             np.maximum.at(lbx, mw, self.lbs[ms] - zs[ms])
             np.minimum.at(ubx, mw, self.ubs[ms] - zs[ms])
 
-    def solve(self, z: Array, p: Array, warm: bool,
-              check: bool = True) -> tuple[Array, bool, float]:
+    def solve(self, z: Array, p: Array, warm: bool, check: bool = True,
+              recover: bool = True) -> tuple[Array | None, bool, float]:
         """The step ``dz`` of the QP at ``(z, p)``.
 
         Parameters
@@ -660,10 +663,13 @@ class CondensedQP:
         check : bool
             Compute ``violation`` (else NaN: the scheme checks the nonlinear
             constraints itself).
+        recover : bool
+            Recover the full step (else ``dz`` is None: :meth:`check_step` recovers it
+            from the QP solution left in the solver's output).
 
         Returns
         -------
-        dz : ndarray
+        dz : ndarray or None
             The full step (states recovered from the controls).
         ok : bool
             The QP solver reported success.
@@ -692,6 +698,8 @@ class CondensedQP:
             a = self.A @ w
             viol = max(bound_violation(q["lba"], a, q["uba"]),
                        bound_violation(q["lbx"], w, q["ubx"]))
+        if not recover:
+            return None, ok, viol
         dz = np.empty(self._z.size)
         if self.fused:
             nd = self.nd
@@ -704,6 +712,82 @@ class CondensedQP:
             dz[self.W] = w
         dz[self.S] = self.G @ w[:self.nd] + self.c
         return dz, ok, viol
+
+    def _check_function(self, ocp: BerthingOCP, cfg: NMPCConfig) -> ca.Function:
+        """One function ``(z, p, w, G, c) -> (z + dz, violation, keep_out, probe)``
+        (:attr:`NMPCConfig.rti_fused_check`): the full step ``dz`` recovered from the
+        fused QP's solution ``w`` as :meth:`solve` recovers it (blocked inputs and
+        slacks expanded, the states ``G w + c``), the new iterate, the largest violation
+        of the nonlinear constraints there (:func:`bound_violation` over all rows of
+        ``g``), the largest violation of the keep-out rows (``lbg - g`` there; -inf
+        without any) and ``probe``, the sum of ``|z + dz|`` (finite exactly when the
+        iterate is). Generated C with ``compiled`` (the constraints from
+        :attr:`BerthingOCP.structured`), else CasADi's virtual machine."""
+        st = ocp.structured if cfg.compiled else None
+        nz, ns = ocp.z.numel(), self.S.size
+        z, P = ca.MX.sym("z", nz), ca.MX.sym("p", ocp.p.numel())
+        w, c = ca.MX.sym("w", self.nw), ca.MX.sym("c", ns)
+        G = ca.MX.sym("G", ns, self.nd)
+        nd, nd_f = self.nd, self._nd_full
+        W = self.W
+        wd = w[:nd]
+        d_wd = ca.mtimes(ca.sparsify(ca.DM(self.Tb)), wd)
+        if self._slack_blocked:
+            zws = z[W[nd_f:].tolist()]
+            d_ws = (ca.mtimes(ca.sparsify(ca.DM(self.Ts)), w[nd:])
+                    + (zws[self._ws_ref.tolist()] - zws))
+        else:
+            d_ws = w[nd:]
+        d_s = ca.mtimes(G, wd) + c
+        order = np.concatenate([W, self.S])
+        inv = np.empty(nz, dtype=int)
+        inv[order] = np.arange(nz)
+        z_new = z + ca.vertcat(d_wd, d_ws, d_s)[inv.tolist()]
+        if st is not None:
+            g_fun = ca.Function("rti_check_g", [st.z, st.p], [st.g])
+        else:
+            g_fun = ca.Function("rti_check_g", [ocp.z, ocp.p], [ocp.g])
+        g = g_fun(z_new, P)
+        lbg, ubg = ca.DM(ocp.lbg), ca.DM(ocp.ubg)
+        viol = ca.fmax(ca.mmax(ca.fmax(lbg - g, g - ubg)), 0.0)
+        rows = ocp.safety_rows.tolist()
+        keep_out = ca.mmax(lbg[rows] - g[rows]) if rows else ca.MX(-np.inf)
+        probe = ca.sum1(ca.fabs(z_new))
+        fun = ca.Function("rti_fused_check", [z, P, w, G, c], [z_new, viol, keep_out, probe])
+        if st is not None:
+            return compile_function(fun, cfg.compile_optimisation)
+        return fun
+
+    def check_step(self) -> tuple[Array, float, float, bool]:
+        """The new iterate of the last :meth:`solve` and its check (the function of
+        :meth:`_check_function`, with :attr:`NMPCConfig.rti_fused_check`).
+
+        Returns
+        -------
+        z : ndarray
+            ``z + dz`` (a new array).
+        violation : float
+            Largest violation of the nonlinear constraints at ``z`` (m; gaps in state
+            units).
+        keep_out : float
+            Largest violation of the keep-out rows at ``z``, m (-inf without any).
+        finite : bool
+            Whether ``z`` is finite.
+        """
+        self._ceval()
+        r = self._check_out
+        return r[0].copy(), float(r[1][0]), float(r[2][0]), math.isfinite(r[3][0])
+
+    def _setup_check(self, ocp: BerthingOCP, cfg: NMPCConfig) -> None:
+        """Build the fused check and bind its buffers to the QP's arrays."""
+        fun = self._check_function(ocp, cfg)
+        self._cbuf, self._ceval = fun.buffer()
+        for i, arr in enumerate([self._z, self._p, self._q_out["x"], self.G.T.reshape(-1),
+                                 self.c]):
+            self._cbuf.set_arg(i, memoryview(arr))
+        self._check_out = [np.zeros(fun.nnz_out(i)) for i in range(fun.n_out())]
+        for i, arr in enumerate(self._check_out):
+            self._cbuf.set_res(i, memoryview(arr))
 
     @property
     def stats(self) -> dict[str, Any]:
@@ -735,12 +819,39 @@ class CondensedRTISolver(RTISolver):
         # conversions); it returns a (reused) array as the ordinary call's values
         self._g_fast = FastFunction(self._g)
         self._g = self._g_fast
+        # the keep-out tolerance of RTISolver._step: a quarter of the margin, else 1 cm
+        q = cfg.quay
+        self._keep_out_tol = 0.25 * q.margin if q is not None and q.margin else 0.01
 
     def reset(self) -> None:
         """Forget everything, counters included."""
         super().reset()
         self.sparse_fallbacks = 0
         self.dense_qps = 0
+
+    def _step(self, z0: Array, p: Array) -> SolveOutcome:
+        """:meth:`RTISolver._step`; with :attr:`NMPCConfig.rti_fused_check` the new
+        iterate and its check come from one function (:meth:`CondensedQP.check_step`)
+        instead of numpy operations (the same quantities, rounded differently)."""
+        if not self.cfg.rti_fused_check:
+            return super()._step(z0, p)
+        self.violation = np.inf
+        _, ok, _ = self.cqp.solve(z0, p, warm=True, check=False, recover=False)
+        self.dense_qps += 1
+        if ok:
+            z, viol, keep_out, finite = self.cqp.check_step()
+            if finite:
+                self.violation = viol
+                if keep_out > self._keep_out_tol:
+                    return SolveOutcome(z, False, 1, "keep-out violated")
+                return SolveOutcome(z, True, 1, "QP solved")
+        # the dense QP failed: the sparse QP and the numpy check, as without the option
+        self.sparse_fallbacks += 1
+        self._sqp_step = self._sparse_sqp_step
+        try:
+            return super()._step(z0, p)
+        finally:
+            self._sqp_step = self._condensed_sqp_step
 
     def _condensed_sqp_step(self, z: Array, p: Array) -> tuple[Array, bool, bool]:
         dz, ok, _ = self.cqp.solve(z, p, warm=True, check=False)

@@ -198,6 +198,13 @@ class NMPCConfig:
         slack and block; the step of a stage's slack is that value less its own),
         ``"all"`` also the keep-out margin slacks; ``"none"`` (default): one QP
         variable per slack and stage.
+    rti_fused_check : bool
+        With ``move_blocking``: the recovery of each step from the condensed QP's
+        solution, the new iterate and its check against the nonlinear constraints (the
+        largest violation, m or state units; the keep-out rows, m) as one CasADi
+        function (generated C with ``compiled``) instead of numpy operations on the
+        step: the same quantities, rounded differently (products summed in another
+        order), so a run is not bit for bit the one without. Default False.
     """
 
     dt: float = 1.0
@@ -250,6 +257,7 @@ class NMPCConfig:
     ipopt_approach_options: dict[str, Any] = field(default_factory=dict)
     move_blocking: list[int] | None = None
     slack_blocking: str = "none"
+    rti_fused_check: bool = False
 
     @property
     def reproducible(self) -> bool:
@@ -336,6 +344,12 @@ class NMPCConfig:
         if self.slack_blocking != "none" and self.move_blocking is None:
             raise InputError(f"NMPC slack_blocking = {self.slack_blocking!r} needs "
                              "move_blocking (the blocks); got move_blocking = None")
+        if not isinstance(self.rti_fused_check, bool):
+            raise InputError(f"NMPC rti_fused_check = {self.rti_fused_check!r}; expected "
+                             "true or false")
+        if self.rti_fused_check and self.move_blocking is None:
+            raise InputError("NMPC rti_fused_check = True needs move_blocking (the fused "
+                             "condensed QP); got move_blocking = None")
         if self.move_blocking is not None and self.condensing != "full":
             raise InputError(f"NMPC move_blocking = {self.move_blocking!r} needs condensing = "
                              f"'full'; got condensing = {self.condensing!r}")

@@ -38,7 +38,7 @@ _FACTORY_KEYS |= {"fatrop_options"}
 _FACTORY_KEYS |= {"inexact_tolerance", "ipopt_warm_options", "ipopt_approach_options"}
 _FACTORY_KEYS |= {"move_blocking"}
 _FACTORY_KEYS |= {"slack_blocking"}
-_FACTORY_KEYS |= {"rti_approach_tolerance"}
+_FACTORY_KEYS |= {"rti_approach_tolerance", "rti_fused_check"}
 
 
 def berthing_pose_and_quay(data: Mapping[str, Any]) -> tuple[tuple[float, float, float], Quay]:
@@ -103,12 +103,13 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
         ``input_weight``/``rate_weight`` by input), ``speed_limit`` [m/s, m/s,
         deg/s], ``terminal_tolerance`` [m, deg, m/s], ``margin_weight``,
         ``qp_options``, ``rti_steps``, ``rti_damping``, ``rti_tolerance`` (m),
-        ``rti_approach_tolerance`` (m), ``rti_slack_curvature``, ``reach`` (m), ``bias_gain``, ``delay`` (s, default: the
-        largest actuator dead time), ``stop_propeller`` (rps), ``stop_speed`` (m/s),
+        ``rti_approach_tolerance`` (m), ``rti_slack_curvature``, ``reach`` (m),
+        ``bias_gain``, ``delay`` (s, default: the largest actuator dead time),
+        ``stop_propeller`` (rps), ``stop_speed`` (m/s),
         ``ipopt_options``, ``compiled`` (bool), ``compile_optimisation``, ``condensing``
         ("none" | "full"), ``condensed_qp_solver``, ``condensed_qp_options``,
         ``fatrop_options`` (``solver = "fatrop"``), ``move_blocking`` (stages per block),
-        ``slack_blocking``.
+        ``slack_blocking``, ``rti_fused_check`` (bool).
     scenario : Scenario
         For ``[reference.berth]`` (:func:`berthing_pose_and_quay`) and the
         actuator rates.
@@ -206,6 +207,7 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
     if section.get("move_blocking") is not None:
         cfg.move_blocking = list(section["move_blocking"])
     cfg.slack_blocking = str(section.get("slack_blocking", "none"))
+    cfg.rti_fused_check = section.get("rti_fused_check", False)
     ctl = BerthingNMPC(model, pose, cfg)
     x0, u0 = plant.straight_run(float(data["ship"].get("speed", plant.service_speed)))
     ctl.set_last_command(dict(zip(names, np.asarray(u0, dtype=float).tolist(), strict=True)))

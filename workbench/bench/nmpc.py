@@ -59,6 +59,13 @@ VARIANTS["rti-adaptive-slack-blocked"] = (
     {**VARIANTS["rti-adaptive-blocked"][0], "controller.slack_blocking": "all"},
     ("median", 2.0))
 PAIRS = (*PAIRS, ("rti-adaptive-slack-blocked", "rti-adaptive-blocked"))
+#: the real-time scheme: the slack-blocked scheme with one QP per sample during the
+#: approach (``controller.rti_approach_tolerance = 1`` m) and each step's recovery and
+#: constraint check as one compiled function (``controller.rti_fused_check``)
+VARIANTS["rti-realtime"] = (
+    {**VARIANTS["rti-adaptive-slack-blocked"][0], "controller.rti_approach_tolerance": 1.0,
+     "controller.rti_fused_check": True}, ("median", 2.0))
+PAIRS = (*PAIRS, ("rti-realtime", "rti-adaptive-blocked"))
 
 
 def nmpc_berthing_case(seed: int = 1) -> dict[str, Any]:

@@ -822,6 +822,11 @@ class CondensedRTISolver(RTISolver):
         # the keep-out tolerance of RTISolver._step: a quarter of the margin, else 1 cm
         q = cfg.quay
         self._keep_out_tol = 0.25 * q.margin if q is not None and q.margin else 0.01
+        # rti_fused_check: this instance's steps are the fused ones, RTISolver's own step
+        # (numpy check) stays at hand for a QP the dense solver fails on
+        self._numpy_step = self._step
+        if cfg.rti_fused_check and self.cqp.fused:
+            self._step = self._fused_step
 
     def reset(self) -> None:
         """Forget everything, counters included."""
@@ -829,12 +834,10 @@ class CondensedRTISolver(RTISolver):
         self.sparse_fallbacks = 0
         self.dense_qps = 0
 
-    def _step(self, z0: Array, p: Array) -> SolveOutcome:
-        """:meth:`RTISolver._step`; with :attr:`NMPCConfig.rti_fused_check` the new
+    def _fused_step(self, z0: Array, p: Array) -> SolveOutcome:
+        """:meth:`RTISolver._step` with :attr:`NMPCConfig.rti_fused_check`: the new
         iterate and its check come from one function (:meth:`CondensedQP.check_step`)
         instead of numpy operations (the same quantities, rounded differently)."""
-        if not self.cfg.rti_fused_check:
-            return super()._step(z0, p)
         self.violation = np.inf
         _, ok, _ = self.cqp.solve(z0, p, warm=True, check=False, recover=False)
         self.dense_qps += 1
@@ -849,7 +852,7 @@ class CondensedRTISolver(RTISolver):
         self.sparse_fallbacks += 1
         self._sqp_step = self._sparse_sqp_step
         try:
-            return super()._step(z0, p)
+            return self._numpy_step(z0, p)
         finally:
             self._sqp_step = self._condensed_sqp_step
 

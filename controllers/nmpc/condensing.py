@@ -32,7 +32,9 @@ function instead, compiled with ``compiled``, whose outputs are the QP solver's
 input buffers (the Hessian's dense block ``stack' stack`` by one BLAS product).
 ``move_blocking`` holds each input's step over blocks of stages: one QP variable per
 input and block, the input-rate rows inside a block (which such a step cannot move)
-left out. ``docs/benchmarks.md`` has
+left out. With ``rti_fused_check`` the step's recovery from the QP solution, the new
+iterate and its check against the nonlinear constraints are one more such function
+(:meth:`CondensedQP.check_step`) instead of numpy operations. ``docs/benchmarks.md`` has
 the figures: the same steps as the sparse QP, and where the time of a step goes.
 """
 

@@ -147,6 +147,12 @@ class NMPCConfig:
         that a further SQP step (a QP each) is spent only where one step leaves a
         large violation. ``None`` (default): take the steps until a step changes the
         decision vector by at most 1e-6.
+    rti_approach_tolerance : float or None
+        The tolerance of ``rti_tolerance`` (m; gaps in state units) during the
+        approach (the target farther than ``reach``: a point on the way, no terminal
+        set), where the plan's accuracy matters least: a larger value spends the
+        further QPs on the final phase. ``None`` (default): ``rti_tolerance``
+        throughout. Needs ``rti_tolerance``.
     hessian : {"exact", "gauss-newton"}
         Hessian given to IPOPT: the exact Lagrangian Hessian (default) or the
         Gauss-Newton matrix of the least-squares cost (cheaper per iteration; in
@@ -192,6 +198,13 @@ class NMPCConfig:
         slack and block; the step of a stage's slack is that value less its own),
         ``"all"`` also the keep-out margin slacks; ``"none"`` (default): one QP
         variable per slack and stage.
+    rti_fused_check : bool
+        With ``move_blocking``: the recovery of each step from the condensed QP's
+        solution, the new iterate and its check against the nonlinear constraints (the
+        largest violation, m or state units; the keep-out rows, m) as one CasADi
+        function (generated C with ``compiled``) instead of numpy operations on the
+        step: the same quantities, rounded differently (products summed in another
+        order), so a run is not bit for bit the one without. Default False.
     """
 
     dt: float = 1.0
@@ -229,6 +242,7 @@ class NMPCConfig:
     rti_steps: int = 1
     rti_damping: float = 0.0
     rti_tolerance: float | None = None
+    rti_approach_tolerance: float | None = None
     margin_weight: float = 10.0
     qp_options: dict[str, Any] = field(default_factory=dict)
     bias_gain: float = 0.0
@@ -243,6 +257,7 @@ class NMPCConfig:
     ipopt_approach_options: dict[str, Any] = field(default_factory=dict)
     move_blocking: list[int] | None = None
     slack_blocking: str = "none"
+    rti_fused_check: bool = False
 
     @property
     def reproducible(self) -> bool:
@@ -274,6 +289,12 @@ class NMPCConfig:
                              "value >= 0")
         if self.rti_tolerance is not None:
             positive("rti_tolerance", self.rti_tolerance)
+        if self.rti_approach_tolerance is not None:
+            positive("rti_approach_tolerance", self.rti_approach_tolerance)
+            if self.rti_tolerance is None:
+                raise InputError(f"NMPC rti_approach_tolerance = "
+                                 f"{self.rti_approach_tolerance!r} needs rti_tolerance (the "
+                                 "tolerance of the final phase); got rti_tolerance = None")
         positive("inexact_tolerance", self.inexact_tolerance)
         if not (isinstance(self.rti_steps, int) and self.rti_steps >= 1):
             raise InputError(f"NMPC rti_steps = {self.rti_steps!r}; expected an integer >= 1")
@@ -323,6 +344,12 @@ class NMPCConfig:
         if self.slack_blocking != "none" and self.move_blocking is None:
             raise InputError(f"NMPC slack_blocking = {self.slack_blocking!r} needs "
                              "move_blocking (the blocks); got move_blocking = None")
+        if not isinstance(self.rti_fused_check, bool):
+            raise InputError(f"NMPC rti_fused_check = {self.rti_fused_check!r}; expected "
+                             "true or false")
+        if self.rti_fused_check and self.move_blocking is None:
+            raise InputError("NMPC rti_fused_check = True needs move_blocking (the fused "
+                             "condensed QP); got move_blocking = None")
         if self.move_blocking is not None and self.condensing != "full":
             raise InputError(f"NMPC move_blocking = {self.move_blocking!r} needs condensing = "
                              f"'full'; got condensing = {self.condensing!r}")

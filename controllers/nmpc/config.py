@@ -45,7 +45,8 @@ class NMPCConfig:
     dt : float
         Control interval, s (also the sample period the controller expects).
     horizon : int
-        Number of intervals N.
+        Length of the prediction horizon in control intervals ``dt`` (without
+        ``intervals``: the number N of shooting intervals).
     substeps : int
         RK4 steps per interval in the prediction.
     solver : {"ipopt", "rti", "fatrop"}
@@ -192,6 +193,19 @@ class NMPCConfig:
         slack and block; the step of a stage's slack is that value less its own),
         ``"all"`` also the keep-out margin slacks; ``"none"`` (default): one QP
         variable per slack and stage.
+    intervals : list of float or None
+        Lengths of the shooting intervals, s, for a non-uniform grid over the same
+        horizon: each a whole multiple of ``dt``, the first equal to ``dt`` (the
+        applied input is the plan's first) and summing to ``horizon * dt``. An
+        interval of m ``dt`` is m intervals of the uniform grid with the input held
+        and the m - 1 nodes inside it eliminated: the one-interval model (``substeps``
+        RK4 steps) applied m times, the acceleration bias added after each; its
+        stage cost (state and input residuals) is weighted by m and its input-rate
+        residual by 1 / m (the same change spread over m samples), its rate limit is
+        ``rate * m * dt``; the speed limits and the keep-out hold at the nodes. The
+        controller shifts the previous plan onto the new grid (states interpolated
+        linearly in time, inputs as held). Not with ``condensing = "full"``.
+        ``None`` (default): ``horizon`` intervals of ``dt``.
     """
 
     dt: float = 1.0
@@ -243,6 +257,19 @@ class NMPCConfig:
     ipopt_approach_options: dict[str, Any] = field(default_factory=dict)
     move_blocking: list[int] | None = None
     slack_blocking: str = "none"
+    intervals: list[float] | None = None
+
+    @property
+    def stages(self) -> int:
+        """Number N of shooting intervals (``horizon``, or the length of ``intervals``)."""
+        return self.horizon if self.intervals is None else len(self.intervals)
+
+    @property
+    def interval_samples(self) -> tuple[int, ...]:
+        """Length of each shooting interval in control intervals ``dt`` (all 1 by default)."""
+        if self.intervals is None:
+            return (1,) * self.horizon
+        return tuple(int(round(h / self.dt)) for h in self.intervals)
 
     @property
     def reproducible(self) -> bool:
@@ -326,6 +353,8 @@ class NMPCConfig:
         if self.move_blocking is not None and self.condensing != "full":
             raise InputError(f"NMPC move_blocking = {self.move_blocking!r} needs condensing = "
                              f"'full'; got condensing = {self.condensing!r}")
+        if self.intervals is not None:
+            self._validate_intervals()
         if self.deadline is not None:
             positive("deadline", self.deadline)
         if not (math.isfinite(self.delay) and self.delay >= 0):
@@ -356,3 +385,20 @@ class NMPCConfig:
                 f"NMPC terminal_tolerance = {self.terminal_tolerance!r}; expected three "
                 "numbers >= 0"
             )
+
+    def _validate_intervals(self) -> None:
+        iv = self.intervals
+        expected = (f"expected a list of at least 2 interval lengths in s, each a whole "
+                    f"multiple of dt = {self.dt:g} s, the first equal to dt, summing to "
+                    f"horizon * dt = {self.horizon * self.dt:g} s")
+        if (not isinstance(iv, list | tuple) or len(iv) < 2
+                or not all(isinstance(h, int | float) and not isinstance(h, bool)
+                           and math.isfinite(h) and h > 0 for h in iv)):
+            raise InputError(f"NMPC intervals = {iv!r}; {expected}")
+        m = [h / self.dt for h in iv]
+        if (any(abs(q - round(q)) > 1e-9 * max(1.0, q) or round(q) < 1 for q in m)
+                or round(m[0]) != 1 or sum(int(round(q)) for q in m) != self.horizon):
+            raise InputError(f"NMPC intervals = {list(iv)!r}; {expected}")
+        if self.condensing == "full":
+            raise InputError(f"NMPC intervals = {list(iv)!r} needs condensing = 'none'; got "
+                             f"condensing = {self.condensing!r}")

@@ -79,6 +79,8 @@ class BerthingNMPC(Controller):
         hull = hull_points(config.length, config.beam) if config.hull is None else config.hull
         self._hull = np.asarray(hull, dtype=float)
         self._u_init = np.zeros(model.nu)
+        # node offsets of the shooting grid in control intervals dt (0, 1, ..., N uniform)
+        self._nodes = np.concatenate([[0], np.cumsum(config.interval_samples)]).astype(int)
         self.ocp = build_ocp(model, config, self._lo, self._hi, self._rate, self._hull)
         if config.solver == "rti" and config.condensing == "full":
             self.solver: NLPSolver = CondensedRTISolver(self.ocp, config)
@@ -139,7 +141,7 @@ class BerthingNMPC(Controller):
         x0 = np.zeros(m.nx)
         if self._plan_X is not None and self._t_last is not None:
             k = int(round((t - self._plan_t) / self.cfg.dt))
-            x0[:] = self._plan_X[min(max(k, 0), self.cfg.horizon)]
+            x0[:] = self._state_at(self._plan_X, min(max(k, 0), self.cfg.horizon))
         for i, n in enumerate(m.state_names):
             if n in estimate:
                 x0[i] = float(estimate[n])
@@ -169,16 +171,16 @@ class BerthingNMPC(Controller):
         lay = self.ocp.zlay
         z = np.zeros(lay.size)
         up = self._u_last
-        for k in range(self.cfg.horizon + 1):
+        for k in range(self.cfg.stages + 1):
             z[lay["x", k]] = X[k]
             z[lay["up", k]] = up
-            if k < self.cfg.horizon:
+            if k < self.cfg.stages:
                 z[lay["u", k]] = U[k]
                 up = U[k]
         return z
 
     def _guess(self, x0: Array, t: float) -> Array:
-        nx, N = self.model.nx, self.cfg.horizon
+        nx, N = self.model.nx, self.cfg.stages
         if self._z is None:
             # cold start: roll the model out with the command in force (dynamically feasible).
             # Inputs exactly at zero are nudged by 1 % of their range: thrust laws in
@@ -188,12 +190,20 @@ class BerthingNMPC(Controller):
             X = np.empty((N + 1, nx))
             X[0] = x0
             for k in range(N):
-                X[k + 1] = np.asarray(self.ocp.F(X[k], U[k]), dtype=float).ravel()
+                X[k + 1] = np.asarray(self.ocp.stage_model(k)(X[k], U[k]), dtype=float).ravel()
             if not np.isfinite(X).all():
                 X = np.tile(x0, (N + 1, 1))
             return self._pack(X, U)
         Xp, Up = self.ocp.unpack(self._z, N)
         k = max(1, int(round((t - self._z_t) / self.cfg.dt))) if self._t_last is not None else 0
+        if self.cfg.intervals is not None:
+            # the previous plan onto the new grid: node j sits k + nodes[j] samples into it
+            k = min(k, self.cfg.horizon)
+            X = np.stack([self._state_at(Xp, min(k + int(o), self.cfg.horizon))
+                          for o in self._nodes])
+            U = np.stack([self._input_at(Up, k + int(o)) for o in self._nodes[:-1]])
+            X[0] = x0
+            return self._pack(X, U)
         k = min(k, N)
         X = np.vstack([Xp[k:], np.repeat(Xp[-1:], k, axis=0)])
         U = np.vstack([Up[k:], np.repeat(Up[-1:], k, axis=0)]) if k < N else np.tile(Up[-1], (N, 1))
@@ -246,7 +256,7 @@ class BerthingNMPC(Controller):
         self._last_ok = ok
         mode = STATUS_OK
         if ok:
-            X, U = self.ocp.unpack(z, self.cfg.horizon)
+            X, U = self.ocp.unpack(z, self.cfg.stages)
             u_cmd = U[0].copy()
             self._z = z
             self._plan_X, self._plan_U, self._plan_t = X, U, t
@@ -267,7 +277,7 @@ class BerthingNMPC(Controller):
                 self._z, self._z_t = warm, t
             k = int(round((t - self._plan_t) / self.cfg.dt)) if self._plan_U is not None else -1
             if self._plan_U is not None and 0 < k < self.cfg.horizon:
-                u_cmd = self._plan_U[k].copy()
+                u_cmd = self._input_at(self._plan_U, k).copy()
                 mode = STATUS_SHIFTED
                 self.fallback_shifted += 1
             else:
@@ -309,6 +319,21 @@ class BerthingNMPC(Controller):
                 np.hypot(X[-1, ix] - tgt[0], X[-1, iy] - tgt[1]))
         self.last_status = status
         return {n: float(u_cmd[i]) for i, n in enumerate(self.model.input_names)}
+
+    def _state_at(self, X: Array, k: int) -> Array:
+        """State of a plan (nodes ``X``) ``k`` control intervals after its start: the node
+        there, else linear in time between the two nodes around it (non-uniform grid)."""
+        j = int(np.searchsorted(self._nodes, k, side="right")) - 1
+        if self._nodes[j] == k:
+            return X[j]
+        w = (k - self._nodes[j]) / (self._nodes[j + 1] - self._nodes[j])
+        return (1.0 - w) * X[j] + w * X[j + 1]
+
+    def _input_at(self, U: Array, k: int) -> Array:
+        """Input of a plan (stages ``U``) in force ``k`` control intervals after its start
+        (the last stage's beyond the horizon)."""
+        j = int(np.searchsorted(self._nodes, k, side="right")) - 1
+        return U[min(j, len(U) - 1)]
 
     def _update_bias(self, x0: Array, t: float) -> None:
         """Offset-free NMPC: integrate the one-step prediction error of u, v, r.

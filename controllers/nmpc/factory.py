@@ -38,6 +38,7 @@ _FACTORY_KEYS |= {"fatrop_options"}
 _FACTORY_KEYS |= {"inexact_tolerance", "ipopt_warm_options", "ipopt_approach_options"}
 _FACTORY_KEYS |= {"move_blocking"}
 _FACTORY_KEYS |= {"slack_blocking"}
+_FACTORY_KEYS |= {"intervals"}
 
 
 def berthing_pose_and_quay(data: Mapping[str, Any]) -> tuple[tuple[float, float, float], Quay]:
@@ -107,7 +108,7 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
         ``ipopt_options``, ``compiled`` (bool), ``compile_optimisation``, ``condensing``
         ("none" | "full"), ``condensed_qp_solver``, ``condensed_qp_options``,
         ``fatrop_options`` (``solver = "fatrop"``), ``move_blocking`` (stages per block),
-        ``slack_blocking``.
+        ``slack_blocking``, ``intervals`` (shooting interval lengths, s).
     scenario : Scenario
         For ``[reference.berth]`` (:func:`berthing_pose_and_quay`) and the
         actuator rates.
@@ -203,6 +204,12 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
     if section.get("move_blocking") is not None:
         cfg.move_blocking = list(section["move_blocking"])
     cfg.slack_blocking = str(section.get("slack_blocking", "none"))
+    if section.get("intervals") is not None:
+        iv = section["intervals"]
+        if not isinstance(iv, list | tuple):
+            raise InputError(f"NMPC intervals = {iv!r}; expected a list of interval lengths "
+                             "in s")
+        cfg.intervals = list(iv)
     ctl = BerthingNMPC(model, pose, cfg)
     x0, u0 = plant.straight_run(float(data["ship"].get("speed", plant.service_speed)))
     ctl.set_last_command(dict(zip(names, np.asarray(u0, dtype=float).tolist(), strict=True)))

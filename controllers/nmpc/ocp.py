@@ -152,7 +152,7 @@ class BerthingOCP:
     stage_nx, stage_nu, stage_ng : list of int
         Stage structure (node, stage-control and constraint counts) for HPIPM.
     F : casadi.Function
-        The discrete model ``F(x, u) -> x_next`` over one interval.
+        The discrete model ``F(x, u) -> x_next`` over one interval ``dt``.
     step : casadi.Function
         One RK4 step of variable length ``step(x, u, h)`` (delay prediction).
     cost_function, g_function : casadi.Function
@@ -185,9 +185,15 @@ class BerthingOCP:
     cost_function: ca.Function
     g_function: ca.Function
     structured: StructuredNLP | None = None
+    stage_F: list[ca.Function] | None = None
+
+    def stage_model(self, k: int) -> ca.Function:
+        """The discrete model over shooting interval ``k`` (``F`` on the uniform grid)."""
+        return self.F if self.stage_F is None else self.stage_F[k]
 
     def unpack(self, z: Array, horizon: int) -> tuple[Array, Array]:
-        """Node states (N+1, nx) and stage inputs (N, nu) of a decision vector."""
+        """Node states (N+1, nx) and stage inputs (N, nu) of a decision vector
+        (``horizon``: the number N of shooting intervals, :attr:`NMPCConfig.stages`)."""
         X = np.stack([z[self.zlay["x", k]] for k in range(horizon + 1)])
         U = np.stack([z[self.zlay["u", k]] for k in range(horizon)])
         return X, U
@@ -232,9 +238,20 @@ def build_ocp(model: EmbeddedModel, cfg: NMPCConfig, lower: Array, upper: Array,
 
 def _build(model: EmbeddedModel, cfg: NMPCConfig, lower: Array, upper: Array,
            rate: Array, hull: Array, symbolic: Any) -> BerthingOCP:
-    nx, nu, N = model.nx, model.nu, cfg.horizon
+    nx, nu, N = model.nx, model.nu, cfg.stages
     nav = {n: model.index(n) for n in NAV_STATES}
     F = model.discretize(cfg.dt, cfg.substeps)
+    # a non-uniform grid (cfg.intervals): interval k spans m_k = samples[k] intervals dt,
+    # integrated with m_k * substeps RK4 steps (the uniform grid's step length)
+    samples = cfg.interval_samples
+    models = {1: F}
+    for m in sorted(set(samples) - {1}):
+        xs_, us_ = ca.SX.sym("x", nx), ca.SX.sym("u", nu)
+        xm_ = xs_
+        for _ in range(m):
+            xm_ = F(xm_, us_)
+        models[m] = ca.Function(f"F{m}", [xs_, us_], [xm_])
+    stage_F = None if cfg.intervals is None else [models[m] for m in samples]
     L = cfg.length
     ulim, vlim, rlim = cfg.speed_limit
     scale_u = np.maximum(np.maximum(np.abs(lower), np.abs(upper)), 1e-9)
@@ -313,7 +330,18 @@ def _build(model: EmbeddedModel, cfg: NMPCConfig, lower: Array, upper: Array,
     finite = np.flatnonzero(np.isfinite(rate_dt))
     for k in range(N):
         xk, upk, uk, sv = Z["x", k], Z["up", k], Z["u", k], Z["s_speed", k]
-        nxt = [F(xk, uk) + bias_step, uk]
+        # stage weight m (the stage cost over m intervals dt; 1 on the uniform grid)
+        m = samples[k]
+        if m == 1:
+            nxt = [F(xk, uk) + bias_step, uk]
+        else:
+            # m intervals dt with the input held: m calls of the one-interval model, the
+            # bias added after each as on the uniform grid (in MX the model's derivatives
+            # are held once)
+            xm = xk
+            for _ in range(m):
+                xm = F(xm, uk) + bias_step
+            nxt = [xm, uk]
         nxt_vars = [Z["x", k + 1], Z["up", k + 1]]
         if k == N - 1:
             nxt.append(Z["carry", k])
@@ -323,15 +351,16 @@ def _build(model: EmbeddedModel, cfg: NMPCConfig, lower: Array, upper: Array,
             add(k, ca.vertcat(xk - par["x0"], upk - par["u_prev"]), 0.0, 0.0)
         else:
             keep_out(k, xk, Z["s_margin", k])
-            res.extend(state_residual(xk, 1.0))
+            res.extend(state_residual(xk, float(m)))
         du = uk - upk
         if finite.size:
-            add(k, ca.vertcat(*[du[i] for i in finite]), -rate_dt[finite], rate_dt[finite])
+            add(k, ca.vertcat(*[du[i] for i in finite]), -m * rate_dt[finite],
+                m * rate_dt[finite])
         for j, (name, lim) in enumerate((("u", ulim), ("v", vlim), ("r", rlim))):
             add(k, xk[nav[name]] - sv[j], -np.inf, lim)
             add(k, xk[nav[name]] + sv[j], -lim, np.inf)
-        res.extend([math.sqrt(wu[i]) * uk[i] / scale_u[i] for i in range(nu)])
-        res.extend([math.sqrt(wdu[i]) * du[i] / rate_scale[i] for i in range(nu)])
+        res.extend([math.sqrt(wu[i] * m) * uk[i] / scale_u[i] for i in range(nu)])
+        res.extend([math.sqrt(wdu[i] / m) * du[i] / rate_scale[i] for i in range(nu)])
     xN, sT = Z["x", N], Z["s_terminal", N]
     keep_out(N, xN, Z["s_margin", N])
     res.extend(state_residual(xN, cfg.terminal_weight))
@@ -379,5 +408,5 @@ def _build(model: EmbeddedModel, cfg: NMPCConfig, lower: Array, upper: Array,
         lbg=np.array(lbg), ubg=np.array(ubg), lbz=lbz, ubz=ubz, slack_mask=mask,
         safety_rows=np.flatnonzero(safety), stage_nx=stage_nx, stage_nu=stage_nu,
         stage_ng=ng, F=F, step=step, cost_function=ca.Function("cost", [z, P], [f]),
-        g_function=ca.Function("g", [z, P], [gvec]),
+        g_function=ca.Function("g", [z, P], [gvec]), stage_F=stage_F,
     )

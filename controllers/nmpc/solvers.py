@@ -312,7 +312,7 @@ class RTISolver(NLPSolver):
         z, P = ocp.z, ocp.p
         Jr = ca.jacobian(ocp.residuals, z)
         reg = ca.DM(1e-6 + cfg.rti_slack_curvature * ocp.slack_mask
-                    + cfg.rti_damping * _input_curvature(ocp, cfg.horizon))
+                    + cfg.rti_damping * _input_curvature(ocp, cfg.stages))
         H = ca.mtimes(Jr.T, Jr) + ca.diag(reg)
         grad = ca.mtimes(Jr.T, ocp.residuals) + ocp.cost_linear
         Jg = ca.jacobian(ocp.g, z)
@@ -333,7 +333,7 @@ class RTISolver(NLPSolver):
                 self._qpdata, self._g = qc, gc
         qp_opts: dict[str, Any] = {"error_on_fail": False}
         if cfg.qp_solver == "hpipm":
-            qp_opts.update({"N": cfg.horizon, "nx": ocp.stage_nx, "nu": ocp.stage_nu,
+            qp_opts.update({"N": cfg.stages, "nx": ocp.stage_nx, "nu": ocp.stage_nu,
                             "ng": ocp.stage_ng, "inf": 1e6,
                             "hpipm": {"iter_max": 100, "mode": "robust"}})
         elif cfg.qp_solver == "qrqp":
@@ -554,12 +554,12 @@ class FatropSolver(NLPSolver):
 
     def __init__(self, ocp: BerthingOCP, cfg: NMPCConfig) -> None:
         super().__init__(ocp, cfg)
-        sign = gap_signs(ocp, cfg.horizon)
+        sign = gap_signs(ocp, cfg.stages)
         weight = cfg.slack_weight * ocp.slack_mask
         self._scale = np.where(weight > 0, 1.0 / np.where(weight > 0, weight, 1.0), 1.0)
         rows = np.ones(sign.size)
         col = row = 0
-        for k in range(cfg.horizon):
+        for k in range(cfg.stages):
             col += ocp.stage_nx[k] + ocp.stage_nu[k]
             n = ocp.stage_nx[k + 1]
             rows[row:row + n] = 1.0 / self._scale[col:col + n]
@@ -585,7 +585,7 @@ class FatropSolver(NLPSolver):
         if "mu_init" in cfg.fatrop_options:
             cold["mu_init"] = cfg.fatrop_options["mu_init"]
         base: dict[str, Any] = {"print_time": False, "error_on_fail": False,
-                                "structure_detection": "manual", "N": cfg.horizon,
+                                "structure_detection": "manual", "N": cfg.stages,
                                 "nx": ocp.stage_nx, "nu": ocp.stage_nu, "ng": ocp.stage_ng}
         self._warm = ca.nlpsol("nmpc_fatrop", "fatrop", nlp, {**base, "fatrop": warm})
         self._cold = ca.nlpsol("nmpc_fatrop_cold", "fatrop", nlp, {**base, "fatrop": cold})

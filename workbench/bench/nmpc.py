@@ -59,6 +59,13 @@ VARIANTS["rti-adaptive-slack-blocked"] = (
     {**VARIANTS["rti-adaptive-blocked"][0], "controller.slack_blocking": "all"},
     ("median", 2.0))
 PAIRS = (*PAIRS, ("rti-adaptive-slack-blocked", "rti-adaptive-blocked"))
+#: IPOPT (compiled) on a non-uniform grid of 7 shooting intervals over the same 30 s
+#: horizon (``controller.intervals``: 2, 2, 2, 4, 4, 8, 8 s; the scenario: 15 of 2 s),
+#: against the scenario's 15 intervals side by side
+VARIANTS["ipopt-compiled-grid7"] = (
+    {**VARIANTS["ipopt-compiled"][0], "controller.intervals": [2.0, 2.0, 2.0, 4.0, 4.0, 8.0, 8.0]},
+    ("p95", 20.0))
+PAIRS = (*PAIRS, ("ipopt-compiled-grid7", "ipopt-compiled"))
 
 
 def nmpc_berthing_case(seed: int = 1) -> dict[str, Any]:

@@ -66,7 +66,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
 #: in the scenario): the first three at the sample period, then longer ones, each
 #: integrated with the scenario's RK4 step (a compiled build of its own)
 VARIANTS["grid7"] = {"controller.intervals": [2.0, 2.0, 2.0, 4.0, 4.0, 8.0, 8.0]}
-#: the same grid with the warm solves capped at 10, 8 or 6 iterations (a capped iterate
+#: ``grid5``: 5 intervals of 2, 2, 4, 8, 14 s
+VARIANTS["grid5"] = {"controller.intervals": [2.0, 2.0, 4.0, 8.0, 14.0]}
+#: the 7-interval grid with the warm solves capped at 10, 8 or 6 iterations (a capped iterate
 #: used when feasible to the scenario's 1e-4, else the shifted previous plan)
 for _cap in (10, 8, 6):
     VARIANTS[f"grid7-cap{_cap}"] = {**VARIANTS["grid7"], "controller.max_iter": _cap}

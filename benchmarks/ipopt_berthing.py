@@ -91,6 +91,7 @@ def one(seed: int, variants: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
         solved = np.isfinite(it)
         it = it[solved][1:]  # the warm samples: the first (cold) solve left out
         cpu = r.log.series("diag.solve_cpu_s")[solved][1:] * 1e3
+        iters = float(np.sum(it))
         met = (r.status == "ok" and not m["contact"] and int(m["fallback_stop"]) == 0
                and all(float(m[k]) <= v for k, v in TARGETS.items()))
         rows.append({
@@ -105,6 +106,7 @@ def one(seed: int, variants: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
             "share_at_cap": float(np.mean(it >= cap)),
             "solve_cpu_ms_warm_median": float(np.median(cpu)),
             "solve_cpu_ms_warm_p95": float(np.percentile(cpu, 95)),
+            "solve_cpu_ms_per_iteration": float(np.sum(cpu) / iters) if iters else float("nan"),
             "load_average_1min": load,
         })
     return rows
@@ -152,8 +154,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{os.cpu_count()} CPUs, shared).", "",
           "| seed | variant | cap | targets | position (m) / margin | heading (deg) / margin "
           "| min clearance (m) | failures | inexact used | iterations median / p95 | at cap "
-          "| CPU median / p95 (ms) | ratio median / p95 | load |",
-          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+          "| CPU median / p95 (ms) | ratio median / p95 | CPU per iteration (ms) | load |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     first = next(iter(chosen))
     base = {r["seed"]: r for r in rows if r["variant"] == first}
     for r in sorted(rows, key=lambda r: (r["seed"], list(chosen).index(r["variant"]))):
@@ -170,7 +172,8 @@ def main(argv: list[str] | None = None) -> int:
                   f"{r['inexact_solves_accepted']} | {r['iterations_median']:g} / "
                   f"{r['iterations_p95']:g} | {100 * r['share_at_cap']:.0f} % | "
                   f"{r['solve_cpu_ms_warm_median']:.1f} / {r['solve_cpu_ms_warm_p95']:.1f} | "
-                  f"{ratio} | {r['load_average_1min']:.1f} |")
+                  f"{ratio} | {r['solve_cpu_ms_per_iteration']:.2f} | "
+                  f"{r['load_average_1min']:.1f} |")
     md.append("")
     for v in chosen:
         sel = [r for r in rows if r["variant"] == v]
@@ -182,6 +185,8 @@ def main(argv: list[str] | None = None) -> int:
         pos = min(TARGETS["final_position_error_m"] - r["final_position_error_m"] for r in sel)
         hdg = min(TARGETS["final_heading_error_deg"] - r["final_heading_error_deg"]
                   for r in sel)
+        per_it = [r["solve_cpu_ms_per_iteration"]
+                  / base[r["seed"]]["solve_cpu_ms_per_iteration"] for r in sel]
         md.append(f"- `{v}`: targets met on {sum(r['targets_met'] for r in sel)} of "
                   f"{len(sel)} (smallest margins {pos:+.4f} m, {hdg:+.2f} deg); warm CPU "
                   f"median {min(r['solve_cpu_ms_warm_median'] for r in sel):.1f}-"
@@ -190,7 +195,9 @@ def main(argv: list[str] | None = None) -> int:
                   f"median {min(rmed):.2f}-{max(rmed):.2f} (geometric mean "
                   f"{float(np.exp(np.mean(np.log(rmed)))):.2f}), p95 "
                   f"{min(ratio):.2f}-{max(ratio):.2f} (geometric mean "
-                  f"{float(np.exp(np.mean(np.log(ratio)))):.2f}) times `{first}`'s.")
+                  f"{float(np.exp(np.mean(np.log(ratio)))):.2f}), CPU per iteration "
+                  f"{min(per_it):.2f}-{max(per_it):.2f} (geometric mean "
+                  f"{float(np.exp(np.mean(np.log(per_it)))):.2f}) times `{first}`'s.")
     (out / f"{args.page}.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
     return 0 if all(r["targets_met"] for r in rows if r["variant"] == first) else 1

@@ -10,7 +10,9 @@ Invariants checked on the small embedded ship of ``tests/test_nmpc.py``:
 - the warm start shifts the previous plan onto the grid: a node between two nodes of
   the old grid gets the state interpolated linearly in time, each stage the input
   the old plan held at its start, the end held beyond the horizon;
-- bad grids are refused naming ``intervals``.
+- bad grids are refused naming ``intervals``;
+- the nominal closed loop (the plant is the embedded model) reaches the berth at rest
+  on a grid of 8 intervals over the 20 s horizon, with the uniform grid's targets.
 """
 
 from __future__ import annotations
@@ -18,9 +20,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.nmpc import BerthingNMPC, NMPCConfig
+from controllers.nmpc import BerthingNMPC, NMPCConfig, hull_points, quay_clearance
 from plants.errors import InputError
-from tests.test_nmpc import BERTH, BOUNDS_HI, BOUNDS_LO, RATES, make_controller, small_ship
+from tests.test_nmpc import (
+    BERTH,
+    BOUNDS_HI,
+    BOUNDS_LO,
+    RATES,
+    B,
+    L,
+    closed_loop,
+    make_controller,
+    small_ship,
+)
 
 
 def _point(c: BerthingNMPC, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -112,3 +124,28 @@ def test_condensed_qp_refuses_a_non_uniform_grid():
                      input_lower=BOUNDS_LO, input_upper=BOUNDS_HI, intervals=[1.0, 1.0, 2.0])
     with pytest.raises(InputError, match="intervals .* needs condensing = 'none'"):
         cfg.validate(list(BOUNDS_LO))
+
+
+def test_nominal_berthing_on_a_non_uniform_grid():
+    """The nominal case of ``tests/test_nmpc.py`` (the plant is the embedded model) on
+    8 intervals over the same 20 s horizon: the same targets (final pose within
+    0.02 L = 6 cm and 2 deg of the berth, at rest, no failed solve) and the same
+    invariants (every command within its bounds and rate limit, the hull outside the
+    quay's half margin) as on the uniform grid."""
+    c = make_controller(intervals=[1.0, 1.0, 1.0, 2.0, 2.0, 4.0, 4.0, 5.0])
+    xs, us = closed_loop(c, np.array([-2.0, -4.0, 0.3, 0.2, 0.0, 0.0]), 90)
+    x_end = xs[-1]
+    assert np.hypot(x_end[0] - BERTH[0], x_end[1] - BERTH[1]) < 0.02 * L
+    assert abs(np.degrees(x_end[2] - BERTH[2])) < 2.0
+    assert np.hypot(x_end[3], x_end[4]) < 0.005
+    assert c.failures == 0
+    names = c.model.input_names
+    lo = np.array([BOUNDS_LO[n] for n in names])
+    hi = np.array([BOUNDS_HI[n] for n in names])
+    rate = np.array([RATES[n] for n in names])
+    prev = np.concatenate([[np.array([0.0, 6.6, 0.0, 0.0])], us[:-1]])
+    assert np.all(us >= lo - 1e-9) and np.all(us <= hi + 1e-9)
+    assert np.all(np.abs(us - prev) <= rate * 1.0 + 1e-9)
+    hull = hull_points(L, B)
+    assert min(quay_clearance(c.cfg.quay, hull, x[0], x[1], x[2]) for x in xs) \
+        > 0.5 * c.cfg.quay.margin

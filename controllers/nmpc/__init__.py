@@ -14,7 +14,9 @@ sample, the optimal control problem
          |u|, |v|, |r| <= limits + s_v                 (approach speed, soft)
          |X_N - berth pose|, |u_N|, |v_N|, |r_N| <= tol + s_T   (terminal set, soft)
 
-over N intervals of ``dt`` s (multiple shooting: the states of every node are
+over N intervals of ``dt`` s (or a non-uniform grid over the same horizon,
+:attr:`NMPCConfig.intervals`: intervals of m ``dt`` with the input held, F applied
+m times; multiple shooting: the states of every node are
 decision variables tied by equality constraints, Bock & Plitt 1984; Diehl et al.
 2005 for the real-time iteration). The terminal set is softened with an exact L1
 penalty (``rho`` large: it holds exactly whenever it is reachable within the

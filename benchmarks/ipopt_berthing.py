@@ -140,7 +140,10 @@ def main(argv: list[str] | None = None) -> int:
     (out / f"{args.page}.json").write_text(json.dumps(doc, indent=2) + "\n")
     md = [f"# IPOPT berthing on seeds {args.seeds}: variants of its settings", "",
           f"`python benchmarks/ipopt_berthing.py --seeds {args.seeds} --jobs {args.jobs} "
-          f"--variants {args.variants}`: `{SCENARIO}`, IPOPT with `compiled = true`; per "
+          f"--variants {args.variants}"
+          + (f" --chosen-on {args.chosen_on}" if args.chosen_on else "")
+          + (f" --page {args.page}" if args.page != "ipopt_berthing" else "")
+          + f"`: `{SCENARIO}`, IPOPT with `compiled = true`; per "
           "seed the variants (`VARIANTS` of the script) run one after the other in one "
           "process. Targets: final position within "
           "0.06 m, heading within 2 deg, no contact, no safe stop (margins: the target "

@@ -66,6 +66,13 @@ VARIANTS["rti-realtime"] = (
     {**VARIANTS["rti-adaptive-slack-blocked"][0], "controller.rti_approach_tolerance": 1.0,
      "controller.rti_fused_check": True}, ("median", 2.0))
 PAIRS = (*PAIRS, ("rti-realtime", "rti-adaptive-blocked"))
+#: IPOPT (compiled) on a non-uniform grid of 7 shooting intervals over the same 30 s
+#: horizon (``controller.intervals``: 2, 2, 2, 4, 4, 8, 8 s; the scenario: 15 of 2 s),
+#: against the scenario's 15 intervals side by side
+VARIANTS["ipopt-compiled-grid7"] = (
+    {**VARIANTS["ipopt-compiled"][0], "controller.intervals": [2.0, 2.0, 2.0, 4.0, 4.0, 8.0, 8.0]},
+    ("p95", 20.0))
+PAIRS = (*PAIRS, ("ipopt-compiled-grid7", "ipopt-compiled"))
 
 
 def nmpc_berthing_case(seed: int = 1) -> dict[str, Any]:

@@ -86,6 +86,15 @@ def closed_loop(c: BerthingNMPC, x0: np.ndarray, steps: int) -> tuple[np.ndarray
     return np.array(xs), np.array(us)
 
 
+def assert_berthed(c: BerthingNMPC, x_end: np.ndarray) -> None:
+    """The nominal case's targets: final pose within 0.02 L = 6 cm and 2 deg of the
+    berth, at rest (below 5 mm/s), no failed solve (the terminal set of the problem)."""
+    assert math.hypot(x_end[0] - BERTH[0], x_end[1] - BERTH[1]) < 0.02 * L
+    assert abs(math.degrees(x_end[2] - BERTH[2])) < 2.0
+    assert math.hypot(x_end[3], x_end[4]) < 0.005
+    assert c.failures == 0
+
+
 @pytest.fixture(scope="module")
 def nominal_run() -> tuple[BerthingNMPC, np.ndarray, np.ndarray]:
     c = make_controller("ipopt")
@@ -99,11 +108,7 @@ def test_nmpc_reaches_berth_on_its_own_model(nominal_run):
     Reference: the berth pose and zero speed (the terminal set of the problem).
     """
     c, xs, _ = nominal_run
-    x_end = xs[-1]
-    assert math.hypot(x_end[0] - BERTH[0], x_end[1] - BERTH[1]) < 0.02 * L
-    assert abs(math.degrees(x_end[2] - BERTH[2])) < 2.0
-    assert math.hypot(x_end[3], x_end[4]) < 0.005
-    assert c.failures == 0
+    assert_berthed(c, xs[-1])
 
 
 def test_nmpc_constraints_hold_at_every_step(nominal_run):

@@ -5,11 +5,16 @@ failure handling, the option checks, and the nominal berthing on its own model.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
-from test_nmpc import BERTH, BOUNDS_HI, BOUNDS_LO, QUAY_Y, L, closed_loop, make_controller
+from test_nmpc import (
+    BOUNDS_HI,
+    BOUNDS_LO,
+    QUAY_Y,
+    assert_berthed,
+    closed_loop,
+    make_controller,
+)
 
 from controllers.nmpc import NMPCConfig
 from controllers.nmpc.solvers import gap_signs
@@ -102,11 +107,7 @@ def test_fatrop_berths_on_its_own_model():
     final pose within 0.02 L and 2 deg of the berth, at rest, no failed solve."""
     c = make_controller("fatrop")
     xs, _ = closed_loop(c, np.array([-2.0, -4.0, 0.3, 0.2, 0.0, 0.0]), 90)
-    x_end = xs[-1]
-    assert math.hypot(x_end[0] - BERTH[0], x_end[1] - BERTH[1]) < 0.02 * L
-    assert abs(math.degrees(x_end[2] - BERTH[2])) < 2.0
-    assert math.hypot(x_end[3], x_end[4]) < 0.005
-    assert c.failures == 0
+    assert_berthed(c, xs[-1])
 
 
 def test_fatrop_settings_are_checked():

@@ -29,6 +29,7 @@ from tests.test_nmpc import (
     RATES,
     B,
     L,
+    assert_berthed,
     closed_loop,
     make_controller,
     small_ship,
@@ -134,11 +135,7 @@ def test_nominal_berthing_on_a_non_uniform_grid():
     quay's half margin) as on the uniform grid."""
     c = make_controller(intervals=[1.0, 1.0, 1.0, 2.0, 2.0, 4.0, 4.0, 5.0])
     xs, us = closed_loop(c, np.array([-2.0, -4.0, 0.3, 0.2, 0.0, 0.0]), 90)
-    x_end = xs[-1]
-    assert np.hypot(x_end[0] - BERTH[0], x_end[1] - BERTH[1]) < 0.02 * L
-    assert abs(np.degrees(x_end[2] - BERTH[2])) < 2.0
-    assert np.hypot(x_end[3], x_end[4]) < 0.005
-    assert c.failures == 0
+    assert_berthed(c, xs[-1])
     names = c.model.input_names
     lo = np.array([BOUNDS_LO[n] for n in names])
     hi = np.array([BOUNDS_HI[n] for n in names])

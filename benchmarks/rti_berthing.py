@@ -18,12 +18,18 @@ Usage::
     .venv/bin/python benchmarks/rti_berthing.py [--seeds 1-10] [--jobs 2]
         [--rti-steps 3] [--out docs] [--compiled] [--condensing full]
         [--move-blocking 1,2,4,8] [--slack-blocking all]
-        [--approach-tolerance 1] [--fused-check]
+        [--approach-tolerance 1] [--fused-check] [--reject-early-stopped]
+        [--terminal-tolerance 0.05]
 
 The real-time scheme (``--compiled --condensing full --move-blocking 1,2,4,8
 --slack-blocking all --approach-tolerance 1 --fused-check``) writes
 ``docs/rti_berthing_realtime.json`` and ``.md``, with each seed's margin to the
-targets and to the 2 ms median solve time.
+targets and to the 2 ms median solve time. With ``--reject-early-stopped`` on top
+(``controller.rti_reject_early_stopped``; chosen on seeds 11-40 by
+``benchmarks/rti_guard_selection.py``) it is the guarded real-time scheme: seeds 1-10
+write ``docs/rti_berthing_guarded.json`` and ``.md``, other seeds
+``rti_berthing_guarded_<first>_<last>``. ``--terminal-tolerance`` overrides the
+position entry of ``controller.terminal_tolerance`` (m).
 """
 
 from __future__ import annotations
@@ -50,13 +56,16 @@ TARGETS = {"final_position_error_m": 0.06, "final_heading_error_deg": 2.0}
 def one(seed: int, steps: int, compiled: bool = False,
         condensing: str = "none", move_blocking: list[int] | None = None,
         slack_blocking: str = "none", approach_tolerance: float | None = None,
-        fused_check: bool = False) -> dict[str, Any]:
+        fused_check: bool = False, reject_early_stopped: bool = False,
+        terminal_tolerance: float | None = None) -> dict[str, Any]:
     """One closed-loop run of the real-time scheme; its berthing and work figures
     (``compiled``: the QP data as generated C, ``controller.compiled``;
     ``condensing``: ``controller.condensing``; ``move_blocking``:
     ``controller.move_blocking``; ``slack_blocking``: ``controller.slack_blocking``;
     ``approach_tolerance``: ``controller.rti_approach_tolerance``, m;
-    ``fused_check``: ``controller.rti_fused_check``)."""
+    ``fused_check``: ``controller.rti_fused_check``; ``reject_early_stopped``:
+    ``controller.rti_reject_early_stopped``; ``terminal_tolerance``: the position
+    entry of ``controller.terminal_tolerance``, m)."""
     from workbench.sim.engine import run
     from workbench.sim.scenario import load_scenario
 
@@ -71,6 +80,11 @@ def one(seed: int, steps: int, compiled: bool = False,
         over["controller.rti_approach_tolerance"] = approach_tolerance
     if fused_check:
         over["controller.rti_fused_check"] = True
+    if reject_early_stopped:
+        over["controller.rti_reject_early_stopped"] = True
+    if terminal_tolerance is not None:
+        tt = list(load_scenario(SCENARIO).data["controller"]["terminal_tolerance"])
+        over["controller.terminal_tolerance"] = [terminal_tolerance, *tt[1:]]
     sc = load_scenario(SCENARIO).with_overrides(over)
     r = run(sc, seed=seed)
     m = r.metrics
@@ -87,6 +101,7 @@ def one(seed: int, steps: int, compiled: bool = False,
                                       "min_quay_clearance_m", "final_speed_mps")},
         "contact": bool(m["contact"]), "fallback_stop": int(m["fallback_stop"]),
         "solver_failures": int(m["solver_failures"]),
+        "inexact_solves_accepted": int(m.get("inexact_solves_accepted", 0)),
         "qps_per_sample_median": float(np.median(it[warm])),
         "qps_per_sample_mean": float(np.mean(it[warm])),
         "ipopt_initialisations": int(init.sum()),
@@ -150,6 +165,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fused-check", action="store_true",
                     help="controller.rti_fused_check: the step's recovery and constraint "
                     "check as one function (with --move-blocking)")
+    ap.add_argument("--reject-early-stopped", action="store_true",
+                    help="controller.rti_reject_early_stopped: a QP stopped early is a "
+                    "failed step (writes rti_berthing_guarded.json and .md)")
+    ap.add_argument("--terminal-tolerance", type=float, default=None,
+                    help="position entry of controller.terminal_tolerance, m")
     args = ap.parse_args(argv)
     if args.slack_blocking != "none" and args.move_blocking is None:
         ap.error("--slack-blocking needs --move-blocking")
@@ -164,7 +184,9 @@ def main(argv: list[str] | None = None) -> int:
                              [args.compiled] * len(seeds), [args.condensing] * len(seeds),
                              [blocking] * len(seeds), [args.slack_blocking] * len(seeds),
                              [args.approach_tolerance] * len(seeds),
-                             [args.fused_check] * len(seeds)))
+                             [args.fused_check] * len(seeds),
+                             [args.reject_early_stopped] * len(seeds),
+                             [args.terminal_tolerance] * len(seeds)))
     load1 = os.getloadavg()
     met = [r["status"] == "ok" and not r["contact"] and r["fallback_stop"] == 0
            and all(r[k] <= v for k, v in TARGETS.items()) for r in rows]
@@ -177,6 +199,8 @@ def main(argv: list[str] | None = None) -> int:
            "rti_tolerance": ctl.get("rti_tolerance"), "seeds": seeds,
            "rti_approach_tolerance": args.approach_tolerance,
            "rti_fused_check": args.fused_check,
+           "rti_reject_early_stopped": args.reject_early_stopped,
+           "terminal_position_tolerance": args.terminal_tolerance,
            "chosen_on": [3, 4, 6], "targets": TARGETS, "runs": rows, "all_met": all(met),
            "contacts": sum(r["contact"] for r in rows),
            "machine": {"cpu": platform.processor() or platform.machine(),
@@ -204,12 +228,32 @@ def main(argv: list[str] | None = None) -> int:
         chosen += (" The approach tolerance and the fused check were chosen on seeds 11-20 "
                    "(approach tolerance 1 m against 0.01 m and none; docs/benchmarks.md), "
                    "so seeds 1-10 are held out for them.")
+    if args.reject_early_stopped:
+        stem = "rti_berthing_guarded"
+        if seeds != list(range(1, 11)):
+            stem += f"_{seeds[0]}_{seeds[-1]}"
+        doc["chosen_on"]["rti_reject_early_stopped"] = list(range(11, 41))
+        cond_text += " and `rti_reject_early_stopped = true`"
+        chosen += (" The rejection of early-stopped QPs was chosen on seeds 11-40 "
+                   "(benchmarks/rti_guard_selection.py, docs/rti_guard_selection.md).")
+        if seeds == list(range(1, 11)):
+            chosen += (" Seeds 1-10 were seen once before with the real-time scheme without "
+                       "it (docs/rti_berthing_realtime.md: seed 4 ended 0.0709 m from the "
+                       "berth); they informed no setting of this scheme.")
+        else:
+            chosen += " These seeds were used by no one before: held out."
+    if args.terminal_tolerance is not None:
+        cond_text += (f" and the terminal position tolerance {args.terminal_tolerance:g} m")
     (out / f"{stem}.json").write_text(json.dumps(doc, indent=2) + "\n")
     sb_flag = f" --slack-blocking {args.slack_blocking}" if args.slack_blocking != "none" else ""
     if args.approach_tolerance is not None:
         sb_flag += f" --approach-tolerance {args.approach_tolerance:g}"
     if args.fused_check:
         sb_flag += " --fused-check"
+    if args.reject_early_stopped:
+        sb_flag += " --reject-early-stopped"
+    if args.terminal_tolerance is not None:
+        sb_flag += f" --terminal-tolerance {args.terminal_tolerance:g}"
     md = ["# Real-time berthing scheme on seeds " f"{seeds[0]}-{seeds[-1]}", "",
           f"`python benchmarks/rti_berthing.py --seeds {args.seeds} --jobs {args.jobs} "
           f"--rti-steps {args.rti_steps}{' --compiled' if args.compiled else ''}"
@@ -241,7 +285,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"{r['solve_cpu_ms_warm_p95']:.2f} |")
     md += ["", f"All targets met on {sum(met)} of {len(rows)} seeds; contact in "
            f"{doc['contacts']} of {len(rows)}."]
-    if stem == "rti_berthing_realtime":
+    if stem.startswith(("rti_berthing_realtime", "rti_berthing_guarded")):
         md += _margins(rows)
     (out / f"{stem}.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))

@@ -205,6 +205,15 @@ class NMPCConfig:
         function (generated C with ``compiled``) instead of numpy operations on the
         step: the same quantities, rounded differently (products summed in another
         order), so a run is not bit for bit the one without. Default False.
+    rti_reject_early_stopped : bool
+        With ``solver = "rti"``: a QP whose solver stopped early (an interior-point QP
+        at its minimum step length or iteration limit) is a failed step even when its
+        linearised constraints hold to 1e-4, so that its step never becomes the plan:
+        a first step of a sample fails (the shifted previous plan applies, as for any
+        failed solve), a further step is dropped (the last accepted step is kept).
+        Such a step can leave the terminal set by its slacks (tenths of a metre) and
+        command full thrust. Default False (the step is accepted and counted in
+        ``inexact_qp``).
     """
 
     dt: float = 1.0
@@ -258,6 +267,7 @@ class NMPCConfig:
     move_blocking: list[int] | None = None
     slack_blocking: str = "none"
     rti_fused_check: bool = False
+    rti_reject_early_stopped: bool = False
 
     @property
     def reproducible(self) -> bool:
@@ -347,6 +357,9 @@ class NMPCConfig:
         if not isinstance(self.rti_fused_check, bool):
             raise InputError(f"NMPC rti_fused_check = {self.rti_fused_check!r}; expected "
                              "true or false")
+        if not isinstance(self.rti_reject_early_stopped, bool):
+            raise InputError(f"NMPC rti_reject_early_stopped = "
+                             f"{self.rti_reject_early_stopped!r}; expected true or false")
         if self.rti_fused_check and self.move_blocking is None:
             raise InputError("NMPC rti_fused_check = True needs move_blocking (the fused "
                              "condensed QP); got move_blocking = None")

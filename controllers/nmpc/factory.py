@@ -39,6 +39,7 @@ _FACTORY_KEYS |= {"inexact_tolerance", "ipopt_warm_options", "ipopt_approach_opt
 _FACTORY_KEYS |= {"move_blocking"}
 _FACTORY_KEYS |= {"slack_blocking"}
 _FACTORY_KEYS |= {"rti_approach_tolerance", "rti_fused_check"}
+_FACTORY_KEYS |= {"rti_reject_early_stopped"}
 
 
 def berthing_pose_and_quay(data: Mapping[str, Any]) -> tuple[tuple[float, float, float], Quay]:
@@ -109,7 +110,8 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
         ``ipopt_options``, ``compiled`` (bool), ``compile_optimisation``, ``condensing``
         ("none" | "full"), ``condensed_qp_solver``, ``condensed_qp_options``,
         ``fatrop_options`` (``solver = "fatrop"``), ``move_blocking`` (stages per block),
-        ``slack_blocking``, ``rti_fused_check`` (bool).
+        ``slack_blocking``, ``rti_fused_check`` (bool), ``rti_reject_early_stopped``
+        (bool).
     scenario : Scenario
         For ``[reference.berth]`` (:func:`berthing_pose_and_quay`) and the
         actuator rates.
@@ -208,6 +210,7 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
         cfg.move_blocking = list(section["move_blocking"])
     cfg.slack_blocking = str(section.get("slack_blocking", "none"))
     cfg.rti_fused_check = section.get("rti_fused_check", False)
+    cfg.rti_reject_early_stopped = section.get("rti_reject_early_stopped", False)
     ctl = BerthingNMPC(model, pose, cfg)
     x0, u0 = plant.straight_run(float(data["ship"].get("speed", plant.service_speed)))
     ctl.set_last_command(dict(zip(names, np.asarray(u0, dtype=float).tolist(), strict=True)))

@@ -27,6 +27,7 @@ iteration or wall-time cap, an interior-point QP stopped early) is accepted only
 when its iterate satisfies the constraints to 1e-4 (IPOPT and FATROP:
 :attr:`NMPCConfig.inexact_tolerance`); each acceptance is counted
 (:attr:`NLPSolver.inexact`), so a run reports how many of its plans were inexact.
+With :attr:`NMPCConfig.rti_reject_early_stopped` an early-stopped QP is a failed step.
 """
 
 from __future__ import annotations
@@ -380,11 +381,12 @@ class RTISolver(NLPSolver):
         if not ok:
             # An interior-point QP stopped early (HPIPM: minimum step length, iteration
             # limit) can still hold a usable step: accept it when the linearised
-            # constraints and bounds hold to 1e-4 (the safety check follows).
+            # constraints and bounds hold to 1e-4 (the safety check follows), unless
+            # NMPCConfig.rti_reject_early_stopped: then it is a failed step.
             a = np.asarray(ca.mtimes(Jg, ca.DM(dz)), dtype=float).ravel()
             viol = max(bound_violation(ocp.lbg - gv, a, ocp.ubg - gv),
                        bound_violation(ocp.lbz - z, dz, ocp.ubz - z))
-            ok = inexact = viol <= 1e-4
+            ok = inexact = viol <= 1e-4 and not self.cfg.rti_reject_early_stopped
         self._qp_lam = (sol["lam_x"], sol["lam_a"]) if ok else None
         return z + dz, ok, inexact
 

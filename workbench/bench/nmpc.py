@@ -66,6 +66,12 @@ VARIANTS["rti-realtime"] = (
     {**VARIANTS["rti-adaptive-slack-blocked"][0], "controller.rti_approach_tolerance": 1.0,
      "controller.rti_fused_check": True}, ("median", 2.0))
 PAIRS = (*PAIRS, ("rti-realtime", "rti-adaptive-blocked"))
+#: the guarded real-time scheme: the real-time scheme with an early-stopped QP a failed
+#: step (``controller.rti_reject_early_stopped``; docs/rti_guard_selection.md)
+VARIANTS["rti-guarded"] = (
+    {**VARIANTS["rti-realtime"][0], "controller.rti_reject_early_stopped": True},
+    ("median", 2.0))
+PAIRS = (*PAIRS, ("rti-guarded", "rti-adaptive-blocked"))
 
 
 def nmpc_berthing_case(seed: int = 1) -> dict[str, Any]:

@@ -1,0 +1,213 @@
+"""Why the real-time berthing scheme misses late, and the choice of its fix, on seeds 11-40.
+
+The real-time scheme of ``docs/rti_berthing_realtime.md`` (``solver = "rti"``,
+``rti_steps = 3``, ``compiled``, ``condensing = "full"``, ``move_blocking = [1, 2, 4,
+8]``, ``slack_blocking = "all"``, ``rti_approach_tolerance = 1``, ``rti_fused_check``)
+and candidates, each one closed-loop run of ``esso-berthing-nmpc`` per seed, in turn per
+seed in one process (solve times side by side: CPU time of the solving thread, warm
+samples):
+
+``realtime``
+    as is;
+``reject-early-stopped``
+    ``rti_reject_early_stopped = true``: a QP whose interior-point solver stopped early
+    (the sparse HPIPM QP a dense qpOASES failure falls back to) is a failed step, never
+    the plan;
+``reject-terminal-0.03``
+    that, and the terminal set's position tolerance 0.03 m instead of the scenario's
+    0.05 m (``terminal_tolerance``; a parameter of the problem, no new build).
+
+The diagnosis reads each run's log: the samples whose plan came from an early-stopped
+QP (``diag.inexact``) in the final phase and the plan's cost there against the median
+final-phase cost; the largest distance of the ship (true state) from the berth after it
+first came within the 0.06 m target, and when; the largest propeller and thruster
+commands after that; the bias estimate at the end; QPs per final-phase sample. The
+IPOPT scheme (the scenario as is) runs on the seeds where ``realtime`` ends beyond 0.05
+m, with the same figures. Seeds 1-10 and 201-210 are never run here: they score the
+chosen design (``benchmarks/rti_berthing.py``). Writes ``docs/rti_guard_selection.json``
+and ``.md``; not in CI (about 100 closed loops of 200 s).
+
+Usage::
+
+    .venv/bin/python benchmarks/rti_guard_selection.py [--seeds 11-40] [--out docs]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from benchmarks.rti_berthing import TARGETS, _seeds  # noqa: E402
+
+SCENARIO = "esso-berthing-nmpc"
+REALTIME: dict[str, Any] = {"controller.solver": "rti", "controller.rti_steps": 3,
+                            "controller.compiled": True, "controller.condensing": "full",
+                            "controller.move_blocking": [1, 2, 4, 8],
+                            "controller.slack_blocking": "all",
+                            "controller.rti_approach_tolerance": 1.0,
+                            "controller.rti_fused_check": True}
+CANDIDATES: dict[str, dict[str, Any]] = {
+    "realtime": dict(REALTIME),
+    "reject-early-stopped": {**REALTIME, "controller.rti_reject_early_stopped": True},
+    "reject-terminal-0.03": {**REALTIME, "controller.rti_reject_early_stopped": True,
+                             "controller.terminal_tolerance": [0.03, 2.0, 0.01]},
+}
+#: seeds whose ``realtime`` run ends beyond this (m) are run with IPOPT as well
+CLOSE = 0.05
+
+
+def one(seed: int, overrides: dict[str, Any]) -> dict[str, Any]:
+    """One closed loop: berthing figures, solve CPU and the final-phase diagnosis."""
+    from workbench.sim.engine import run
+    from workbench.sim.scenario import load_scenario
+
+    r = run(load_scenario(SCENARIO).with_overrides(overrides), seed=seed)
+    m, log = r.metrics, r.log
+    it = log.series("diag.iterations")
+    fin = np.isfinite(it)
+    ok = log.series("diag.solver_ok")[fin]
+    warm = ~np.concatenate([[True], ok[:-1] == 0.0])  # IPOPT (re)initialisations left out
+    tc = log.time[fin]
+    final = log.series("diag.approach_mode")[fin] == 0.0
+    cpu = log.series("diag.solve_cpu_s")[fin] * 1e3
+    inexact = log.series("diag.inexact")[fin] == 1.0
+    cost = log.series("diag.cost")[fin]
+    t = log.time
+    dist = np.hypot(log.state("x"), log.state("y"))  # the berth is the origin
+    inside = np.flatnonzero(dist <= TARGETS["final_position_error_m"])
+    k_in = int(inside[0]) if inside.size else len(t) - 1
+    k_max = k_in + int(np.argmax(dist[k_in:]))
+    after = t >= t[k_in]
+    thrust = {n: float(np.max(np.abs(log.series(f"cmd.{n}")[after])))
+              for n in ("n", "n_bt", "n_st")}
+    fcost = cost[final & np.isfinite(cost)]
+    met = (r.status == "ok" and not m["contact"] and m["fallback_stop"] == 0
+           and all(m[k] <= v for k, v in TARGETS.items()))
+    return {"seed": seed, "met": bool(met),
+            **{k: float(m[k]) for k in ("final_position_error_m", "final_heading_error_deg",
+                                          "min_quay_clearance_m")},
+            "contact": bool(m["contact"]), "fallback_stop": int(m["fallback_stop"]),
+            "solver_failures": int(m["solver_failures"]),
+            "early_stopped_final_s": tc[inexact & final].tolist(),
+            "early_stopped_cost": cost[inexact & final].tolist(),
+            "final_cost_median": float(np.median(fcost)) if fcost.size else float("nan"),
+            "first_within_target_s": float(t[k_in]),
+            "largest_distance_after_m": float(dist[k_max]),
+            "largest_distance_at_s": float(t[k_max]),
+            "largest_command_after": thrust,
+            "bias_end": [float(log.series(f"diag.bias_{c}")[fin][-1]) for c in "uvr"],
+            "qps_per_final_sample_mean": float(np.mean(it[fin][warm & final])),
+            "solve_cpu_ms_warm_median": float(np.median(cpu[warm])),
+            "solve_cpu_ms_warm_p95": float(np.percentile(cpu[warm], 95))}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the candidates side by side on the seeds; write the JSON and Markdown."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seeds", default="11-40")
+    ap.add_argument("--out", default=str(ROOT / "docs"))
+    args = ap.parse_args(argv)
+    seeds = _seeds(args.seeds)
+    if any(1 <= s <= 10 or 201 <= s <= 210 for s in seeds):
+        ap.error("seeds 1-10 and 201-210 score the chosen design; the selection runs on others")
+    load0 = os.getloadavg()
+    runs: dict[str, list[dict[str, Any]]] = {name: [] for name in CANDIDATES}
+    for seed in seeds:
+        for name, over in CANDIDATES.items():
+            runs[name].append(one(seed, over))
+    close = [r["seed"] for r in runs["realtime"] if r["final_position_error_m"] > CLOSE]
+    ipopt = [one(s, {}) for s in close]
+    load1 = os.getloadavg()
+    base = runs["realtime"]
+    summary = {}
+    for name, rows in runs.items():
+        ratio = [r["solve_cpu_ms_warm_median"] / b["solve_cpu_ms_warm_median"]
+                 for r, b in zip(rows, base, strict=True)]
+        pos = [r["final_position_error_m"] for r in rows]
+        summary[name] = {
+            "met": sum(r["met"] for r in rows), "contacts": sum(r["contact"] for r in rows),
+            "safe_stops": sum(r["fallback_stop"] for r in rows),
+            "position_max_m": max(pos), "position_median_m": float(np.median(pos)),
+            "beyond_0.05_m": sum(p > CLOSE for p in pos),
+            "early_stopped_final": sum(len(r["early_stopped_final_s"]) for r in rows),
+            "cpu_median_ms": [min(r["solve_cpu_ms_warm_median"] for r in rows),
+                              max(r["solve_cpu_ms_warm_median"] for r in rows)],
+            "within_2ms": sum(r["solve_cpu_ms_warm_median"] <= 2.0 for r in rows),
+            "ratio_to_realtime_median": float(np.median(ratio))}
+    doc = {"scenario": SCENARIO, "candidates": CANDIDATES, "seeds": seeds, "targets": TARGETS,
+           "runs": runs, "ipopt": ipopt, "summary": summary,
+           "machine": {"cpu_count": os.cpu_count(), "load_average_start": load0,
+                       "load_average_end": load1}}
+    out = Path(args.out)
+    (out / "rti_guard_selection.json").write_text(json.dumps(doc, indent=2) + "\n")
+    n = len(seeds)
+    md = [f"# Real-time berthing scheme: the late miss and its fix, chosen on seeds {args.seeds}",
+          "", f"`python benchmarks/rti_guard_selection.py --seeds {args.seeds}`: `{SCENARIO}`, "
+          "the real-time scheme (docs/rti_berthing_realtime.md) and two candidates, in turn "
+          "per seed in one process; IPOPT (the scenario as is) on the seeds where the "
+          f"real-time scheme ends beyond {CLOSE} m. Targets: final position within 0.06 m, "
+          "heading within 2 deg, no contact, no safe stop; solve-time goal: median warm "
+          "solve CPU at most 2 ms. Seeds 1-10 and 201-210 are not run here.", "",
+          f"Machine: {os.cpu_count()} CPUs, shared; load average (1, 5, 15 min) "
+          f"{', '.join(f'{v:.1f}' for v in load0)} at the start, "
+          f"{', '.join(f'{v:.1f}' for v in load1)} at the end.", "",
+          "| candidate | targets met | contacts | safe stops | final position median / "
+          "largest (m) | seeds beyond 0.05 m | early-stopped QPs used (final phase) | solve "
+          "CPU median, warm (ms) | seeds within 2 ms | CPU ratio to realtime (median over "
+          "seeds) |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for name, s in summary.items():
+        md.append(f"| `{name}` | {s['met']} of {n} | {s['contacts']} | {s['safe_stops']} | "
+                  f"{s['position_median_m']:.4f} / {s['position_max_m']:.4f} | "
+                  f"{s['beyond_0.05_m']} | {s['early_stopped_final']} | "
+                  f"{s['cpu_median_ms'][0]:.2f}-{s['cpu_median_ms'][1]:.2f} | "
+                  f"{s['within_2ms']} | {s['ratio_to_realtime_median']:.2f} |")
+    md += ["", "Diagnosis, per seed (`realtime`): the final-phase samples whose plan came "
+           "from an early-stopped QP (time s, the plan's cost against the median "
+           "final-phase cost), the largest distance from the berth after the ship first "
+           "came within 0.06 m (m, at s), the largest commands after that (propeller, bow "
+           "and stern thruster, rps), QPs per final-phase sample; the same for IPOPT on "
+           f"the seeds beyond {CLOSE} m.", "",
+           "| seed | scheme | final position (m) | early-stopped QP plans (s: cost / median) "
+           "| first within 0.06 m (s) | largest distance after (m, s) | largest n, n_bt, "
+           "n_st after (rps) | bias u', v' at the end (m/s^2) | QPs or iterations per "
+           "final-phase sample |", "|---|---|---|---|---|---|---|---|---|"]
+
+    def row(r: dict[str, Any], scheme: str) -> str:
+        es = ", ".join(f"{t:.0f}: {c:.3g} / {r['final_cost_median']:.3g}"
+                       for t, c in zip(r["early_stopped_final_s"], r["early_stopped_cost"],
+                                       strict=True)) or "none"
+        c = r["largest_command_after"]
+        return (f"| {r['seed']} | {scheme} | {r['final_position_error_m']:.4f} | {es} | "
+                f"{r['first_within_target_s']:.0f} | {r['largest_distance_after_m']:.3f}, "
+                f"{r['largest_distance_at_s']:.0f} | {c['n']:.1f}, {c['n_bt']:.1f}, "
+                f"{c['n_st']:.1f} | {r['bias_end'][0]:+.4f}, {r['bias_end'][1]:+.4f} | "
+                f"{r['qps_per_final_sample_mean']:.2f} |")
+    by_seed = {r["seed"]: r for r in ipopt}
+    for r in base:
+        md.append(row(r, "realtime"))
+        if r["seed"] in by_seed:
+            md.append(row(by_seed[r["seed"]], "ipopt"))
+    md += ["", "Per seed (position m / solve CPU median ms):", "",
+           "| seed | " + " | ".join(f"`{c}`" for c in CANDIDATES) + " |",
+           "|---|" + "---|" * len(CANDIDATES)]
+    for i, seed in enumerate(seeds):
+        md.append(f"| {seed} | " + " | ".join(
+            f"{runs[c][i]['final_position_error_m']:.4f} / "
+            f"{runs[c][i]['solve_cpu_ms_warm_median']:.2f}" for c in CANDIDATES) + " |")
+    (out / "rti_guard_selection.md").write_text("\n".join(md) + "\n")
+    print("\n".join(md))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

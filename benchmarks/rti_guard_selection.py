@@ -30,6 +30,10 @@ and ``.md``; not in CI (about 100 closed loops of 200 s).
 Usage::
 
     .venv/bin/python benchmarks/rti_guard_selection.py [--seeds 11-40] [--out docs]
+        [--from-json]
+
+``--from-json`` writes the page again from ``docs/rti_guard_selection.json`` (the runs
+as stored) without running anything.
 """
 
 from __future__ import annotations
@@ -116,7 +120,14 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", default="11-40")
     ap.add_argument("--out", default=str(ROOT / "docs"))
+    ap.add_argument("--from-json", action="store_true",
+                    help="write the page from the stored JSON, run nothing")
     args = ap.parse_args(argv)
+    out = Path(args.out)
+    if args.from_json:
+        doc = json.loads((out / "rti_guard_selection.json").read_text())
+        write_page(doc, out)
+        return 0
     seeds = _seeds(args.seeds)
     if any(1 <= s <= 10 or 201 <= s <= 210 for s in seeds):
         ap.error("seeds 1-10 and 201-210 score the chosen design; the selection runs on others")
@@ -148,17 +159,27 @@ def main(argv: list[str] | None = None) -> int:
            "runs": runs, "ipopt": ipopt, "summary": summary,
            "machine": {"cpu_count": os.cpu_count(), "load_average_start": load0,
                        "load_average_end": load1}}
-    out = Path(args.out)
     (out / "rti_guard_selection.json").write_text(json.dumps(doc, indent=2) + "\n")
+    write_page(doc, out)
+    return 0
+
+
+def write_page(doc: dict[str, Any], out: Path) -> None:
+    """``rti_guard_selection.md`` from the study's document (``main``'s JSON)."""
+    seeds, runs, summary, ipopt = doc["seeds"], doc["runs"], doc["summary"], doc["ipopt"]
+    base = runs["realtime"]
+    load0, load1 = doc["machine"]["load_average_start"], doc["machine"]["load_average_end"]
+    names = list(doc["candidates"])
+    seed_text = f"{seeds[0]}-{seeds[-1]}"
     n = len(seeds)
-    md = [f"# Real-time berthing scheme: the late miss and its fix, chosen on seeds {args.seeds}",
-          "", f"`python benchmarks/rti_guard_selection.py --seeds {args.seeds}`: `{SCENARIO}`, "
+    md = [f"# Real-time berthing scheme: the late miss and its fix, chosen on seeds {seed_text}",
+          "", f"`python benchmarks/rti_guard_selection.py --seeds {seed_text}`: `{SCENARIO}`, "
           "the real-time scheme (docs/rti_berthing_realtime.md) and two candidates, in turn "
           "per seed in one process; IPOPT (the scenario as is) on the seeds where the "
           f"real-time scheme ends beyond {CLOSE} m. Targets: final position within 0.06 m, "
           "heading within 2 deg, no contact, no safe stop; solve-time goal: median warm "
           "solve CPU at most 2 ms. Seeds 1-10 and 201-210 are not run here.", "",
-          f"Machine: {os.cpu_count()} CPUs, shared; load average (1, 5, 15 min) "
+          f"Machine: {doc['machine']['cpu_count']} CPUs, shared; load average (1, 5, 15 min) "
           f"{', '.join(f'{v:.1f}' for v in load0)} at the start, "
           f"{', '.join(f'{v:.1f}' for v in load1)} at the end.", "",
           "| candidate | targets met | contacts | safe stops | final position median / "
@@ -171,13 +192,19 @@ def main(argv: list[str] | None = None) -> int:
                   f"{s['beyond_0.05_m']} | {s['early_stopped_final']} | "
                   f"{s['cpu_median_ms'][0]:.2f}-{s['cpu_median_ms'][1]:.2f} | "
                   f"{s['within_2ms']} | {s['ratio_to_realtime_median']:.2f} |")
-    md += ["", "Diagnosis, per seed (`realtime`): the final-phase samples whose plan came "
-           "from an early-stopped QP (time s, the plan's cost against the median "
-           "final-phase cost), the largest distance from the berth after the ship first "
+    best = min(summary, key=lambda c: (-summary[c]["met"], summary[c]["contacts"],
+                                       summary[c]["safe_stops"], summary[c]["position_max_m"]))
+    md += ["", f"Chosen (the most seeds with every target met, then no contact, no safe "
+           f"stop, then the smallest largest final position): `{best}`."]
+    md += ["", "Diagnosis, per seed (`realtime`): the final-phase samples whose plan was "
+           "inexact (the real-time scheme: from an early-stopped QP; IPOPT: a solve "
+           "stopped at its iteration cap with a feasible iterate), with time s and the "
+           "plan's cost against the median final-phase cost; the largest distance "
+           "from the berth after the ship first "
            "came within 0.06 m (m, at s), the largest commands after that (propeller, bow "
            "and stern thruster, rps), QPs per final-phase sample; the same for IPOPT on "
            f"the seeds beyond {CLOSE} m.", "",
-           "| seed | scheme | final position (m) | early-stopped QP plans (s: cost / median) "
+           "| seed | scheme | final position (m) | inexact plans (s: cost / median) "
            "| first within 0.06 m (s) | largest distance after (m, s) | largest n, n_bt, "
            "n_st after (rps) | bias u', v' at the end (m/s^2) | QPs or iterations per "
            "final-phase sample |", "|---|---|---|---|---|---|---|---|---|"]
@@ -198,15 +225,14 @@ def main(argv: list[str] | None = None) -> int:
         if r["seed"] in by_seed:
             md.append(row(by_seed[r["seed"]], "ipopt"))
     md += ["", "Per seed (position m / solve CPU median ms):", "",
-           "| seed | " + " | ".join(f"`{c}`" for c in CANDIDATES) + " |",
-           "|---|" + "---|" * len(CANDIDATES)]
+           "| seed | " + " | ".join(f"`{c}`" for c in names) + " |",
+           "|---|" + "---|" * len(names)]
     for i, seed in enumerate(seeds):
         md.append(f"| {seed} | " + " | ".join(
             f"{runs[c][i]['final_position_error_m']:.4f} / "
-            f"{runs[c][i]['solve_cpu_ms_warm_median']:.2f}" for c in CANDIDATES) + " |")
+            f"{runs[c][i]['solve_cpu_ms_warm_median']:.2f}" for c in names) + " |")
     (out / "rti_guard_selection.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
-    return 0
 
 
 if __name__ == "__main__":

@@ -65,3 +65,19 @@ def test_bad_reject_early_stopped_is_rejected_with_the_name():
     with pytest.raises(InputError, match="rti_reject_early_stopped = 'yes'"):
         NMPCConfig(rti_reject_early_stopped="yes", **base).validate(list(BOUNDS_LO))
     NMPCConfig(rti_reject_early_stopped=True, **base).validate(list(BOUNDS_LO))
+
+
+def test_guarded_realtime_is_the_bench_variant_and_valid():
+    """The named setting ``GUARDED_REALTIME`` is the bench variant ``rti-guarded`` key for
+    key, every key is a known ``[controller]`` key, and its values pass the
+    configuration's checks (on the small ship's inputs)."""
+    from controllers.nmpc.factory import _FACTORY_KEYS, GUARDED_REALTIME
+    from workbench.bench.nmpc import VARIANTS
+
+    assert VARIANTS["rti-guarded"][0] == {f"controller.{k}": v
+                                          for k, v in GUARDED_REALTIME.items()}
+    assert set(GUARDED_REALTIME) <= _FACTORY_KEYS
+    g = dict(GUARDED_REALTIME)
+    g["move_blocking"] = [1, 2, 4, 8, 5]  # the small ship's horizon of 20 stages
+    NMPCConfig(input_lower=BOUNDS_LO, input_upper=BOUNDS_HI, rti_tolerance=0.002,
+               **g).validate(list(BOUNDS_LO))

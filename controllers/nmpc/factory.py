@@ -21,7 +21,25 @@ from plants.errors import InputError
 from plants.geometry import Quay
 
 __all__ = ["berthing_nmpc_from_scenario", "berthing_pose_and_quay", "forecast_disturbance",
-           "EMBEDDED_CHOICES"]
+           "EMBEDDED_CHOICES", "GUARDED_REALTIME"]
+
+#: The guarded real-time scheme of the berthing NMPC, as ``[controller]`` keys over a
+#: scenario's own (``esso-berthing-nmpc``): the Gauss-Newton SQP (``solver = "rti"``, at
+#: most 3 QPs per sample, further ones only beyond the scenario's ``rti_tolerance``, m;
+#: during the approach only beyond ``rti_approach_tolerance`` = 1 m), each QP condensed
+#: (``condensing = "full"``) and built by one compiled function (``compiled``), the input
+#: steps held over blocks of 1, 2, 4 and 8 stages and the slacks with them
+#: (``move_blocking``, ``slack_blocking = "all"``), the step's recovery and check fused
+#: (``rti_fused_check``), an early-stopped QP a failed step
+#: (``rti_reject_early_stopped``). Opt-in: chosen on seeds 11-40 of
+#: ``esso-berthing-nmpc`` and scored on seeds 1-10 and 201-210 (the berthing targets on
+#: 10 of 10 each, median warm solve CPU within 2 ms: ``docs/rti_berthing_guarded.md``,
+#: ``docs/rti_berthing_guarded_201_210.md``); the scenario's default stays IPOPT.
+GUARDED_REALTIME: dict[str, Any] = {
+    "solver": "rti", "rti_steps": 3, "compiled": True, "condensing": "full",
+    "move_blocking": [1, 2, 4, 8], "slack_blocking": "all", "rti_approach_tolerance": 1.0,
+    "rti_fused_check": True, "rti_reject_early_stopped": True,
+}
 
 Array = NDArray[np.float64]
 

@@ -66,8 +66,11 @@ VARIANTS["rti-realtime"] = (
     {**VARIANTS["rti-adaptive-slack-blocked"][0], "controller.rti_approach_tolerance": 1.0,
      "controller.rti_fused_check": True}, ("median", 2.0))
 PAIRS = (*PAIRS, ("rti-realtime", "rti-adaptive-blocked"))
-#: the guarded real-time scheme: the real-time scheme with an early-stopped QP a failed
-#: step (``controller.rti_reject_early_stopped``; docs/rti_guard_selection.md)
+#: the guarded real-time scheme (``controllers.nmpc.factory.GUARDED_REALTIME``): the
+#: real-time scheme with an early-stopped QP a failed step
+#: (``controller.rti_reject_early_stopped``; docs/rti_guard_selection.md)
+#: (the same keys, written out so that listing the cases imports no solver;
+#: ``tests/test_nmpc_early_stop.py`` holds them equal)
 VARIANTS["rti-guarded"] = (
     {**VARIANTS["rti-realtime"][0], "controller.rti_reject_early_stopped": True},
     ("median", 2.0))

@@ -94,6 +94,16 @@ def one(seed: int, overrides: dict[str, Any]) -> dict[str, Any]:
     after = t >= t[k_in]
     thrust = {n: float(np.max(np.abs(log.series(f"cmd.{n}")[after])))
               for n in ("n", "n_bt", "n_st")}
+    # saturation: final-phase samples with a propeller or thruster command within 1 % of
+    # a bound of the plant that ran
+    lo, hi = (np.asarray(b, dtype=float) for b in r.plant.input_bounds())
+    names = list(r.plant.input_names)
+    sat = np.zeros(int(fin.sum()), dtype=bool)
+    for nm in ("n", "n_bt", "n_st"):
+        i = names.index(nm)
+        c = log.series(f"cmd.{nm}")[fin]
+        sat |= (c >= hi[i] - 0.01 * (hi[i] - lo[i])) | (c <= lo[i] + 0.01 * (hi[i] - lo[i]))
+    plan_term = log.series("diag.terminal_position_error_m")[fin]
     fcost = cost[final & np.isfinite(cost)]
     met = (r.status == "ok" and not m["contact"] and m["fallback_stop"] == 0
            and all(m[k] <= v for k, v in TARGETS.items()))
@@ -104,6 +114,9 @@ def one(seed: int, overrides: dict[str, Any]) -> dict[str, Any]:
             "solver_failures": int(m["solver_failures"]),
             "early_stopped_final_s": tc[inexact & final].tolist(),
             "early_stopped_cost": cost[inexact & final].tolist(),
+            "early_stopped_plan_terminal_m": plan_term[inexact & final].tolist(),
+            "plan_terminal_final_median_m": float(np.nanmedian(plan_term[final])),
+            "saturated_final_share": float(np.mean(sat[final])),
             "final_cost_median": float(np.median(fcost)) if fcost.size else float("nan"),
             "first_within_target_s": float(t[k_in]),
             "largest_distance_after_m": float(dist[k_max]),
@@ -199,25 +212,34 @@ def write_page(doc: dict[str, Any], out: Path) -> None:
     md += ["", "Diagnosis, per seed (`realtime`): the final-phase samples whose plan was "
            "inexact (the real-time scheme: from an early-stopped QP; IPOPT: a solve "
            "stopped at its iteration cap with a feasible iterate), with time s and the "
-           "plan's cost against the median final-phase cost; the largest distance "
+           "plan's cost against the median final-phase cost and the plan's terminal "
+           "distance from the berth (m; the terminal set is 0.05 m, soft); the largest "
+           "distance "
            "from the berth after the ship first "
            "came within 0.06 m (m, at s), the largest commands after that (propeller, bow "
-           "and stern thruster, rps), QPs per final-phase sample; the same for IPOPT on "
+           "and stern thruster, rps), the share of final-phase samples with a propeller "
+           "or thruster command within 1 % of its bound, the median over the final phase "
+           "of the plan's terminal distance from the berth (the plan; the final position "
+           "is the plant), QPs per final-phase sample; the same for IPOPT on "
            f"the seeds beyond {CLOSE} m.", "",
-           "| seed | scheme | final position (m) | inexact plans (s: cost / median) "
-           "| first within 0.06 m (s) | largest distance after (m, s) | largest n, n_bt, "
-           "n_st after (rps) | bias u', v' at the end (m/s^2) | QPs or iterations per "
-           "final-phase sample |", "|---|---|---|---|---|---|---|---|---|"]
+           "| seed | scheme | final position (m) | inexact plans (s: cost / median, plan "
+           "terminal) | first within 0.06 m (s) | largest distance after (m, s) | largest "
+           "n, n_bt, n_st after (rps) | saturated share | plan terminal median (m) | bias "
+           "u', v' at the end (m/s^2) | QPs or iterations per final-phase sample |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
 
     def row(r: dict[str, Any], scheme: str) -> str:
-        es = ", ".join(f"{t:.0f}: {c:.3g} / {r['final_cost_median']:.3g}"
-                       for t, c in zip(r["early_stopped_final_s"], r["early_stopped_cost"],
-                                       strict=True)) or "none"
+        es = ", ".join(f"{t:.0f}: {c:.3g} / {r['final_cost_median']:.3g}, {d:.3f} m"
+                       for t, c, d in zip(r["early_stopped_final_s"], r["early_stopped_cost"],
+                                          r["early_stopped_plan_terminal_m"], strict=True)
+                       ) or "none"
         c = r["largest_command_after"]
         return (f"| {r['seed']} | {scheme} | {r['final_position_error_m']:.4f} | {es} | "
                 f"{r['first_within_target_s']:.0f} | {r['largest_distance_after_m']:.3f}, "
                 f"{r['largest_distance_at_s']:.0f} | {c['n']:.1f}, {c['n_bt']:.1f}, "
-                f"{c['n_st']:.1f} | {r['bias_end'][0]:+.4f}, {r['bias_end'][1]:+.4f} | "
+                f"{c['n_st']:.1f} | {r['saturated_final_share']:.2f} | "
+                f"{r['plan_terminal_final_median_m']:.4f} | "
+                f"{r['bias_end'][0]:+.4f}, {r['bias_end'][1]:+.4f} | "
                 f"{r['qps_per_final_sample_mean']:.2f} |")
     by_seed = {r["seed"]: r for r in ipopt}
     for r in base:

@@ -32,9 +32,9 @@ __all__ = ["berthing_nmpc_from_scenario", "berthing_pose_and_quay", "forecast_di
 #: (``move_blocking``, ``slack_blocking = "all"``), the step's recovery and check fused
 #: (``rti_fused_check``), an early-stopped QP a failed step
 #: (``rti_reject_early_stopped``). Opt-in: chosen on seeds 11-40 of
-#: ``esso-berthing-nmpc`` and scored on seeds 1-10 and 201-210 (the berthing targets on
-#: 10 of 10 each, median warm solve CPU within 2 ms: ``docs/rti_berthing_guarded.md``,
-#: ``docs/rti_berthing_guarded_201_210.md``); the scenario's default stays IPOPT.
+#: ``esso-berthing-nmpc`` and scored on seeds 1-10 and 201-210
+#: (``docs/rti_berthing_guarded.md``, ``docs/rti_berthing_guarded_201_210.md``; the solve
+#: times there are machine figures); the scenario's default stays IPOPT.
 GUARDED_REALTIME: dict[str, Any] = {
     "solver": "rti", "rti_steps": 3, "compiled": True, "condensing": "full",
     "move_blocking": [1, 2, 4, 8], "slack_blocking": "all", "rti_approach_tolerance": 1.0,

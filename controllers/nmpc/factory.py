@@ -21,7 +21,25 @@ from plants.errors import InputError
 from plants.geometry import Quay
 
 __all__ = ["berthing_nmpc_from_scenario", "berthing_pose_and_quay", "forecast_disturbance",
-           "EMBEDDED_CHOICES"]
+           "EMBEDDED_CHOICES", "GUARDED_REALTIME"]
+
+#: The guarded real-time scheme of the berthing NMPC, as ``[controller]`` keys over a
+#: scenario's own (``esso-berthing-nmpc``): the Gauss-Newton SQP (``solver = "rti"``, at
+#: most 3 QPs per sample, further ones only beyond the scenario's ``rti_tolerance``, m;
+#: during the approach only beyond ``rti_approach_tolerance`` = 1 m), each QP condensed
+#: (``condensing = "full"``) and built by one compiled function (``compiled``), the input
+#: steps held over blocks of 1, 2, 4 and 8 stages and the slacks with them
+#: (``move_blocking``, ``slack_blocking = "all"``), the step's recovery and check fused
+#: (``rti_fused_check``), an early-stopped QP a failed step
+#: (``rti_reject_early_stopped``). Opt-in: chosen on seeds 11-40 of
+#: ``esso-berthing-nmpc`` and scored on seeds 1-10 and 201-210
+#: (``docs/rti_berthing_guarded.md``, ``docs/rti_berthing_guarded_201_210.md``; the solve
+#: times there are machine figures); the scenario's default stays IPOPT.
+GUARDED_REALTIME: dict[str, Any] = {
+    "solver": "rti", "rti_steps": 3, "compiled": True, "condensing": "full",
+    "move_blocking": [1, 2, 4, 8], "slack_blocking": "all", "rti_approach_tolerance": 1.0,
+    "rti_fused_check": True, "rti_reject_early_stopped": True,
+}
 
 Array = NDArray[np.float64]
 
@@ -40,6 +58,7 @@ _FACTORY_KEYS |= {"move_blocking"}
 _FACTORY_KEYS |= {"slack_blocking"}
 _FACTORY_KEYS |= {"rti_approach_tolerance", "rti_fused_check"}
 _FACTORY_KEYS |= {"intervals"}
+_FACTORY_KEYS |= {"rti_reject_early_stopped"}
 
 
 def berthing_pose_and_quay(data: Mapping[str, Any]) -> tuple[tuple[float, float, float], Quay]:
@@ -110,8 +129,8 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
         ``ipopt_options``, ``compiled`` (bool), ``compile_optimisation``, ``condensing``
         ("none" | "full"), ``condensed_qp_solver``, ``condensed_qp_options``,
         ``fatrop_options`` (``solver = "fatrop"``), ``move_blocking`` (stages per block),
-        ``slack_blocking``, ``rti_fused_check`` (bool), ``intervals`` (shooting
-        interval lengths, s).
+        ``slack_blocking``, ``rti_fused_check`` (bool), ``rti_reject_early_stopped``
+        (bool), ``intervals`` (shooting interval lengths, s).
     scenario : Scenario
         For ``[reference.berth]`` (:func:`berthing_pose_and_quay`) and the
         actuator rates.
@@ -216,6 +235,7 @@ def berthing_nmpc_from_scenario(plant: Any, section: Mapping[str, Any], scenario
             raise InputError(f"NMPC intervals = {iv!r}; expected a list of interval lengths "
                              "in s")
         cfg.intervals = list(iv)
+    cfg.rti_reject_early_stopped = section.get("rti_reject_early_stopped", False)
     ctl = BerthingNMPC(model, pose, cfg)
     x0, u0 = plant.straight_run(float(data["ship"].get("speed", plant.service_speed)))
     ctl.set_last_command(dict(zip(names, np.asarray(u0, dtype=float).tolist(), strict=True)))

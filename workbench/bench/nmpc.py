@@ -73,6 +73,15 @@ VARIANTS["ipopt-compiled-grid7"] = (
     {**VARIANTS["ipopt-compiled"][0], "controller.intervals": [2.0, 2.0, 2.0, 4.0, 4.0, 8.0, 8.0]},
     ("p95", 20.0))
 PAIRS = (*PAIRS, ("ipopt-compiled-grid7", "ipopt-compiled"))
+#: the guarded real-time scheme (``controllers.nmpc.factory.GUARDED_REALTIME``): the
+#: real-time scheme with an early-stopped QP a failed step
+#: (``controller.rti_reject_early_stopped``; docs/rti_guard_selection.md)
+#: (the same keys, written out so that listing the cases imports no solver;
+#: ``tests/test_nmpc_early_stop.py`` holds them equal)
+VARIANTS["rti-guarded"] = (
+    {**VARIANTS["rti-realtime"][0], "controller.rti_reject_early_stopped": True},
+    ("median", 2.0))
+PAIRS = (*PAIRS, ("rti-guarded", "rti-adaptive-blocked"))
 
 
 def nmpc_berthing_case(seed: int = 1) -> dict[str, Any]:

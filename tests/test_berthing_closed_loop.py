@@ -165,7 +165,12 @@ def test_three_seeds_meet_the_berthing_targets(ipopt_runs, rti_runs, solver):
     At most 10 failed solves per seed are allowed (the shifted plan applies): a
     failed solve must stay a rare event.
     """
-    runs = ipopt_runs if solver == "ipopt" else rti_runs
+    assert_berthing_targets(ipopt_runs if solver == "ipopt" else rti_runs)
+
+
+def assert_berthing_targets(runs):
+    """Each run of ``runs`` (seed: result): status ok, within 0.06 m and 2 deg of the
+    berth, no contact, no safe-stop fallback, at most 10 failed solves."""
     for seed, r in runs.items():
         m = r.metrics
         assert r.status == "ok", (seed, r.message)

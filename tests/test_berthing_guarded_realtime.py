@@ -22,7 +22,12 @@ import numpy as np
 import pytest
 
 from controllers.nmpc.factory import GUARDED_REALTIME
-from tests.test_berthing_closed_loop import SCENARIO, SEEDS, _check_constraints
+from tests.test_berthing_closed_loop import (
+    SCENARIO,
+    SEEDS,
+    _check_constraints,
+    assert_berthing_targets,
+)
 from workbench.sim.engine import run
 from workbench.sim.scenario import load_scenario
 
@@ -38,15 +43,8 @@ def guarded_runs():
 def test_guarded_realtime_meets_the_berthing_targets(guarded_runs):
     """Seeds 1-3: 0.06 m, 2 deg, no contact, no safe stop, at most 10 failed samples
     (the shifted plan applies), every run reproducible bit for bit."""
-    for seed, r in guarded_runs.items():
-        m = r.metrics
-        assert r.status == "ok", (seed, r.message)
-        assert m["final_position_error_m"] <= 0.06, (seed, m)
-        assert m["final_heading_error_deg"] <= 2.0, (seed, m)
-        assert m["contact"] is False, (seed, m)
-        assert m["fallback_stop"] == 0, (seed, m)
-        assert m["solver_failures"] <= 10, (seed, m)
-        assert r.summary()["reproducible"] is True
+    assert_berthing_targets(guarded_runs)
+    assert all(r.summary()["reproducible"] is True for r in guarded_runs.values())
 
 
 @pytest.mark.parametrize("seed", SEEDS)

@@ -112,6 +112,13 @@ def _csc(expr: Any) -> sps.csc_matrix:
                            np.asarray(s.colind(), dtype=np.int32)), shape=s.shape)
 
 
+def _stage_blocks(cfg: NMPCConfig) -> Array:
+    """Block index of each stage (:attr:`NMPCConfig.move_blocking`; one block per stage
+    without it)."""
+    blocks = cfg.move_blocking if cfg.move_blocking is not None else [1] * cfg.horizon
+    return np.repeat(np.arange(len(blocks)), blocks)
+
+
 class CondensedQP:
     """The Gauss-Newton QP of :class:`BerthingOCP` at ``(z, p)``, condensed.
 
@@ -371,8 +378,7 @@ class CondensedQP:
         without blocking. Columns in the order of first appearance."""
         nd = self.nd
         owner = [-1] * nd  # (block, input) id per dynamic control, or -1
-        blocks = cfg.move_blocking if cfg.move_blocking is not None else [1] * cfg.horizon
-        stage_block = np.repeat(np.arange(len(blocks)), blocks)
+        stage_block = _stage_blocks(cfg)
         nu = ocp.zlay.length(("u", 0))
         for k in range(cfg.horizon):
             pos = wpos[np.arange(ocp.zlay["u", k].start, ocp.zlay["u", k].stop)]
@@ -401,8 +407,7 @@ class CondensedQP:
             for name in names:
                 blockable[ocp.zlay[name]] = mode != "none"
         ws = self.W[self.nd:]
-        blocks = cfg.move_blocking if cfg.move_blocking is not None else [1] * cfg.horizon
-        stage_block = np.repeat(np.arange(len(blocks)), blocks)
+        stage_block = _stage_blocks(cfg)
         seen: dict[int, int] = {}
         cols: dict[Any, int] = {}
         first: dict[int, int] = {}
@@ -539,8 +544,9 @@ class CondensedQP:
             ns_b = self.Ts.shape[1]
             lbg_: list[Any] = [None] * ns_b
             ubg_: list[Any] = [None] * ns_b
+            merged = set(self._merge_w.tolist())
             for j in range(nw_f - nd_f):
-                if nd_f + j in set(self._merge_w.tolist()):
+                if nd_f + j in merged:
                     raise InputError("condensing: slack_blocking of a merged state bound")
                 col = int(np.flatnonzero(self.Ts[j])[0])
                 lo = ca.DM(self.lbw[nd_f + j]) - zw[nd_f + self._ws_ref[j]]
@@ -821,9 +827,6 @@ class CondensedRTISolver(RTISolver):
         # conversions); it returns a (reused) array as the ordinary call's values
         self._g_fast = FastFunction(self._g)
         self._g = self._g_fast
-        # the keep-out tolerance of RTISolver._step: a quarter of the margin, else 1 cm
-        q = cfg.quay
-        self._keep_out_tol = 0.25 * q.margin if q is not None and q.margin else 0.01
         # rti_fused_check: this instance's steps are the fused ones, RTISolver's own step
         # (numpy check) stays at hand for a QP the dense solver fails on
         self._numpy_step = self._step
@@ -847,7 +850,7 @@ class CondensedRTISolver(RTISolver):
             z, viol, keep_out, finite = self.cqp.check_step()
             if finite:
                 self.violation = viol
-                if keep_out > self._keep_out_tol:
+                if keep_out > self.keep_out_tolerance:
                     return SolveOutcome(z, False, 1, "keep-out violated")
                 return SolveOutcome(z, True, 1, "QP solved")
         # the dense QP failed: the sparse QP and the numpy check, as without the option

@@ -186,6 +186,11 @@ def _shared_nlpsol(name: str, nlp: dict[str, Any], opts: dict[str, Any]) -> ca.F
     return solver
 
 
+def _ipopt_keys(options: dict[str, Any]) -> dict[str, Any]:
+    """``options`` as ``nlpsol`` options of IPOPT (each key ``ipopt.``-prefixed once)."""
+    return {k if k.startswith("ipopt.") else f"ipopt.{k}": v for k, v in options.items()}
+
+
 def bound_violation(lo: Array, v: Array, hi: Array) -> float:
     """Largest amount by which ``v`` leaves ``[lo, hi]`` (0 inside)."""
     return max(float(np.max(lo - v, initial=0.0)), float(np.max(v - hi, initial=0.0)))
@@ -216,8 +221,7 @@ class IpoptSolver(NLPSolver):
         }
         if cfg.deadline is not None:
             opts["ipopt.max_wall_time"] = float(cfg.deadline)
-        opts.update({k if k.startswith("ipopt.") else f"ipopt.{k}": v
-                     for k, v in cfg.ipopt_options.items()})
+        opts.update(_ipopt_keys(cfg.ipopt_options))
         nlp = {"x": ocp.z, "p": ocp.p, "f": ocp.f, "g": ocp.g}
         if cfg.compiled and cfg.hessian == "exact":
             compiled = compiled_nlp(ocp, cfg)
@@ -234,14 +238,12 @@ class IpoptSolver(NLPSolver):
                 [ca.triu(lam_f * ca.mtimes(Jr.T, Jr))],
                 ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
         warm = dict(opts)
-        warm.update({k if k.startswith("ipopt.") else f"ipopt.{k}": v
-                     for k, v in cfg.ipopt_warm_options.items()})
+        warm.update(_ipopt_keys(cfg.ipopt_warm_options))
         self._warm = _shared_nlpsol("nmpc", nlp, warm)
         # the warm solves of the approach (NMPCConfig.ipopt_approach_options)
         self._approach = self._warm
         if cfg.ipopt_approach_options:
-            warm.update({k if k.startswith("ipopt.") else f"ipopt.{k}": v
-                         for k, v in cfg.ipopt_approach_options.items()})
+            warm.update(_ipopt_keys(cfg.ipopt_approach_options))
             self._approach = _shared_nlpsol("nmpc_approach", nlp, warm)
         # cold starts (no previous solution): IPOPT's default barrier start, more iterations
         cold = {k: v for k, v in opts.items() if "warm_start" not in k and k != "ipopt.mu_init"}
@@ -308,6 +310,10 @@ class RTISolver(NLPSolver):
         self.init = IpoptSolver(ocp, cfg)
         self.inexact_qp = 0
         self.violation = np.inf
+        # one SQP step leaves a linearisation error; the keep-out (safety) rows must still
+        # hold to within a quarter of the margin (1 cm if there is no margin), m
+        q = cfg.quay
+        self.keep_out_tolerance = 0.25 * q.margin if q is not None and q.margin else 0.01
         # regularised Gauss-Newton Hessian; the slacks (linear cost only) get a small
         # curvature so that the interior-point QP stays well conditioned
         z, P = ocp.z, ocp.p
@@ -405,13 +411,10 @@ class RTISolver(NLPSolver):
         g_all = np.asarray(self._g(z, p), dtype=float).ravel()
         self.violation = bound_violation(ocp.lbg, g_all, ocp.ubg)
         if ocp.safety_rows.size:
-            # one SQP step leaves a linearisation error; the keep-out (safety) rows must
-            # still hold to within a quarter of the margin (1 cm if there is no margin)
+            # within keep_out_tolerance of the keep-out (safety) rows
             gv = g_all[ocp.safety_rows]
             viol = float(np.max(ocp.lbg[ocp.safety_rows] - gv))
-            q = self.cfg.quay
-            tol = 0.25 * q.margin if q is not None and q.margin else 0.01
-            if viol > tol:
+            if viol > self.keep_out_tolerance:
                 return SolveOutcome(z, False, 1, "keep-out violated")
         return SolveOutcome(z, True, 1, "QP solved (early-stopped QP used)" if inexact
                             else "QP solved", inexact)

@@ -381,12 +381,10 @@ class NMPCConfig:
         if self.slack_blocking != "none" and self.move_blocking is None:
             raise InputError(f"NMPC slack_blocking = {self.slack_blocking!r} needs "
                              "move_blocking (the blocks); got move_blocking = None")
-        if not isinstance(self.rti_fused_check, bool):
-            raise InputError(f"NMPC rti_fused_check = {self.rti_fused_check!r}; expected "
-                             "true or false")
-        if not isinstance(self.rti_reject_early_stopped, bool):
-            raise InputError(f"NMPC rti_reject_early_stopped = "
-                             f"{self.rti_reject_early_stopped!r}; expected true or false")
+        for name in ("rti_fused_check", "rti_reject_early_stopped"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(f"NMPC {name} = {getattr(self, name)!r}; expected true or "
+                                 "false")
         if self.rti_fused_check and self.move_blocking is None:
             raise InputError("NMPC rti_fused_check = True needs move_blocking (the fused "
                              "condensed QP); got move_blocking = None")

@@ -196,17 +196,13 @@ class BerthingNMPC(Controller):
             return self._pack(X, U)
         Xp, Up = self.ocp.unpack(self._z, N)
         k = max(1, int(round((t - self._z_t) / self.cfg.dt))) if self._t_last is not None else 0
-        if self.cfg.intervals is not None:
-            # the previous plan onto the new grid: node j sits k + nodes[j] samples into it
-            k = min(k, self.cfg.horizon)
-            X = np.stack([self._state_at(Xp, min(k + int(o), self.cfg.horizon))
-                          for o in self._nodes])
-            U = np.stack([self._input_at(Up, k + int(o)) for o in self._nodes[:-1]])
-            X[0] = x0
-            return self._pack(X, U)
-        k = min(k, N)
-        X = np.vstack([Xp[k:], np.repeat(Xp[-1:], k, axis=0)])
-        U = np.vstack([Up[k:], np.repeat(Up[-1:], k, axis=0)]) if k < N else np.tile(Up[-1], (N, 1))
+        # the previous plan shifted by k samples onto the grid: node j sits k + nodes[j]
+        # samples into it (on the uniform grid the nodes k, k + 1, ..., the last node and
+        # input held beyond the horizon)
+        k = min(k, self.cfg.horizon)
+        X = np.stack([self._state_at(Xp, min(k + int(o), self.cfg.horizon))
+                      for o in self._nodes])
+        U = np.stack([self._input_at(Up, k + int(o)) for o in self._nodes[:-1]])
         X[0] = x0
         return self._pack(X, U)
 

@@ -52,13 +52,10 @@ _FACTORY_KEYS = {
     "rti_slack_curvature", "compiled", "compile_optimisation",
     "condensing", "condensed_qp_solver", "condensed_qp_options",
 }
-_FACTORY_KEYS |= {"fatrop_options"}
-_FACTORY_KEYS |= {"inexact_tolerance", "ipopt_warm_options", "ipopt_approach_options"}
-_FACTORY_KEYS |= {"move_blocking"}
-_FACTORY_KEYS |= {"slack_blocking"}
-_FACTORY_KEYS |= {"rti_approach_tolerance", "rti_fused_check"}
-_FACTORY_KEYS |= {"intervals"}
-_FACTORY_KEYS |= {"rti_reject_early_stopped"}
+_FACTORY_KEYS |= {"fatrop_options", "inexact_tolerance", "ipopt_warm_options",
+                  "ipopt_approach_options", "move_blocking", "slack_blocking",
+                  "rti_approach_tolerance", "rti_fused_check", "intervals",
+                  "rti_reject_early_stopped"}
 
 
 def berthing_pose_and_quay(data: Mapping[str, Any]) -> tuple[tuple[float, float, float], Quay]:

@@ -332,16 +332,13 @@ def _build(model: EmbeddedModel, cfg: NMPCConfig, lower: Array, upper: Array,
         xk, upk, uk, sv = Z["x", k], Z["up", k], Z["u", k], Z["s_speed", k]
         # stage weight m (the stage cost over m intervals dt; 1 on the uniform grid)
         m = samples[k]
-        if m == 1:
-            nxt = [F(xk, uk) + bias_step, uk]
-        else:
-            # m intervals dt with the input held: m calls of the one-interval model, the
-            # bias added after each as on the uniform grid (in MX the model's derivatives
-            # are held once)
-            xm = xk
-            for _ in range(m):
-                xm = F(xm, uk) + bias_step
-            nxt = [xm, uk]
+        # m intervals dt with the input held: m calls of the one-interval model, the bias
+        # added after each (one call on the uniform grid; in MX the model's derivatives
+        # are held once)
+        xm = xk
+        for _ in range(m):
+            xm = F(xm, uk) + bias_step
+        nxt = [xm, uk]
         nxt_vars = [Z["x", k + 1], Z["up", k + 1]]
         if k == N - 1:
             nxt.append(Z["carry", k])

@@ -71,3 +71,23 @@ def test_update_rows_equals_update() -> None:
     rows = cmd.tolist()
     got = np.array([b.update_rows(k, rows) for k in range(cmd.shape[0])])
     assert got.tobytes() == ref.tobytes()
+
+
+def test_build_then_execute_runs_the_loop_run_runs(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Invariant: ``execute(build(sc, seed))`` gives the log of ``run(sc, seed)`` bit for
+    bit, also for a part fitted by least squares while it is built (the berthing NMPC's
+    reduced embedded model: with the factory's 20000 points its least-squares round-off
+    depends on the BLAS thread count, so both paths build it with the thread pools
+    pinned; an unpinned build ended this log differently). The fits are made afresh (an
+    empty store) and the loop runs 2 s (one controller sample)."""
+    from workbench.sim.factories import berthing_nmpc as factory
+
+    monkeypatch.setattr(factory, "_FITS", factory.BoundedCache(8))
+    sc = load_scenario("esso-berthing-nmpc").with_overrides({"scenario.duration": 2.0})
+    a = execute(build(sc, seed=3)).log
+    b = run(sc, seed=3).log
+    assert a.n_valid == b.n_valid and sorted(a.data) == sorted(b.data)
+    assert a.X.tobytes() == b.X.tobytes() and a.U_cmd.tobytes() == b.U_cmd.tobytes()
+    for key in a.data:
+        if "time" not in key and "cpu" not in key:  # solve times are machine figures
+            assert a.data[key].tobytes() == b.data[key].tobytes(), key

@@ -386,7 +386,20 @@ def build(scenario: Scenario | str, seed: int | None = None,
     Returns
     -------
     ClosedLoop
+
+    Notes
+    -----
+    The native thread pools (BLAS, OpenMP) are limited to one thread while the parts
+    are built, as in :func:`run`: a part fitted by least squares (the berthing NMPC's
+    reduced embedded model) has round-off that depends on the thread count, so
+    ``execute(build(...))`` runs exactly the loop :func:`run` runs.
     """
+    with pinned_threads({}):
+        return _build(scenario, seed, parts)
+
+
+def _build(scenario: Scenario | str, seed: int | None,
+           parts: Mapping[str, Any] | None) -> ClosedLoop:
     from workbench.sim.protocols import check_controller, check_observer, check_plant
 
     parts = dict(parts or {})

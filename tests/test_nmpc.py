@@ -345,3 +345,31 @@ def test_identical_problems_share_one_ipopt_solver_with_the_same_results():
     assert np.array_equal(us_shared, us_fresh) and np.array_equal(xs_shared, xs_fresh)
     assert shared.solves == fresh.solves == 4 and shared.failures == fresh.failures
     assert shared.diagnostics()["iterations"] == fresh.diagnostics()["iterations"]
+
+
+def test_ipopt_multipliers_round_trip_and_restart_a_converged_solve():
+    """The warm-start multipliers are readable and settable (checked shapes).
+
+    Invariant: a converged solve started again from its own solution and its own
+    multipliers (set through ``multipliers``) stops at once (at most 2 iterations) at
+    the same plan; ``last_stats`` holds IPOPT's count of that solve.
+    """
+    c = make_controller("ipopt", horizon=10)
+    est = {"x": 0.0, "y": -3.0, "psi": 0.0, "u": 0.2, "v": 0.0, "r": 0.0}
+    c.step(0.0, est, {})
+    solver = c.solver
+    lam = solver.multipliers
+    assert lam is not None and c.failures == 0
+    assert lam[0].shape == c.ocp.lbg.shape and lam[1].shape == c.ocp.lbz.shape
+    z, p = c.warm_start.copy(), c.last_parameters
+    solver.forget()
+    assert solver.multipliers is None
+    solver.multipliers = lam
+    out = solver.solve(z, p, cold=False)
+    assert out.ok and out.iterations <= 2
+    assert solver.last_stats["iter_count"] == out.iterations
+    assert np.max(np.abs(out.z - z)) < 1e-4
+    with pytest.raises(InputError, match="multipliers"):
+        solver.multipliers = (lam[0][:-1], lam[1])
+    with pytest.raises(InputError, match="finite"):
+        solver.multipliers = (np.full_like(lam[0], np.nan), lam[1])

@@ -39,7 +39,7 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from controllers.nmpc.config import NMPCConfig
 from controllers.nmpc.ocp import BerthingOCP
@@ -255,6 +255,30 @@ class IpoptSolver(NLPSolver):
         self._cold = _shared_nlpsol("nmpc_cold", nlp, cold)
         self._lam_g: Array | None = None
         self._lam_x: Array | None = None
+        #: IPOPT's statistics of the last solve (``casadi.Function.stats``: iterations,
+        #: return status, CPU time per NLP function ``t_proc_nlp_*``, s)
+        self.last_stats: dict[str, Any] = {}
+
+    @property
+    def multipliers(self) -> tuple[Array, Array] | None:
+        """Multipliers of the constraints and bounds the next warm solve starts from
+        (those of the last usable solution), or None (the next solve starts without)."""
+        if self._lam_g is None or self._lam_x is None:
+            return None
+        return self._lam_g.copy(), self._lam_x.copy()
+
+    @multipliers.setter
+    def multipliers(self, value: tuple[ArrayLike, ArrayLike] | None) -> None:
+        if value is None:
+            self.forget()
+            return
+        lam_g, lam_x = (np.asarray(v, dtype=float).ravel() for v in value)
+        ng, nz = self.ocp.lbg.size, self.ocp.lbz.size
+        if lam_g.shape != (ng,) or lam_x.shape != (nz,) or not (
+                np.isfinite(lam_g).all() and np.isfinite(lam_x).all()):
+            raise InputError(f"multipliers of shapes {lam_g.shape}, {lam_x.shape}; expected "
+                             f"finite ({ng},) for the constraints and ({nz},) for the bounds")
+        self._lam_g, self._lam_x = lam_g, lam_x
 
     def forget(self) -> None:
         """Drop the multipliers of the last solution."""
@@ -270,7 +294,7 @@ class IpoptSolver(NLPSolver):
             args["lam_g0"] = self._lam_g
             args["lam_x0"] = self._lam_x
         sol = solver(**args)
-        st = solver.stats()
+        st = self.last_stats = solver.stats()
         status = str(st.get("return_status", "unknown"))
         ok = status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
         z = np.asarray(sol["x"], dtype=float).ravel()

@@ -52,7 +52,16 @@ from observers.kalman import joseph_expressions
 from plants.core import Plant, casadi_name, compile_function
 from workbench.dynamics.actuators import Actuators
 from workbench.dynamics.integrate import Stepper
-from workbench.sim.compiled_tick import actuator_layout, quantise_sx, wrap_sx
+from workbench.sim.compiled_tick import (
+    actuator_layout,
+    actuator_params,
+    actuators_sx,
+    initial_accumulator,
+    initial_estimate,
+    quantise_sx,
+    split_accumulator,
+    wrap_sx,
+)
 from workbench.sim.sensors import GnssSensor, HeadingSensor, RotSensor
 
 __all__ = ["not_covered", "prepare", "run", "CTL_DIAG"]
@@ -310,10 +319,7 @@ def _functions(plant: Plant, dead: tuple[int, ...], i_delta: int
         o += r_ * c_
     act_base = o
     I = {name: inp[nw + i] for i, name in enumerate(_INPUTS)}  # noqa: E741
-    x = acc[:nx]
-    a_prev = [acc[nx + i] for i in range(nu)]
-    uc_prev = [acc[nx + nu + i] for i in range(nu)]
-    regs = acc[nx + 2 * nu: nx + 2 * nu + lay.D]
+    x, a_prev, uc_prev, regs = split_accumulator(acc, nx, nu, lay.D)
     S = lay.unpack(acc)
     # the observation of tick 0 (no prediction)
     S0, z0 = _observe(x, S, I, P, M, 0.0, False, ipos)
@@ -324,19 +330,7 @@ def _functions(plant: Plant, dead: tuple[int, ...], i_delta: int
     uc = list(uc_prev)
     uc[i_delta] = cmd
     # actuators (workbench.dynamics.actuators.Actuators.update_rows)
-    a_new, regs_new, off = [], [], 0
-    for i in range(nu):
-        lo, hi, sm, al = (p[act_base + 4 * i + j] for j in range(4))
-        d = dead[i]
-        c = uc[i] if d == 0 else regs[off + d - 1]
-        regs_new += [uc[i]] + [regs[off + j] for j in range(d - 1)] if d else []
-        off += d
-        c = ca.if_else(c < lo, lo, ca.if_else(c > hi, hi, c))
-        a = a_prev[i]
-        target = ca.if_else(al == 1.0, c, a + al * (c - a))
-        stp = target - a
-        a_new.append(ca.if_else(stp > sm, a + sm, ca.if_else(stp < -sm, a - sm, target)))
-    ua = ca.vertcat(*a_new)
+    ua, regs_new = actuators_sx(uc, a_prev, regs, dead, p, act_base)
     # the plant's RK4 step over the tick, inputs and disturbances held
     xn = step(x, ua, inp[:nw], P["h"])
     # readings and filters of tick k + 1 (the rudder of tick k held in the prediction)
@@ -491,9 +485,7 @@ def _params(cl: Any) -> Array:
     Hg[0, 0] = Hg[1, 1] = 1.0
     for arr in (Ad, Bd, Qd, Hg, g.Rd, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 1.0])):
         out += np.asarray(arr, dtype=float).reshape(-1).tolist()
-    acts = cl.actuators
-    for lo, hi, sm, al in zip(acts.lower, acts.upper, acts.step_max, acts.alpha, strict=True):
-        out += [float(lo), float(hi), float(sm), float(al)]
+    out += actuator_params(cl.actuators)
     return np.array(out, dtype=float)
 
 
@@ -569,19 +561,14 @@ def run(cl: Any, log: Any, limits: tuple[Array, Array]) -> tuple[str, str] | Non
     """
     if not_covered(cl) is not None:
         return None
-    plant, acts, n = cl.plant, cl.actuators, cl.n
+    plant, n = cl.plant, cl.n
     dead, i_delta = actuator_layout(cl)
     fns = _compiled(plant, dead, i_delta)
     if fns is None:
         return None
     f, f0 = fns
     ctl, obs = cl.controller, cl.observer
-    nav = plant.nav_indices()
-    initial = {k: float(cl.x0[i]) for k, i in nav.items()}
-    if "u" not in initial:
-        initial["u"] = plant.nav(cl.x0)[3]
-        initial["v"] = 0.0
-    obs.reset(initial)
+    obs.reset(initial_estimate(cl))
     from observers.kalman import gate_of
 
     for part in (obs.gnss, obs.heading):
@@ -595,14 +582,7 @@ def run(cl: Any, log: Any, limits: tuple[Array, Array]) -> tuple[str, str] | Non
     N = n + 1
     inp = _inputs(cl, N)
     p = _params(cl)
-    acc0 = np.zeros(lay.ns)
-    acc0[:nx] = cl.x0
-    acc0[nx: nx + nu] = acts.a
-    acc0[nx + nu: nx + 2 * nu] = cl.u0
-    off = nx + 2 * nu
-    for d, a0 in zip(dead, acts.initial, strict=True):
-        acc0[off: off + d] = a0
-        off += d
+    acc0, _ = initial_accumulator(cl, dead, lay.ns)
     sl = lay.slots
     acc0[sl["xg"]] = obs.gnss.x
     acc0[sl["Pg"]] = obs.gnss.P.reshape(-1)

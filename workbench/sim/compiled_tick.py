@@ -56,7 +56,9 @@ from workbench.dynamics.integrate import Stepper
 from workbench.sim.sensors import GnssSensor, HeadingSensor, LogSensor, RotSensor, WindSensor
 from workbench.sim.series import forward_fill
 
-__all__ = ["CHUNK", "actuator_layout", "not_covered", "prepare", "quantise_sx", "run", "wrap_sx"]
+__all__ = ["CHUNK", "actuator_layout", "actuator_params", "actuators_sx", "initial_accumulator",
+           "initial_estimate", "not_covered", "prepare", "quantise_sx", "run", "split_accumulator",
+           "wrap_sx"]
 
 Array = NDArray[np.float64]
 
@@ -88,6 +90,75 @@ def quantise_sx(v: Any, q: Any) -> Any:
     return ca.if_else(q > 0, q * ca.floor(v / q + 0.5), v)
 
 
+def split_accumulator(acc: Any, nx: int, nu: int, D: int) -> tuple[Any, list[Any], list[Any], Any]:
+    """The head of a tick's accumulator: the plant state, the actual and the commanded
+    inputs of the previous tick (one entry per plant input) and the ``D`` dead-time
+    registers."""
+    x = acc[:nx]
+    a_prev = [acc[nx + i] for i in range(nu)]
+    uc_prev = [acc[nx + nu + i] for i in range(nu)]
+    regs = acc[nx + 2 * nu: nx + 2 * nu + D]
+    return x, a_prev, uc_prev, regs
+
+
+def actuators_sx(uc: list[Any], a_prev: list[Any], regs: Any, dead: tuple[int, ...], p: Any,
+                 base: int) -> tuple[Any, list[Any]]:
+    """:meth:`workbench.dynamics.actuators.Actuators.update_rows` of the commands ``uc``
+    as SX: the actual inputs and the new dead-time registers. ``p[base:]`` holds lo, hi,
+    step_max, alpha per plant input (:func:`actuator_params`)."""
+    a_new, regs_new, off = [], [], 0
+    for i in range(len(uc)):
+        lo, hi, sm, al = (p[base + 4 * i + j] for j in range(4))
+        d = dead[i]
+        c = uc[i] if d == 0 else regs[off + d - 1]
+        regs_new += [uc[i]] + [regs[off + j] for j in range(d - 1)] if d else []
+        off += d
+        c = ca.if_else(c < lo, lo, ca.if_else(c > hi, hi, c))
+        a = a_prev[i]
+        target = ca.if_else(al == 1.0, c, a + al * (c - a))
+        stp = target - a
+        a_new.append(ca.if_else(stp > sm, a + sm, ca.if_else(stp < -sm, a - sm, target)))
+    return ca.vertcat(*a_new), regs_new
+
+
+def actuator_params(acts: Actuators) -> list[float]:
+    """The actuators' lo, hi, step_max, alpha per plant input, as :func:`actuators_sx`
+    reads them."""
+    out: list[float] = []
+    for lo, hi, sm, al in zip(acts.lower, acts.upper, acts.step_max, acts.alpha, strict=True):
+        out += [float(lo), float(hi), float(sm), float(al)]
+    return out
+
+
+def initial_estimate(cl: Any) -> dict[str, Any]:
+    """The navigation values the observer is reset with at the start of a run, as the
+    engine's Python path takes them from the initial state (``u``, ``v`` from
+    ``plant.nav`` when they are not states)."""
+    plant = cl.plant
+    initial = {k: float(cl.x0[i]) for k, i in plant.nav_indices().items()}
+    if "u" not in initial:
+        initial["u"] = plant.nav(cl.x0)[3]
+        initial["v"] = 0.0
+    return initial
+
+
+def initial_accumulator(cl: Any, dead: tuple[int, ...], size: int) -> tuple[Array, int]:
+    """The accumulator of tick 0 (``size`` zeros, then the initial state, the actuators'
+    actual inputs, the initial commands and the filled dead-time registers) and the
+    offset at which the parts' states begin."""
+    plant, acts = cl.plant, cl.actuators
+    nx, nu = plant.nx, plant.nu
+    acc0 = np.zeros(size)
+    acc0[:nx] = cl.x0
+    acc0[nx: nx + nu] = acts.a
+    acc0[nx + nu: nx + 2 * nu] = cl.u0
+    off = nx + 2 * nu
+    for d, a0 in zip(dead, acts.initial, strict=True):
+        acc0[off: off + d] = a0
+        off += d
+    return acc0, off
+
+
 def _tick_function(step: ca.Function, nx: int, nu: int, nw: int, dead: tuple[int, ...],
                    i_delta: int, ipsi: int, ir: int) -> ca.Function:
     """One tick ``(acc_k, in_k, p) -> acc_{k+1}`` as an SX function."""
@@ -98,10 +169,7 @@ def _tick_function(step: ca.Function, nx: int, nu: int, nw: int, dead: tuple[int
     p = ca.SX.sym("p", len(_PARAMS) + 4 * nu)
     P = {name: p[i] for i, name in enumerate(_PARAMS)}
     I = {name: inp[nw + i] for i, name in enumerate(_INPUTS)}  # noqa: E741
-    x = acc[:nx]
-    a_prev = [acc[nx + i] for i in range(nu)]
-    uc_prev = [acc[nx + nu + i] for i in range(nu)]
-    regs = acc[nx + 2 * nu: nx + 2 * nu + D]
+    x, a_prev, uc_prev, regs = split_accumulator(acc, nx, nu, D)
     S = {name: acc[nx + 2 * nu + D + i] for i, name in enumerate(_SCALARS)}
     w = inp[:nw]
     # 1. readings of the heading and rate-of-turn sensors (state at tick k, no latency)
@@ -142,20 +210,7 @@ def _tick_function(step: ca.Function, nx: int, nu: int, nw: int, dead: tuple[int
     uc = list(uc_prev)
     uc[i_delta] = ca.if_else(ctl, sat, uc_prev[i_delta])
     # 4. actuators (workbench.dynamics.actuators.Actuators.update_rows)
-    a_new, regs_new, off = [], [], 0
-    base = len(_PARAMS)
-    for i in range(nu):
-        lo, hi, sm, al = (p[base + 4 * i + j] for j in range(4))
-        d = dead[i]
-        c = uc[i] if d == 0 else regs[off + d - 1]
-        regs_new += [uc[i]] + [regs[off + j] for j in range(d - 1)] if d else []
-        off += d
-        c = ca.if_else(c < lo, lo, ca.if_else(c > hi, hi, c))
-        a = a_prev[i]
-        target = ca.if_else(al == 1.0, c, a + al * (c - a))
-        stp = target - a
-        a_new.append(ca.if_else(stp > sm, a + sm, ca.if_else(stp < -sm, a - sm, target)))
-    ua = ca.vertcat(*a_new)
+    ua, regs_new = actuators_sx(uc, a_prev, regs, dead, p, len(_PARAMS))
     # 5. the plant's RK4 step over the tick, inputs and disturbances held
     xn = step(x, ua, w, P["h"])
     out = ca.vertcat(xn, ua, *uc, *regs_new, z_new, hold_new, rf_new, ef_new, e_new,
@@ -281,9 +336,7 @@ def _params(cl: Any) -> Array:
             "tf_on": float(pid.Tf > 0.0), "band": pid.integral_band, "Ti": pid.gains.Ti,
             "tt_finite": float(math.isfinite(pid.tracking_time)), "Tt": pid.tracking_time,
             "ki_pos": float(pid.Ki > 0.0), "r_d": cl.reference.get("r_d", 0.0)}
-    out = [float(vals[k]) for k in _PARAMS]
-    for lo, hi, sm, al in zip(acts.lower, acts.upper, acts.step_max, acts.alpha, strict=True):
-        out += [float(lo), float(hi), float(sm), float(al)]
+    out = [float(vals[k]) for k in _PARAMS] + actuator_params(acts)
     return np.array(out, dtype=float)
 
 
@@ -306,17 +359,13 @@ def run(cl: Any, log: Any, limits: tuple[Array, Array]) -> tuple[str, str] | Non
     """
     if not_covered(cl) is not None:
         return None
-    plant, acts, n, h = cl.plant, cl.actuators, cl.n, cl.tick
+    plant, n, h = cl.plant, cl.n, cl.tick
     dead, i_delta = actuator_layout(cl)
     fn = _chunk(plant, dead, i_delta)
     if fn is None:
         return None
     pid, obs = cl.controller, cl.observer
-    nav = plant.nav_indices()
-    initial = {k: float(cl.x0[i]) for k, i in nav.items()}
-    if "u" not in initial:
-        initial["u"] = plant.nav(cl.x0)[3]
-        initial["v"] = 0.0
+    initial = initial_estimate(cl)
     obs.reset(initial)
     pid.reset()
     nx, nu, nw = plant.nx, plant.nu, plant.nw
@@ -357,15 +406,7 @@ def run(cl: Any, log: Any, limits: tuple[Array, Array]) -> tuple[str, str] | Non
     inp[kc, col["dt"]] = dts
     inp[kc, col["af"]] = afs
     p = _params(cl)
-    acc0 = np.zeros(na)
-    acc0[:nx] = cl.x0
-    acc0[nx: nx + nu] = acts.a
-    acc0[nx + nu: nx + 2 * nu] = cl.u0
-    off = nx + 2 * nu
-    for d, a0 in zip(dead, acts.initial, strict=True):
-        acc0[off: off + d] = a0
-        off += d
-    s0 = off
+    acc0, s0 = initial_accumulator(cl, dead, na)
     start = {k: float(initial.get(k, 0.0)) for k in _NAV}  # DirectObserver.reset
     acc0[s0 + _SCALARS.index("est_psi")] = start["psi"]
     acc0[s0 + _SCALARS.index("est_r")] = start["r"]

@@ -338,6 +338,17 @@ def metric_table() -> list[dict[str, Any]]:
     return [{"key": k, **v} for k, v in sorted(REGISTRY.items())]
 
 
+def _entry(metric: str, head: str) -> dict[str, str] | None:
+    """:func:`describe` of ``metric``, else of its ``head`` (``solve_time_ms`` of
+    ``solve_time_ms.p95``); None when neither is registered."""
+    for key in (metric, head):
+        try:
+            return describe(key)
+        except InputError:
+            continue
+    return None
+
+
 #: registry sense -> the campaign analysis's direction ("lower": a larger value is
 #: worse; "higher": a smaller value is worse; a flag that should be True counts as
 #: "higher", one that should be False as "lower"); "none" has no worst run
@@ -358,13 +369,8 @@ def sense(metric: str) -> str | None:
     >>> sense("est_u_rms_mps")
     'lower'
     """
-    for name in (metric, metric.split(".", 1)[0]):
-        try:
-            entry = describe(name)
-        except InputError:
-            continue
-        return _DIRECTION.get(entry["sense"])
-    return None
+    entry = _entry(metric, metric.split(".", 1)[0])
+    return None if entry is None else _DIRECTION.get(entry["sense"])
 
 
 def higher_is_better(metrics: list[str] | tuple[str, ...]) -> list[str]:
@@ -382,15 +388,7 @@ def check_metric_names(names: Iterable[str], option: str) -> list[str]:
     """
     out = []
     for name in names:
-        ok = False
-        for key in (name, str(name).split(".", 1)[0]):
-            try:
-                describe(key)
-                ok = True
-                break
-            except InputError:
-                continue
-        if not ok:
+        if _entry(name, str(name).split(".", 1)[0]) is None:
             close = difflib.get_close_matches(str(name), [k for k in REGISTRY if "{" not in k],
                                               n=3)
             hint = f"; did you mean {', '.join(close)}?" if close else ""

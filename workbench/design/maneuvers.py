@@ -32,6 +32,7 @@ from workbench.dynamics.stepsize import (
     figure_difference,
     nice_step,
     trajectory_difference,
+    trajectory_kernel,
 )
 from workbench.limits import MAX_STEPS, check_size
 
@@ -282,23 +283,11 @@ def _scheduled_run(plant: Plant, x0: Array, U: Array, h: float,
                    until: Callable[[Array], int | None]) -> Trajectory:
     """A run whose inputs are known ahead, as one compiled kernel call (early stop by
     ``until``); the trajectory is that of :func:`simulate` with the same stop."""
-    X = _turning_kernel(plant).simulate(x0, U, h, until=until)
+    X = trajectory_kernel(plant).simulate(x0, U, h, until=until)
     last = X.shape[0] - 1
     Uo = np.vstack([U[:last], U[last - 1: last]])
     return Trajectory(np.arange(last + 1) * h, X, Uo, plant.state_names, plant.input_names,
                       {"method": "rk4", "h": h, "kernel": True, "inputs": "step means"})
-
-
-_KERNELS: weakref.WeakKeyDictionary[Plant, Any] = weakref.WeakKeyDictionary()  # per plant
-
-
-def _turning_kernel(plant: Plant) -> Any:
-    """The plant's trajectory kernel, built once per plant object."""
-    from workbench.dynamics.kernel import TrajectoryKernel
-
-    if plant not in _KERNELS:
-        _KERNELS[plant] = TrajectoryKernel(plant, chunk=200)
-    return _KERNELS[plant]
 
 
 def turning_circle(

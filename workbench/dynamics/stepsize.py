@@ -54,6 +54,7 @@ __all__ = [
     "start_substeps",
     "substeps_by_accuracy",
     "trajectory_difference",
+    "trajectory_kernel",
     "figure_difference",
 ]
 
@@ -305,10 +306,13 @@ def _max_or_inf(v: Array) -> float:
     return m if math.isfinite(m) and np.all(np.isfinite(v)) else math.inf
 
 
-_KERNELS: weakref.WeakKeyDictionary[Plant, Any] = weakref.WeakKeyDictionary()
+_KERNELS: weakref.WeakKeyDictionary[Plant, Any] = weakref.WeakKeyDictionary()  # per plant
 
 
-def _kernel(plant: Plant) -> Any:
+def trajectory_kernel(plant: Plant) -> Any:
+    """The plant's :class:`~workbench.dynamics.kernel.TrajectoryKernel` (one RK4 sub-step,
+    chunks of 200 steps), built once per plant object: the sub-step choice of records
+    and the manoeuvres' scheduled runs share it."""
     from workbench.dynamics.kernel import TrajectoryKernel
 
     if plant not in _KERNELS:
@@ -369,7 +373,7 @@ def substeps_by_accuracy(
     s0 = start_substeps(plant, dt_max)
     check_size(f"record interval {dt_max:g} s / h = {dt_max / s0:g} s", s0, MAX_SUBSTEPS,
                "sub-steps")
-    kernel = _kernel(plant)
+    kernel = trajectory_kernel(plant)
     idx = plant.nav_indices()
     pos = (idx["x"], idx["y"]) if {"x", "y"} <= set(idx) else None
     ipsi = idx.get("psi")

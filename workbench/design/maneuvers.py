@@ -186,6 +186,23 @@ def _by_accuracy(
     return choice, result
 
 
+def _at_step(
+    plant: Plant, h: float | None, key: tuple[Any, ...], U: float, tol: float,
+    run: Callable[[float], tuple[Trajectory, dict[str, Any]]], figures: tuple[str, ...],
+    scale: dict[str, float] | None = None,
+) -> tuple[Trajectory, dict[str, Any], dict[str, Any]]:
+    """The manoeuvre ``run`` at the step ``h``, or (None) at the step chosen by accuracy
+    (:func:`_by_accuracy`, its run at that step reused): trajectory, figures and the
+    settings keys of the step (:func:`_step_settings`)."""
+    choice = None
+    out = None
+    if h is None:
+        choice, out = _by_accuracy(plant, key, U, tol, run, figures, scale)
+        h = choice.h
+    traj, metrics = run(h) if out is None else out
+    return traj, metrics, _step_settings(h, choice)
+
+
 def _step_settings(h: float, choice: StepChoice | None) -> dict[str, Any]:
     """Settings keys of the step: ``h_s``, ``step_source`` and the estimate when chosen."""
     if choice is None:
@@ -346,16 +363,11 @@ def turning_circle(
     def run(hh: float) -> tuple[Trajectory, dict[str, Any]]:
         return _turning(plant, rudder, x0, u0, U, hh, max_heading_change, T)
 
-    choice = None
-    out = None
-    if h is None:
-        choice, out = _by_accuracy(plant, ("turning", rudder, max_heading_change, T), U,
+    traj, metrics, step = _at_step(plant, h, ("turning", rudder, max_heading_change, T), U,
                                    step_tolerance, run, _TURNING_FIGURES)
-        h = choice.h
-    traj, metrics = run(h) if out is None else out
     return ManeuverResult(
         "turning", plant.name, metrics, traj,
-        {"rudder_deg": math.degrees(rudder), "speed_mps": U, **_step_settings(h, choice)},
+        {"rudder_deg": math.degrees(rudder), "speed_mps": U, **step},
     )
 
 
@@ -475,20 +487,15 @@ def zigzag(
     def run(hh: float) -> tuple[Trajectory, dict[str, Any]]:
         return _zigzag(plant, angle, psi_sw, x0, u0, hh, executes, T)
 
-    choice = None
-    out = None
-    if h is None:
-        a_deg = math.degrees(psi_sw)
-        # overshoots relative to themselves (floor: a tenth of the heading angle)
-        scale = {"first_overshoot_deg": 0.1 * a_deg, "second_overshoot_deg": 0.1 * a_deg}
-        choice, out = _by_accuracy(plant, ("zigzag", angle, psi_sw, executes, T), U,
+    a_deg = math.degrees(psi_sw)
+    # overshoots relative to themselves (floor: a tenth of the heading angle)
+    scale = {"first_overshoot_deg": 0.1 * a_deg, "second_overshoot_deg": 0.1 * a_deg}
+    traj, metrics, step = _at_step(plant, h, ("zigzag", angle, psi_sw, executes, T), U,
                                    step_tolerance, run, _ZIGZAG_FIGURES, scale)
-        h = choice.h
-    traj, metrics = run(h) if out is None else out
     return ManeuverResult(
         "zigzag", plant.name, metrics, traj,
         {"angle_deg": math.degrees(angle), "heading_angle_deg": math.degrees(psi_sw),
-         "speed_mps": U, **_step_settings(h, choice)},
+         "speed_mps": U, **step},
     )
 
 
@@ -681,18 +688,12 @@ def crash_stop(
     def run(hh: float) -> tuple[Trajectory, dict[str, Any]]:
         return _crash_stop(plant, x0, u0, hh, n0, n_ast, rate, T, stop_speed)
 
-    choice = None
-    out = None
-    if h is None:
-        choice, out = _by_accuracy(plant, ("stop", n_ast, rate, T, stop_speed), U,
+    traj, metrics, step = _at_step(plant, h, ("stop", n_ast, rate, T, stop_speed), U,
                                    step_tolerance, run, _STOP_FIGURES,
                                    {"lateral_deviation_L": 1.0})
-        h = choice.h
-    traj, metrics = run(h) if out is None else out
     return ManeuverResult(
         "stop", plant.name, metrics, traj,
-        {"speed_mps": U, "n0_rps": n0, "astern_rps": n_ast, "rpm_rate": rate,
-         **_step_settings(h, choice)},
+        {"speed_mps": U, "n0_rps": n0, "astern_rps": n_ast, "rpm_rate": rate, **step},
     )
 
 

@@ -249,6 +249,15 @@ _SENSOR_COMMON = {
     "outages": _F("pairs", []),
 }
 
+#: the last keys of the DP position references gnss2 and hpr (one sensor model,
+#: workbench.sim.sensors.PositionReferenceSensor): lever arm, resolution, failure modes
+_POSITION_REFERENCE = {
+    "lever_arm": _F("floats", [0.0, 0.0], length=2),
+    "quantisation": _F("float", 0.0, "nonnegative"),
+    "freeze": _F("float", None, "nonnegative"),
+    "step": _F("floats", None, length=3),
+}
+
 #: table path -> key -> spec. ``None`` as a table spec means "free parameters".
 SCHEMA: dict[str, dict[str, _F] | None] = {
     "scenario": {
@@ -336,20 +345,14 @@ SCHEMA: dict[str, dict[str, _F] | None] = {
         "drift": _F("float", None, "nonnegative"),
         "drift_time": _F("float", None, "positive"),
         "drift_correlation": _F("float", 0.0),
-        "lever_arm": _F("floats", [0.0, 0.0], length=2),
-        "quantisation": _F("float", 0.0, "nonnegative"),
-        "freeze": _F("float", None, "nonnegative"),
-        "step": _F("floats", None, length=3),
+        **_POSITION_REFERENCE,
     },
     "sensors.hpr": {
         **_SENSOR_COMMON,
         "noise": _F("float", None, "nonnegative"),
         "drift": _F("float", None, "nonnegative"),
         "drift_time": _F("float", None, "positive"),
-        "lever_arm": _F("floats", [0.0, 0.0], length=2),
-        "quantisation": _F("float", 0.0, "nonnegative"),
-        "freeze": _F("float", None, "nonnegative"),
-        "step": _F("floats", None, length=3),
+        **_POSITION_REFERENCE,
     },
     "sensors.ais": {
         "position_noise": _F("float", None, "nonnegative"),

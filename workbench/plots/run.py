@@ -298,6 +298,17 @@ def track_figure(result: Any, plant: Any, scenario: Any = None,
     return finish_figure(fig, path, dpi=120)
 
 
+def _true_and_measured(ax: Any, log: Any, state: str, reading: str, ylabel: str) -> None:
+    """The true ``state`` (rad or rad/s) in degrees and its sensor's finite readings."""
+    t = log.time
+    ax.plot(t, np.degrees(log.state(state)), label="true")
+    if log.has(reading):
+        m = log.series(reading)
+        ok = np.isfinite(m)
+        ax.plot(t[ok], np.degrees(m[ok]), ".", ms=1, alpha=0.3, label="measured")
+    ax.set_ylabel(ylabel)
+
+
 def histories_figure(result: Any, path: str | Path | None = None) -> Any:
     """Stacked time histories: heading (true, measured, estimated, reference or
     desired course), yaw rate, rudder (commanded, actual), the roll angle when the
@@ -342,12 +353,7 @@ def histories_figure(result: Any, path: str | Path | None = None) -> Any:
                         label="desired course")
             ax.set_ylabel("heading [deg]")
         elif row == "r":
-            ax.plot(t, np.degrees(log.state("r")), label="true")
-            if log.has("meas.rot"):
-                m = log.series("meas.rot")
-                ok = np.isfinite(m)
-                ax.plot(t[ok], np.degrees(m[ok]), ".", ms=1, alpha=0.3, label="measured")
-            ax.set_ylabel("yaw rate [deg/s]")
+            _true_and_measured(ax, log, "r", "meas.rot", "yaw rate [deg/s]")
         elif row == "delta":
             ax.plot(t, np.degrees(log.series("cmd.delta")), lw=0.8, label="commanded")
             ax.plot(t, np.degrees(log.series("act.delta")), lw=1.2, label="actual")
@@ -356,12 +362,7 @@ def histories_figure(result: Any, path: str | Path | None = None) -> Any:
                         label="rudder angle (plant state)")
             ax.set_ylabel("rudder [deg]")
         elif row == "phi":
-            ax.plot(t, np.degrees(log.state("phi")), label="true")
-            if log.has("meas.roll.phi"):
-                m = log.series("meas.roll.phi")
-                ok = np.isfinite(m)
-                ax.plot(t[ok], np.degrees(m[ok]), ".", ms=1, alpha=0.3, label="measured")
-            ax.set_ylabel("roll [deg]")
+            _true_and_measured(ax, log, "phi", "meas.roll.phi", "roll [deg]")
         elif row == "u":
             ax.plot(t, log.state("u"), label="u true")
             if log.has("meas.log"):

@@ -122,17 +122,29 @@ def test_closed_loop_berths_without_contact(ipopt_runs):
 
 
 def _check_constraints(r):
-    log = r.log
-    sc = load_scenario(SCENARIO)
-    plant = load_ship("esso-osaka-3m")
-    lo, hi = plant.input_bounds()
+    """Assert every command of run ``r`` within the limits of that run, at every control
+    sample; return the hull's clearance from the quay at every tick, m.
+
+    Reads the run that happened, never a ship or scenario looked up again by name: the
+    plant that ran (``r.plant``: its inputs and hull outline), the limits and rate
+    limits its actuators applied (``r.settings["actuators"]``, recorded by the run; deg
+    and deg/s for the rudder) and the scenario that ran (``r.source``: the control
+    period, the quay). The scenario rate-limits every input, so every rate must be
+    finite (a check against no limit could not fail).
+    """
+    assert r.plant is not None and r.source is not None, "run without its plant or scenario"
+    log, sc, plant = r.log, r.source, r.plant
     period = round(1.0 / (sc.data["controller"]["rate_hz"] * sc.tick))
-    rates = {"delta": math.radians(24.1), "n": 5.0, "n_bt": 10.0, "n_st": 10.0}
     dt = period * sc.tick
-    for i, name in enumerate(plant.input_names):
+    for name in plant.input_names:
+        act = r.settings["actuators"][name]
+        si = math.radians if name == "delta" else float
+        lo, hi = si(act["lower"]), si(act["upper"])
+        assert act["rate"] is not None, (name, act)
+        rate = si(act["rate"])
         c = log.series(f"cmd.{name}")[::period]
-        assert np.all(c >= lo[i] - 1e-9) and np.all(c <= hi[i] + 1e-9), name
-        assert np.max(np.abs(np.diff(c))) <= rates[name] * dt + 1e-9, name
+        assert np.all(c >= lo - 1e-9) and np.all(c <= hi + 1e-9), name
+        assert np.max(np.abs(np.diff(c))) <= rate * dt + 1e-9, name
     _, quay = berth_geometry(sc)
     return clearance_series(quay, plant.outline(), log.state("x"), log.state("y"),
                             log.state("psi"))

@@ -43,8 +43,14 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from claims import parse_seeds  # noqa: E402 - the seed ranges as the claims script reads them
 
-SCENARIO = "esso-berthing-nmpc"
-TARGETS = {"final_position_error_m": 0.06, "final_heading_error_deg": 2.0}
+from benchmarks.berthing_study import (  # noqa: E402
+    SCENARIO,
+    TARGETS,
+    berthing_figures,
+    targets_met,
+    warm_cpu_figures,
+)
+
 #: variants: overrides of the scenario. ``scenario``: as the file is (warm solves capped
 #: at 15 iterations, a capped iterate used when feasible to 1e-4); ``acceptable-cap10``:
 #: warm solves stop at IPOPT's acceptable level after one iteration there (``tol`` 1e-2,
@@ -92,20 +98,15 @@ def one(seed: int, variants: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
         it = it[solved][1:]  # the warm samples: the first (cold) solve left out
         cpu = r.log.series("diag.solve_cpu_s")[solved][1:] * 1e3
         iters = float(np.sum(it))
-        met = (r.status == "ok" and not m["contact"] and int(m["fallback_stop"]) == 0
-               and all(float(m[k]) <= v for k, v in TARGETS.items()))
         rows.append({
-            "seed": seed, "variant": name, "max_iter": cap, "targets_met": bool(met),
-            **{k: float(m[k]) for k in ("final_position_error_m", "final_heading_error_deg",
-                                          "min_quay_clearance_m")},
-            "contact": bool(m["contact"]), "fallback_stop": int(m["fallback_stop"]),
+            "seed": seed, "variant": name, "max_iter": cap,
+            "targets_met": targets_met(r.status, m), **berthing_figures(m),
             "solver_failures": int(m["solver_failures"]),
             "inexact_solves_accepted": int(m.get("inexact_solves_accepted", -1)),
             "iterations_median": float(np.median(it)),
             "iterations_p95": float(np.percentile(it, 95)),
             "share_at_cap": float(np.mean(it >= cap)),
-            "solve_cpu_ms_warm_median": float(np.median(cpu)),
-            "solve_cpu_ms_warm_p95": float(np.percentile(cpu, 95)),
+            **warm_cpu_figures(cpu),
             "solve_cpu_ms_per_iteration": float(np.sum(cpu) / iters) if iters else float("nan"),
             "load_average_1min": load,
         })

@@ -49,8 +49,14 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-SCENARIO = "esso-berthing-nmpc"
-TARGETS = {"final_position_error_m": 0.06, "final_heading_error_deg": 2.0}
+from benchmarks.berthing_study import (  # noqa: E402
+    SCENARIO,
+    TARGETS,
+    berthing_figures,
+    solved_samples,
+    targets_met,
+    warm_cpu_figures,
+)
 
 
 def one(seed: int, steps: int, compiled: bool = False,
@@ -88,18 +94,13 @@ def one(seed: int, steps: int, compiled: bool = False,
     sc = load_scenario(SCENARIO).with_overrides(over)
     r = run(sc, seed=seed)
     m = r.metrics
-    it = r.log.series("diag.iterations")
-    it = it[np.isfinite(it)]
-    ok = r.log.series("diag.solver_ok")[np.isfinite(r.log.series("diag.iterations"))]
-    init = np.concatenate([[True], ok[:-1] == 0.0])  # IPOPT (re)initialisations
+    solved, warm = solved_samples(r.log)  # ~warm: IPOPT (re)initialisations
+    it = r.log.series("diag.iterations")[solved]
+    init = ~warm
     cpu = r.log.series("diag.solve_cpu_s")
     cpu = cpu[np.isfinite(cpu)] * 1e3
-    warm = ~init
     return {
-        "seed": seed, "status": r.status,
-        **{k: float(m[k]) for k in ("final_position_error_m", "final_heading_error_deg",
-                                      "min_quay_clearance_m", "final_speed_mps")},
-        "contact": bool(m["contact"]), "fallback_stop": int(m["fallback_stop"]),
+        "seed": seed, "status": r.status, **berthing_figures(m, extra=("final_speed_mps",)),
         "solver_failures": int(m["solver_failures"]),
         "inexact_solves_accepted": int(m.get("inexact_solves_accepted", 0)),
         "qps_per_sample_median": float(np.median(it[warm])),
@@ -107,8 +108,7 @@ def one(seed: int, steps: int, compiled: bool = False,
         "ipopt_initialisations": int(init.sum()),
         "solve_time_ms": dict(m["solve_time_ms"]),
         "solve_cpu_ms_median": float(np.median(cpu)),
-        "solve_cpu_ms_warm_median": float(np.median(cpu[warm])),
-        "solve_cpu_ms_warm_p95": float(np.percentile(cpu[warm], 95)),
+        **warm_cpu_figures(cpu[warm]),
     }
 
 
@@ -188,8 +188,7 @@ def main(argv: list[str] | None = None) -> int:
                              [args.reject_early_stopped] * len(seeds),
                              [args.terminal_tolerance] * len(seeds)))
     load1 = os.getloadavg()
-    met = [r["status"] == "ok" and not r["contact"] and r["fallback_stop"] == 0
-           and all(r[k] <= v for k, v in TARGETS.items()) for r in rows]
+    met = [targets_met(r["status"], r) for r in rows]
     from workbench.sim.scenario import load_scenario
 
     ctl = load_scenario(SCENARIO).data["controller"]

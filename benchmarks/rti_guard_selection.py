@@ -51,9 +51,17 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from benchmarks.rti_berthing import TARGETS, _seeds  # noqa: E402
+from benchmarks.berthing_study import (  # noqa: E402
+    SCENARIO,
+    TARGETS,
+    berthing_figures,
+    refuse_scoring_seeds,
+    solved_samples,
+    targets_met,
+    warm_cpu_figures,
+)
+from benchmarks.rti_berthing import _seeds  # noqa: E402
 
-SCENARIO = "esso-berthing-nmpc"
 REALTIME: dict[str, Any] = {"controller.solver": "rti", "controller.rti_steps": 3,
                             "controller.compiled": True, "controller.condensing": "full",
                             "controller.move_blocking": [1, 2, 4, 8],
@@ -78,9 +86,7 @@ def one(seed: int, overrides: dict[str, Any]) -> dict[str, Any]:
     r = run(load_scenario(SCENARIO).with_overrides(overrides), seed=seed)
     m, log = r.metrics, r.log
     it = log.series("diag.iterations")
-    fin = np.isfinite(it)
-    ok = log.series("diag.solver_ok")[fin]
-    warm = ~np.concatenate([[True], ok[:-1] == 0.0])  # IPOPT (re)initialisations left out
+    fin, warm = solved_samples(log)  # warm: IPOPT (re)initialisations left out
     tc = log.time[fin]
     final = log.series("diag.approach_mode")[fin] == 0.0
     cpu = log.series("diag.solve_cpu_s")[fin] * 1e3
@@ -105,12 +111,7 @@ def one(seed: int, overrides: dict[str, Any]) -> dict[str, Any]:
         sat |= (c >= hi[i] - 0.01 * (hi[i] - lo[i])) | (c <= lo[i] + 0.01 * (hi[i] - lo[i]))
     plan_term = log.series("diag.terminal_position_error_m")[fin]
     fcost = cost[final & np.isfinite(cost)]
-    met = (r.status == "ok" and not m["contact"] and m["fallback_stop"] == 0
-           and all(m[k] <= v for k, v in TARGETS.items()))
-    return {"seed": seed, "met": bool(met),
-            **{k: float(m[k]) for k in ("final_position_error_m", "final_heading_error_deg",
-                                          "min_quay_clearance_m")},
-            "contact": bool(m["contact"]), "fallback_stop": int(m["fallback_stop"]),
+    return {"seed": seed, "met": targets_met(r.status, m), **berthing_figures(m),
             "solver_failures": int(m["solver_failures"]),
             "early_stopped_final_s": tc[inexact & final].tolist(),
             "early_stopped_cost": cost[inexact & final].tolist(),
@@ -124,8 +125,7 @@ def one(seed: int, overrides: dict[str, Any]) -> dict[str, Any]:
             "largest_command_after": thrust,
             "bias_end": [float(log.series(f"diag.bias_{c}")[fin][-1]) for c in "uvr"],
             "qps_per_final_sample_mean": float(np.mean(it[fin][warm & final])),
-            "solve_cpu_ms_warm_median": float(np.median(cpu[warm])),
-            "solve_cpu_ms_warm_p95": float(np.percentile(cpu[warm], 95))}
+            **warm_cpu_figures(cpu[warm])}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -142,8 +142,7 @@ def main(argv: list[str] | None = None) -> int:
         write_page(doc, out)
         return 0
     seeds = _seeds(args.seeds)
-    if any(1 <= s <= 10 or 201 <= s <= 210 for s in seeds):
-        ap.error("seeds 1-10 and 201-210 score the chosen design; the selection runs on others")
+    refuse_scoring_seeds(ap, seeds, "selection", ((1, 10), (201, 210)))
     load0 = os.getloadavg()
     runs: dict[str, list[dict[str, Any]]] = {name: [] for name in CANDIDATES}
     for seed in seeds:

@@ -40,9 +40,17 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from benchmarks.rti_berthing import TARGETS, _seeds  # noqa: E402
+from benchmarks.berthing_study import (  # noqa: E402
+    SCENARIO,
+    TARGETS,
+    berthing_figures,
+    refuse_scoring_seeds,
+    solved_samples,
+    targets_met,
+    warm_cpu_figures,
+)
+from benchmarks.rti_berthing import _seeds  # noqa: E402
 
-SCENARIO = "esso-berthing-nmpc"
 BASE: dict[str, Any] = {"controller.solver": "rti", "controller.rti_steps": 3,
                         "controller.compiled": True, "controller.condensing": "full",
                         "controller.move_blocking": [1, 2, 4, 8],
@@ -63,22 +71,13 @@ def one(seed: int, overrides: dict[str, Any]) -> dict[str, Any]:
 
     r = run(load_scenario(SCENARIO).with_overrides({**BASE, **overrides}), seed=seed)
     m = r.metrics
-    it = r.log.series("diag.iterations")
-    fin = np.isfinite(it)
-    ok = r.log.series("diag.solver_ok")[fin]
-    warm = ~np.concatenate([[True], ok[:-1] == 0.0])  # IPOPT (re)initialisations left out
-    it = it[fin]
+    fin, warm = solved_samples(r.log)  # warm: IPOPT (re)initialisations left out
+    it = r.log.series("diag.iterations")[fin]
     cpu = r.log.series("diag.solve_cpu_s")[fin] * 1e3
-    met = (r.status == "ok" and not m["contact"] and m["fallback_stop"] == 0
-           and all(m[k] <= v for k, v in TARGETS.items()))
-    return {"seed": seed, "met": bool(met),
-            **{k: float(m[k]) for k in ("final_position_error_m", "final_heading_error_deg",
-                                          "min_quay_clearance_m")},
-            "contact": bool(m["contact"]), "fallback_stop": int(m["fallback_stop"]),
+    return {"seed": seed, "met": targets_met(r.status, m), **berthing_figures(m),
             "qps_per_sample_mean": float(np.mean(it[warm])),
             "two_or_more_qps": float(np.mean(it[warm] >= 2)),
-            "solve_cpu_ms_warm_median": float(np.median(cpu[warm])),
-            "solve_cpu_ms_warm_p95": float(np.percentile(cpu[warm], 95))}
+            **warm_cpu_figures(cpu[warm])}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -88,8 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(ROOT / "docs"))
     args = ap.parse_args(argv)
     seeds = _seeds(args.seeds)
-    if any(1 <= s <= 10 for s in seeds):
-        ap.error("seeds 1-10 score the chosen design; the selection runs on others")
+    refuse_scoring_seeds(ap, seeds, "selection")
     load0 = os.getloadavg()
     runs = {name: [] for name in CANDIDATES}
     for seed in seeds:

@@ -39,6 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from benchmarks.berthing_study import refuse_scoring_seeds  # noqa: E402
 from benchmarks.rti_berthing import _seeds  # noqa: E402
 from benchmarks.rti_realtime_selection import BASE, SCENARIO  # noqa: E402
 
@@ -137,8 +138,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(ROOT / "docs"))
     args = ap.parse_args(argv)
     seeds = _seeds(args.seeds)
-    if any(1 <= s <= 10 for s in seeds):
-        ap.error("seeds 1-10 score the chosen design; the profile runs on others")
+    refuse_scoring_seeds(ap, seeds, "profile")
     load0 = os.getloadavg()
     rows = [dict(profile(s, over), scheme=name) for s in seeds
             for name, over in SCHEMES.items()]

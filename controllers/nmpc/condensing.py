@@ -578,6 +578,11 @@ class CondensedQP:
         return np.asarray(probe.tocsr().data, dtype=int)
 
     def _conic(self, cfg: NMPCConfig) -> ca.Function:
+        """The dense QP solver: ``cfg.condensed_qp_solver`` with quiet defaults (qpOASES
+        ``printLevel = "none"``: no "Premature homotopy termination" line on a QP it
+        stops on; the printing changes no result), ``cfg.condensed_qp_options`` over them.
+        qpOASES's message handler is one per process: a qpOASES solver built there with
+        another ``printLevel`` makes this one's messages visible too."""
         opts: dict[str, Any] = {"error_on_fail": False}
         name = cfg.condensed_qp_solver
         if name == "qpoases":

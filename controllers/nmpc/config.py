@@ -178,7 +178,9 @@ class NMPCConfig:
         CasADi conic solver of the condensed QP (:data:`CONDENSED_QP_SOLVERS`;
         default qpOASES, an active-set solver hot-started from the previous call).
     condensed_qp_options : dict
-        Extra options of that solver.
+        Extra options of that solver, over its defaults here (qpOASES: ``printLevel =
+        "none"``, so that it prints nothing, its messages on a QP it stops on
+        included; ``sparse = false``); a key given here wins.
     inexact_tolerance : float
         Largest constraint violation (shooting gaps in state units, keep-out in m, the
         other rows in their units) with which an iterate of IPOPT or FATROP stopped at

@@ -634,25 +634,21 @@ class Fossen3DOF(_FossenBase):
         uvec = np.zeros(self.nu)
         if ahead:
             hi = min(p[f"thr{i}_n_max"] for _, i in ahead)
-
-            def u_of(z: float) -> Array:
-                uu = np.zeros(self.nu)
-                for k, _ in ahead:
-                    uu[k] = z
-                return uu
-
+            shared = ahead
             what = "shaft speed of the thrusters " + ", ".join(f"n{i}" for _, i in ahead)
         else:
             az = [(k, i) for k, (i, kind) in enumerate(self._kidx()) if kind == 2]
             hi = min(p[f"thr{i}_F_max"] for _, i in az)
-
-            def u_of(z: float) -> Array:
-                uu = np.zeros(self.nu)
-                for k, _ in az:
-                    uu[k] = z
-                return uu
-
+            shared = az
             what = "azimuth surge force"
+
+        def u_of(z: float) -> Array:
+            """Inputs with ``z`` in every shared slot (shaft speed or surge force), 0 elsewhere."""
+            uu = np.zeros(self.nu)
+            for k, _ in shared:
+                uu[k] = z
+            return uu
+
         z = self._solve_surge(speed, u_of, 0.0, hi, what)
         uvec = u_of(z)
         x = np.zeros(self.nx)

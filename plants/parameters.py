@@ -266,33 +266,45 @@ def read_toml(path: str | Path, what: str,
         raise error(f"{p}: cannot be read ({exc.strerror or exc})") from None
 
 
-_SHIP_NAME_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._-")
+#: The characters of a name that becomes a file name (ships, scenarios, campaigns).
+NAME_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._-")
 
 
-def check_ship_name(name: Any, key: str = "ship.name") -> str:
+def check_ship_name(name: Any, key: str = "ship.name",
+                    error: type[Exception] = ParameterError) -> str:
     """``name`` if it is a safe ship name: letters, digits, ``.``, ``_``, ``-`` (as scenarios).
 
     Ship names become file names (plots, FMU identifiers, fitted sets) and are
     printed in reports; a ``/``, a leading ``.`` or markup could lead outside an
-    output folder or into a page.
+    output folder or into a page. Scenario and campaign names follow the same
+    rule (the scenario check passes ``error=InputError``).
+
+    Parameters
+    ----------
+    name : any
+        The name to check.
+    key : str
+        The field or argument the message names (``"ship.name"``, ``"--name"``).
+    error : exception class
+        Raised for a bad name.
 
     Raises
     ------
     ParameterError
-        Not a string, empty, longer than 128 characters, a leading ``.``, or
-        another character.
+        (or ``error``) Not a string, empty, longer than 128 characters, a leading
+        ``.``, or another character.
 
     >>> check_ship_name("esso-osaka-3m-si")
     'esso-osaka-3m-si'
     """
     if not isinstance(name, str) or not name:
-        raise ParameterError(f"{key} = {name!r}: expected a non-empty name of letters, digits, "
-                             "'.', '_', '-'")
-    bad = sorted(set(name) - _SHIP_NAME_CHARS)
+        raise error(f"{key} = {name!r}: expected a non-empty name of letters, digits, "
+                    "'.', '_', '-'")
+    bad = sorted(set(name) - NAME_CHARS)
     if bad or name.startswith(".") or len(name) > 128:
         why = (f"character(s) {''.join(bad)!r} not allowed" if bad else
                "a leading '.' is not allowed" if name.startswith(".") else "longer than 128")
-        raise ParameterError(f"{key} = {name!r}: {why}; expected letters, digits, '.', '_', '-'")
+        raise error(f"{key} = {name!r}: {why}; expected letters, digits, '.', '_', '-'")
     return name
 
 

@@ -122,7 +122,7 @@ from pathlib import Path
 from typing import Any
 
 from plants.errors import InputError, WorkbenchError
-from plants.parameters import read_toml
+from plants.parameters import NAME_CHARS, check_ship_name, read_toml
 
 __all__ = [
     "Scenario",
@@ -468,9 +468,6 @@ def _free_table(src: str, path: str, raw: Any, need_type: bool) -> dict[str, Any
     return out
 
 
-_NAME_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._-")
-
-
 def check_name(name: Any, key: str = "name") -> str:
     """``name`` if it is a safe file-name part: letters, digits, ``.``, ``_``, ``-``.
 
@@ -487,15 +484,7 @@ def check_name(name: Any, key: str = "name") -> str:
     >>> check_name("kvlcc2-los_v1.2")
     'kvlcc2-los_v1.2'
     """
-    if not isinstance(name, str) or not name:
-        raise InputError(f"{key} = {name!r}: expected a non-empty name of letters, digits, "
-                         "'.', '_', '-'")
-    bad = sorted(set(name) - _NAME_CHARS)
-    if bad or name.startswith(".") or len(name) > 128:
-        why = (f"character(s) {''.join(bad)!r} not allowed" if bad else
-               "a leading '.' is not allowed" if name.startswith(".") else "longer than 128")
-        raise InputError(f"{key} = {name!r}: {why}; expected letters, digits, '.', '_', '-'")
-    return name
+    return check_ship_name(name, key, InputError)  # the one rule, as ship names
 
 
 def _check_multiple(src: str, key: str, seconds: float, tick: float) -> None:
@@ -885,7 +874,7 @@ def scenario_path(name_or_path: str | Path) -> Path:
             raise ScenarioError(f"scenario file {str(p)!r} does not exist")
         return p
     cand = SCENARIO_DIR / f"{name_or_path}.toml"
-    if _NAME_CHARS.issuperset(str(name_or_path)) and not str(name_or_path).startswith(".") \
+    if NAME_CHARS.issuperset(str(name_or_path)) and not str(name_or_path).startswith(".") \
             and cand.is_file():  # a name, never a path out of the folder
         return cand
     names = ", ".join(s["name"] for s in list_scenarios())

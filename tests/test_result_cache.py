@@ -11,6 +11,7 @@ import pytest
 from workbench.sim import result_cache
 from workbench.sim.engine import run
 from workbench.sim.result_cache import RESULT_CACHE_ENV, cached_run, run_key
+from workbench.sim.results import StoredPlant
 from workbench.sim.scenario import load_scenario
 
 #: cheap cases: a Nomoto autopilot with seeded noise, and an Imazu situation (target
@@ -79,6 +80,12 @@ def test_a_cached_run_is_the_fresh_run(name, seed, tmp_path, monkeypatch):
     assert (again.status, again.message, again.seed, again.scenario) == (
         fresh.status, fresh.message, fresh.seed, fresh.scenario)
     assert again.plant.name == fresh.plant.name and again.source is sc
+    # the plant as the run recorded it (result.json), not the ship looked up again
+    assert isinstance(again.plant, StoredPlant)
+    assert np.array_equal(again.plant.outline(), fresh.plant.outline())
+    assert again.plant.input_names == fresh.plant.input_names
+    for a, b in zip(again.plant.input_bounds(), fresh.plant.input_bounds(), strict=True):
+        assert np.array_equal(a, b)
 
 
 def test_the_key_names_scenario_seed_and_ship():

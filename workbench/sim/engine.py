@@ -208,7 +208,8 @@ class RunResult:
     files : list of str
         Files written (``out_dir``/``plot``).
     plant : Plant or None
-        The plant of the run (for the track's outline).
+        The plant of the run (for the track's outline); for a run read back, a
+        :class:`workbench.sim.results.StoredPlant` of the plant that ran.
     source : Scenario or None
         The scenario that ran.
     threads : dict

@@ -170,8 +170,9 @@ def cached_run(scenario: Any, seed: int | None = None) -> Any:
     -------
     RunResult
         A fresh run's, or the stored one's: the same log, metrics, status, message and
-        summary. A stored run has ``files = []``, ``source`` the scenario given and the
-        ship of the registry as ``plant``.
+        summary. A stored run has ``files = []``, ``source`` the scenario given and as
+        ``plant`` the :class:`~workbench.sim.results.StoredPlant` the run recorded (its
+        name, outline, length, beam, inputs and limits).
 
     Examples
     --------

@@ -20,7 +20,10 @@ Format (one directory per run; every file is plain, none is pickled):
     ``length``, ``beam``, ``mmsi``; their series are ``traffic.<name>.*`` and
     ``track.<name>.*`` in ``log.npz``).
     Every result also records ``machine`` (:func:`workbench.sim.save.machine_info`:
-    Python, library and solver versions, CPU).
+    Python, library and solver versions, CPU) and ``plant``, what the figures and
+    checks read of the plant object that ran (:func:`workbench.sim.save.plant_record`:
+    ``name``, ``model``, ``length``, ``beam``, ``outline``, ``state_names``, ``inputs``
+    with their units and limits); it is read back as a :class:`StoredPlant`.
 ``scenario.json``
     The validated scenario (TOML units, degrees for angles) and its overrides.
 ``scenario.toml``
@@ -30,18 +33,113 @@ Format (one directory per run; every file is plain, none is pickled):
 from __future__ import annotations
 
 import json
+import math
 import zipfile
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
+from plants.core import Signal
 from plants.errors import InputError
 from workbench.jsonio import read_json
 from workbench.sim.save import machine_info, save_result
 
-__all__ = ["save_result", "load_result", "machine_info"]
+__all__ = ["save_result", "load_result", "machine_info", "StoredPlant"]
 
+
+@dataclass(frozen=True, eq=False)
+class StoredPlant:
+    """The plant of a run read back: what its figures and checks read, as it ran.
+
+    Written at run time from the plant object that ran (``result.json``'s ``plant``,
+    :func:`workbench.sim.save.plant_record`), never looked up again by name, so a run of
+    a user's plant with other limits or another outline reads back its own. Not a
+    model: it has the names, geometry and limits of the plant, not its dynamics.
+
+    Attributes
+    ----------
+    name : str
+        Ship name.
+    MODEL : str
+        Registry key of the plant class (``plants.core.Plant.MODEL``).
+    length, beam : float
+        m.
+    state_names : list of str
+    INPUTS : tuple of Signal
+        The inputs in vector order; ``lower`` and ``upper`` are the plant's
+        :meth:`plants.core.Plant.input_bounds` (SI; the rudder limit included).
+    hull : ndarray
+        The outline, body coordinates (x forward, y starboard), m, shape (n, 2).
+    """
+
+    name: str
+    MODEL: str
+    length: float
+    beam: float
+    state_names: list[str]
+    INPUTS: tuple[Signal, ...]
+    hull: NDArray[np.float64] = field(repr=False)
+
+    @property
+    def input_names(self) -> list[str]:
+        """Input names in vector order."""
+        return [s.name for s in self.INPUTS]
+
+    def outline(self) -> NDArray[np.float64]:
+        """The ship outline as it ran (a copy of :attr:`hull`), m, shape (n, 2)."""
+        return self.hull.copy()
+
+    def input_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Lower and upper input limits as the plant that ran had them (SI)."""
+        return (np.array([s.lower for s in self.INPUTS], dtype=float),
+                np.array([s.upper for s in self.INPUTS], dtype=float))
+
+    @classmethod
+    def from_record(cls, rec: Any, where: str) -> StoredPlant:
+        """The plant of ``result.json``'s ``plant`` record ``rec`` (``where``: the file).
+
+        Raises
+        ------
+        InputError
+            ``rec`` is not such a record (naming the file and what was expected).
+        """
+        def bad(what: str) -> InputError:
+            return InputError(f"run result {where}: 'plant' {what}")
+
+        def number(v: Any, key: str, unbounded: float | None = None) -> float:
+            if v is None and unbounded is not None:
+                return unbounded
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise bad(f"{key} = {v!r}: expected a finite number")
+            return float(v)
+
+        keys = ("name", "model", "length", "beam", "outline", "state_names", "inputs")
+        if not isinstance(rec, dict) or any(k not in rec for k in keys):
+            raise bad(f"= {type(rec).__name__}: expected an object with keys {', '.join(keys)}")
+        try:
+            hull = np.array(rec["outline"], dtype=float)
+        except (TypeError, ValueError):
+            hull = np.empty(0)
+        if hull.ndim != 2 or hull.shape[0] < 3 or hull.shape[1] != 2 or not np.isfinite(
+                hull).all():
+            raise bad("outline: expected 3 or more finite [x, y] points, m")
+        inputs, names = rec["inputs"], rec["state_names"]
+        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+            raise bad(f"state_names = {names!r}: expected a list of names")
+        if not isinstance(inputs, list) or not all(
+                isinstance(i, dict) and isinstance(i.get("name"), str)
+                and isinstance(i.get("unit"), str) for i in inputs):
+            raise bad("inputs: expected a list of objects with name, unit, lower, upper")
+        signals = tuple(Signal(i["name"], i["unit"], str(i.get("description", "")),
+                               number(i.get("lower"), f"inputs.{i['name']}.lower", -math.inf),
+                               number(i.get("upper"), f"inputs.{i['name']}.upper", math.inf))
+                        for i in inputs)
+        return cls(name=str(rec["name"]), MODEL=str(rec["model"]),
+                   length=number(rec["length"], "length"), beam=number(rec["beam"], "beam"),
+                   state_names=list(names), INPUTS=signals, hull=hull)
 
 
 def load_result(out_dir: str | Path) -> Any:
@@ -55,12 +153,18 @@ def load_result(out_dir: str | Path) -> Any:
     -------
     RunResult
         With a :class:`~workbench.sim.engine.RunLog` of the stored rows
-        (``n_valid`` = stored rows).
+        (``n_valid`` = stored rows), ``source`` the stored scenario and ``plant`` a
+        :class:`StoredPlant` of the plant that ran (``result.json``'s ``plant``).
+        A directory written before runs recorded their plant (no ``plant`` key) falls
+        back to the ship of the registry named in ``scenario.json`` (the plant as the
+        registry has it now, which need not be the plant that ran), or None when that
+        name is not a registry ship (a user's plant object) or there is no
+        ``scenario.json``.
 
     Raises
     ------
     InputError
-        The directory lacks ``log.npz`` or ``result.json``.
+        The directory lacks ``log.npz`` or ``result.json``, or a file is malformed.
     """
     from workbench.sim.engine import RunLog, RunResult
 
@@ -96,7 +200,9 @@ def load_result(out_dir: str | Path) -> Any:
     for k in summary.get("undefined_metrics", []):
         metrics[k] = float("nan")
     plant = scen = None
-    if (d / "scenario.json").is_file():  # for the track's outline and waypoints
+    if "plant" in summary:  # the plant that ran, as recorded by the run
+        plant = StoredPlant.from_record(summary["plant"], str(d / "result.json"))
+    if (d / "scenario.json").is_file():  # for the waypoints (and an old run's outline)
         from plants.errors import WorkbenchError
         from plants.registry import load_ship
         from workbench.sim.scenario import Scenario
@@ -106,10 +212,11 @@ def load_result(out_dir: str | Path) -> Any:
         scen = Scenario(str(doc.get("name")), str(doc.get("plant_model")),
                         str(doc.get("description", "")), data, None,
                         dict(doc.get("overrides") or {}))
-        try:
-            plant = load_ship(data["ship"]["name"])
-        except (WorkbenchError, KeyError, TypeError):  # a plant object's run: no outline
-            plant = None
+        if plant is None:  # written before runs recorded their plant: the registry's
+            try:
+                plant = load_ship(data["ship"]["name"])
+            except (WorkbenchError, KeyError, TypeError):  # a plant object's run: no outline
+                plant = None
     return RunResult(
         scenario=summary["scenario"], seed=summary["seed"], plant_model=summary["plant_model"],
         duration_s=summary["duration_s"], wall_s=summary["wall_s"],

@@ -15,7 +15,7 @@ import numpy as np
 
 from workbench.jsonio import to_jsonable
 
-__all__ = ["save_result", "machine_info"]
+__all__ = ["save_result", "machine_info", "plant_record"]
 
 #: distributions whose versions a result records (the solvers come with casadi)
 VERSIONED = ("numpy", "scipy", "casadi", "control", "cma", "threadpoolctl")
@@ -70,8 +70,44 @@ def machine_info() -> dict[str, Any]:
             "cpu": cpu, "versions": versions}
 
 
+def plant_record(plant: Any) -> dict[str, Any] | None:
+    """What the figures and checks of a stored run read of the plant that ran.
+
+    ``result.json``'s ``plant``: ``name``, ``model`` (the class's ``MODEL``),
+    ``length`` and ``beam`` (m), ``outline`` (:meth:`plants.core.Plant.outline`, body
+    coordinates, m, shape (n, 2)), ``state_names`` and ``inputs`` (each ``name``,
+    ``unit``, ``description`` and the limits of :meth:`plants.core.Plant.input_bounds`
+    as ``lower``, ``upper``, SI, ``null`` when unbounded), taken from the plant object
+    itself, so that a run of a user's plant reads back its own geometry and limits.
+
+    Parameters
+    ----------
+    plant : Plant, StoredPlant or None
+        The run's ``plant`` (a run read back carries a
+        :class:`workbench.sim.results.StoredPlant`, which gives the same record).
+
+    Returns
+    -------
+    dict or None
+        None without a plant.
+    """
+    if plant is None:
+        return None
+    lo, hi = plant.input_bounds()
+    return {"name": str(plant.name), "model": str(plant.MODEL),
+            "length": float(plant.length), "beam": float(plant.beam),
+            "outline": np.asarray(plant.outline(), dtype=float),
+            "state_names": [str(s) for s in plant.state_names],
+            "inputs": [{"name": s.name, "unit": s.unit, "description": s.description,
+                        "lower": float(lo[i]), "upper": float(hi[i])}
+                       for i, s in enumerate(plant.INPUTS)]}
+
+
 def save_result(result: Any, out_dir: str | Path, scenario: Any) -> list[str]:
     """Write ``log.npz``, ``result.json``, ``scenario.json`` (and ``scenario.toml``).
+
+    ``result.json`` is the run's summary plus ``machine`` and, when the run has a plant,
+    ``plant`` (:func:`plant_record` of the plant object that ran).
 
     Parameters
     ----------
@@ -103,6 +139,9 @@ def save_result(result: Any, out_dir: str | Path, scenario: Any) -> list[str]:
     summary = result.summary()
     summary["files"] = [str(f) for f in files]
     summary["machine"] = machine_info()
+    record = plant_record(getattr(result, "plant", None))
+    if record is not None:
+        summary["plant"] = record
     if scenario.source is not None and Path(scenario.source).is_file():
         dst = out / "scenario.toml"
         if Path(scenario.source).resolve() != dst.resolve():

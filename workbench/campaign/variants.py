@@ -80,6 +80,45 @@ def _range_values(key: str, spec: str) -> list[Any]:
     return [float(start + i * step) for i in range(n)]
 
 
+def split_assignment(text: str, flag: str, form: str) -> tuple[str, str]:
+    """The dotted key and the rest (both stripped) of a ``KEY=...`` text of ``flag``.
+
+    Parameters
+    ----------
+    text : str
+        ``KEY=...``.
+    flag : str
+        The option, for the message (``--vary``, ``--set``).
+    form : str
+        What was expected, for the message (``KEY=VALUE, e.g. ...``).
+
+    Raises
+    ------
+    InputError
+        No ``=``, an empty key or key part.
+    """
+    if "=" not in text:
+        raise InputError(f"{flag} {text!r}: expected {form}")
+    key, rest = (s.strip() for s in text.split("=", 1))
+    if not key or any(not part for part in key.split(".")):
+        raise InputError(f"{flag} {text!r}: expected a dotted scenario key before '='")
+    return key, rest
+
+
+def parse_list(spec: str, where: str) -> list[Any]:
+    """The values of ``a,b,c`` (:func:`parse_value` each); ``where`` starts the message.
+
+    Raises
+    ------
+    InputError
+        An empty list item.
+    """
+    items = spec.split(",")
+    if any(not s.strip() for s in items):
+        raise InputError(f"{where}: empty list item; expected a,b,c")
+    return [parse_value(s) for s in items]
+
+
 def parse_vary(text: str) -> tuple[str, list[Any]]:
     """Parse one ``KEY=SPEC`` sweep.
 
@@ -102,20 +141,14 @@ def parse_vary(text: str) -> tuple[str, list[Any]]:
     InputError
         No ``=``, an empty key or value, a malformed range, duplicate values.
     """
-    if "=" not in text:
-        raise InputError(f"--vary {text!r}: expected KEY=SPEC, e.g. environment.wind.speed=0,5,10")
-    key, spec = (s.strip() for s in text.split("=", 1))
-    if not key or any(not part for part in key.split(".")):
-        raise InputError(f"--vary {text!r}: expected a dotted scenario key before '='")
+    key, spec = split_assignment(text, "--vary",
+                                 "KEY=SPEC, e.g. environment.wind.speed=0,5,10")
     if not spec:
         raise InputError(f"--vary {text!r}: expected a list a,b,c or a range start:stop:step")
     if ":" in spec and "," not in spec:
         values = _range_values(key, spec)
     else:
-        items = [s for s in spec.split(",")]
-        if any(not s.strip() for s in items):
-            raise InputError(f"--vary {key}={spec!r}: empty list item; expected a,b,c")
-        values = [parse_value(s) for s in items]
+        values = parse_list(spec, f"--vary {key}={spec!r}")
     seen = [json.dumps(v) for v in values]
     if len(set(seen)) != len(seen):
         raise InputError(f"--vary {key}={spec!r}: values repeat; expected distinct values")

@@ -80,23 +80,18 @@ def parse_overrides(items: list[str]) -> dict[str, object]:
     """
     from plants.errors import InputError
     from workbench.campaign.runner import parse_value
+    from workbench.campaign.variants import parse_list, split_assignment
 
     out: dict[str, object] = {}
     for text in items:
-        if "=" not in text:
-            raise InputError(f"--set {text!r}: expected KEY=VALUE, e.g. colav.safety_distance=1200")
-        key, value = (s.strip() for s in text.split("=", 1))
-        if not key or any(not part for part in key.split(".")):
-            raise InputError(f"--set {text!r}: expected a dotted scenario key before '='")
+        key, value = split_assignment(text, "--set",
+                                      "KEY=VALUE, e.g. colav.safety_distance=1200")
         if not value:
             raise InputError(f"--set {text!r}: expected a value after '='")
         if key in out:
             raise InputError(f"--set {key}: given twice")
         if "," in value:
-            parts = value.split(",")
-            if any(not p.strip() for p in parts):
-                raise InputError(f"--set {text!r}: empty list item; expected a,b,c")
-            out[key] = [parse_value(p) for p in parts]
+            out[key] = parse_list(value, f"--set {text!r}")
         else:
             out[key] = parse_value(value)
     return out

@@ -15,6 +15,7 @@ import re
 import shutil
 import tempfile
 from pathlib import Path
+from typing import Any
 
 from plants.errors import InputError
 from plants.registry import load_ship, ship_file
@@ -27,6 +28,33 @@ _SLAVE = Path(__file__).with_name("fmu_slave.py")
 def model_identifier(ship: str) -> str:
     """FMU model identifier of a ship: ``Ship_`` + the name with non-alphanumerics as ``_``."""
     return "Ship_" + re.sub(r"[^A-Za-z0-9]", "_", Path(ship).stem)
+
+
+def export_arguments(ship: str, out: str | Path, max_step: float | None,
+                     stop_time: float) -> tuple[Path, Any, float, float]:
+    """The checked arguments of an FMU export (:func:`export_fmu`,
+    :func:`workbench.io.fmu_native.export_native_fmu`).
+
+    Returns
+    -------
+    (Path, Plant, float, float)
+        The ``.fmu`` path, the plant of ``ship``, the step (s; default
+        :func:`workbench.dynamics.integrate.auto_step`) and the stop time (s).
+
+    Raises
+    ------
+    InputError
+        An output name not ending in ``.fmu``, an unknown ship, a bad step or stop time.
+    """
+    from workbench.dynamics.integrate import auto_step, check_positive
+
+    out = Path(out)
+    if out.suffix != ".fmu":
+        raise InputError(f"out = {str(out)!r}: expected a file name ending in .fmu")
+    plant = load_ship(ship)
+    h = auto_step(plant)[0] if max_step is None else check_positive("max_step", max_step, "s")
+    stop_time = check_positive("stop_time", stop_time, "s")
+    return out, plant, h, stop_time
 
 
 def export_fmu(ship: str, out: str | Path, max_step: float | None = None,
@@ -57,14 +85,7 @@ def export_fmu(ship: str, out: str | Path, max_step: float | None = None,
     """
     from pythonfmu.builder import FmuBuilder
 
-    from workbench.dynamics.integrate import auto_step, check_positive
-
-    out = Path(out)
-    if out.suffix != ".fmu":
-        raise InputError(f"out = {str(out)!r}: expected a file name ending in .fmu")
-    plant = load_ship(ship)
-    h = auto_step(plant)[0] if max_step is None else check_positive("max_step", max_step, "s")
-    stop_time = check_positive("stop_time", stop_time, "s")
+    out, plant, h, stop_time = export_arguments(ship, out, max_step, stop_time)
     src = ship_file(ship)
     ident = model_identifier(ship)
     out.parent.mkdir(parents=True, exist_ok=True)

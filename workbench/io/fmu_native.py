@@ -34,7 +34,6 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from plants.errors import InputError
-from plants.registry import load_ship
 
 __all__ = ["export_native_fmu", "fmi2_headers", "UNITS"]
 
@@ -121,15 +120,10 @@ def export_native_fmu(ship: str, out: str | Path, max_step: float | None = None,
     import casadi as ca
 
     from plants.discretize import rk_step
-    from workbench.dynamics.integrate import auto_step, check_positive
-    from workbench.io.fmu import model_identifier
+    from workbench.dynamics.integrate import check_positive
+    from workbench.io.fmu import export_arguments, model_identifier
 
-    out = Path(out)
-    if out.suffix != ".fmu":
-        raise InputError(f"out = {str(out)!r}: expected a file name ending in .fmu")
-    plant = load_ship(ship)
-    h = auto_step(plant)[0] if max_step is None else check_positive("max_step", max_step, "s")
-    stop_time = check_positive("stop_time", stop_time, "s")
+    out, plant, h, stop_time = export_arguments(ship, out, max_step, stop_time)
     U = plant.service_speed if speed is None else check_positive("speed", speed, "m/s")
     headers = fmi2_headers()
     if headers is None:

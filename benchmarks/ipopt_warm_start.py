@@ -148,21 +148,15 @@ def one(seed: int) -> dict[str, Any]:
             "solves": len(rs), "iterations_median": float(np.median(it)),
             "iterations_p95": float(np.percentile(it, 95)),
             "iterations_max": float(it.max()),
-            "share_at_cap": float(np.mean(it >= cap)),
+            "share_cap_or_more": float(np.mean(it >= cap)),
             "usable": float(np.mean([r[2] for r in rs])),
             "cpu_ms_median": float(np.median(cpu)), "cpu_ms_p95": float(np.percentile(cpu, 95)),
             "cpu_ms_per_iteration": float(cpu.sum() / max(it.sum(), 1.0)),
         }
     capped_needed = [r[0] for s, r in zip(solves, rows["cap 200"], strict=True)
                      if s["iterations"] >= cap]
-    # CPU of the solves as run against their iterations: a fixed cost per solve and a
-    # cost per iteration (least squares)
-    it = np.array([r[0] for r in rows["as run"]], dtype=float)
-    cpu = np.array([r[1] for r in rows["as run"]])
-    slope, fixed = np.polyfit(it, cpu, 1)
     return {"seed": seed, "load_average_1min": load, "cap": cap, "outcome": outcome,
-            "variants": summary, "cpu_ms_fixed": float(fixed),
-            "cpu_ms_per_iteration_fit": float(slope),
+            "variants": summary,
             "capped_needed_iterations": sorted(int(n) for n in capped_needed),
             "capped_nlp_function_share": float(np.mean(capped_split)) if capped_split
             else float("nan"),
@@ -183,13 +177,18 @@ def main(argv: list[str] | None = None) -> int:
            "cpu_count": os.cpu_count()}
     out = Path(args.out)
     (out / "ipopt_warm_start.json").write_text(json.dumps(doc, indent=2) + "\n")
+    cap = runs[0]["cap"]  # the scenario's warm-solve cap, the same in every run
     md = [f"# Why IPOPT's warm berthing solves reach their cap: seeds {args.seeds}", "",
           f"`python benchmarks/ipopt_warm_start.py --seeds {args.seeds}`: `{SCENARIO}` with "
           "IPOPT, `compiled = true` and the 7-interval grid (2, 2, 2, 4, 4, 8, 8 s). Each "
           "warm solve of the closed loop is solved again from other starts (the script's "
-          "docstring); nothing is chosen. CPU: the solving thread, ms per warm solve, at "
+          f"docstring); nothing is chosen. {cap} or more: the share of solves that took the "
+          f"cap of {cap} iterations (or, capped at 200, needed {cap} or more); usable: a plan "
+          "the "
+          "controller applies (converged, or stopped at the cap with a feasible iterate; "
+          "capped at 200: converged). CPU: the solving thread, ms per warm solve, at "
           f"the load average given ({os.cpu_count()} CPUs, shared).", "",
-          "| seed | start | solves | iterations median / p95 / max | at cap 15 | usable "
+          f"| seed | start | solves | iterations median / p95 / max | {cap} or more | usable "
           "| CPU median / p95 (ms) | CPU per iteration (ms) | load |",
           "|---|---|---|---|---|---|---|---|---|"]
     for r in runs:
@@ -197,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
             s = r["variants"][v]
             md.append(f"| {r['seed']} | {v} | {s['solves']} | {s['iterations_median']:g} / "
                       f"{s['iterations_p95']:g} / {s['iterations_max']:g} | "
-                      f"{100 * s['share_at_cap']:.0f} % | {100 * s['usable']:.0f} % | "
+                      f"{100 * s['share_cap_or_more']:.0f} % | {100 * s['usable']:.0f} % | "
                       f"{s['cpu_ms_median']:.1f} / {s['cpu_ms_p95']:.1f} | "
                       f"{s['cpu_ms_per_iteration']:.2f} | {r['load_average_1min']:.1f} |")
     md.append("")
@@ -208,12 +207,8 @@ def main(argv: list[str] | None = None) -> int:
                   f"{o['min_quay_clearance_m']:.3f} m, contact {o['contact']}). Its solves "
                   f"stopped at the cap needed {r['capped_needed_iterations']} iterations "
                   "to converge from the same start; IPOPT's NLP functions took "
-                  f"{100 * r['capped_nlp_function_share']:.0f} % of their CPU. The CPU of "
-                  f"the solves as run fits {r['cpu_ms_fixed']:.1f} ms per solve plus "
-                  f"{r['cpu_ms_per_iteration_fit']:.2f} ms per iteration (least squares; "
-                  f"{r['cpu_ms_fixed'] + r['cap'] * r['cpu_ms_per_iteration_fit']:.0f} ms at "
-                  f"the cap); the solves that reached the cap took "
-                  f"{r['capped_cpu_ms_median']:.0f} ms (median).")
+                  f"{100 * r['capped_nlp_function_share']:.0f} % of their CPU, and they "
+                  f"took {r['capped_cpu_ms_median']:.0f} ms (median).")
     md.append("")
     (out / "ipopt_warm_start.md").write_text("\n".join(md))
     print("\n".join(md))

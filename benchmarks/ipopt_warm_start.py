@@ -19,10 +19,22 @@ starting points:
 ``converged primal``
     a point 0.1 % of the way from the converged solution back to the shifted guess,
     with its multipliers: the least a warm solve can take;
+``converged primal, run's multipliers``
+    the same near-converged point with the multipliers the run started from: whether
+    a good primal start alone is enough;
 ``RTI predictor``
     one Gauss-Newton SQP step (the scenario's sparse HPIPM QP, as ``solver = "rti"``)
     from the shifted guess, then IPOPT (cap 15) from its result: the predictor's CPU
-    is counted in the solve's.
+    is counted in the solve's;
+``no iteration``
+    the start as run with IPOPT's ``max_iter = 0``: the fixed cost of a call (IPOPT's
+    set-up, the first evaluations, the interface), not a usable plan;
+``SPRAL``
+    the start as run with the other sparse symmetric indefinite solver of this IPOPT
+    build (``linear_solver = "spral"``) in place of MUMPS;
+``MUMPS unscaled``
+    the start as run with MUMPS's scaling off (``mumps_scaling = 0``,
+    ``mumps_permuting_scaling = 0``).
 
 The closed loop chooses nothing here; nothing is tuned. Seeds 101-110 (the claims
 study) are refused; the default 11-13 are selection seeds of the other studies.
@@ -60,7 +72,11 @@ OVERRIDES = {"controller.solver": "ipopt", "controller.compiled": True,
              "controller.intervals": GRID7}
 #: the replays, in the order of the tables
 VARIANTS = ("as run", "cap 200", "converged multipliers", "converged primal",
-            "RTI predictor")
+            "converged primal, run's multipliers", "RTI predictor", "no iteration", "SPRAL",
+            "MUMPS unscaled")
+#: the IPOPT options of the linear-solver variants, over the scenario's
+LINEAR_SOLVERS = {"SPRAL": {"linear_solver": "spral"},
+                  "MUMPS unscaled": {"mumps_scaling": 0, "mumps_permuting_scaling": 0}}
 
 
 def record(seed: int) -> tuple[Any, list[dict[str, Any]], dict[str, Any]]:
@@ -117,6 +133,11 @@ def one(seed: int) -> dict[str, Any]:
     warm = IpoptSolver(ocp, cfg)
     long = IpoptSolver(ocp, dataclasses.replace(cfg, max_iter=200))
     rti = RTISolver(ocp, dataclasses.replace(cfg, solver="rti", rti_steps=1))
+    # max_iter of the config is the warm cap (at least 1); IPOPT's own option overrides it
+    bare = IpoptSolver(ocp, dataclasses.replace(
+        cfg, ipopt_options={**cfg.ipopt_options, "max_iter": 0}))
+    others = {v: IpoptSolver(ocp, dataclasses.replace(
+        cfg, ipopt_options={**cfg.ipopt_options, **o})) for v, o in LINEAR_SOLVERS.items()}
     rows: dict[str, list[tuple[int, float, bool]]] = {v: [] for v in VARIANTS}
     capped_split, capped_cpu = [], []
     for s in solves:
@@ -134,12 +155,19 @@ def one(seed: int) -> dict[str, Any]:
             near = ref.z + 1e-3 * (s["z0"] - ref.z)
             out, cpu = replay(warm, s, near, lam)
             rows["converged primal"].append((out.iterations, cpu, out.ok))
+            out, cpu = replay(warm, s, near, s["multipliers"])
+            rows["converged primal, run's multipliers"].append((out.iterations, cpu, out.ok))
         rti.approach = s["approach"]
         c0 = time.thread_time()
         step = rti.solve(s["z0"], s["p"], cold=False)
         pred = 1e3 * (time.thread_time() - c0)
         out, cpu = replay(warm, s, step.z if step.ok else s["z0"], s["multipliers"])
         rows["RTI predictor"].append((out.iterations, pred + cpu, out.ok))
+        out, cpu = replay(bare, s, s["z0"], s["multipliers"])
+        rows["no iteration"].append((out.iterations, cpu, False))
+        for v, other in others.items():
+            out, cpu = replay(other, s, s["z0"], s["multipliers"])
+            rows[v].append((out.iterations, cpu, out.ok))
     summary = {}
     for v, rs in rows.items():
         it = np.array([r[0] for r in rs], dtype=float)
@@ -151,7 +179,8 @@ def one(seed: int) -> dict[str, Any]:
             "share_cap_or_more": float(np.mean(it >= cap)),
             "usable": float(np.mean([r[2] for r in rs])),
             "cpu_ms_median": float(np.median(cpu)), "cpu_ms_p95": float(np.percentile(cpu, 95)),
-            "cpu_ms_per_iteration": float(cpu.sum() / max(it.sum(), 1.0)),
+            "cpu_ms_per_iteration": (float(cpu.sum() / it.sum()) if it.sum() > 0
+                                     else float("nan")),
         }
     capped_needed = [r[0] for s, r in zip(solves, rows["cap 200"], strict=True)
                      if s["iterations"] >= cap]
@@ -162,6 +191,11 @@ def one(seed: int) -> dict[str, Any]:
             else float("nan"),
             "capped_cpu_ms_median": float(np.median(capped_cpu)) if capped_cpu
             else float("nan")}
+
+
+def _fmt(v: float) -> str:
+    """``v`` to two decimals, a dash where there is none (no iteration made)."""
+    return "-" if not np.isfinite(v) else f"{v:.2f}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -198,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
                       f"{s['iterations_p95']:g} / {s['iterations_max']:g} | "
                       f"{100 * s['share_cap_or_more']:.0f} % | {100 * s['usable']:.0f} % | "
                       f"{s['cpu_ms_median']:.1f} / {s['cpu_ms_p95']:.1f} | "
-                      f"{s['cpu_ms_per_iteration']:.2f} | {r['load_average_1min']:.1f} |")
+                      f"{_fmt(s['cpu_ms_per_iteration'])} | {r['load_average_1min']:.1f} |")
     md.append("")
     for r in runs:
         o = r["outcome"]

@@ -383,6 +383,116 @@ def test_encounter_figure_and_the_run_plots(tmp_path):
         wb.run(Scenario.from_dict(_doc([], duration=5.0)), progress=False).plot("encounter")
 
 
+def _patch_polygons(fig):
+    """The outline polygons of the track panel (the figure's first axes), (n, 2) each."""
+    return [np.asarray(pt.get_xy(), dtype=float) for pt in fig.axes[0].patches]
+
+
+def _drawn(polys, outline, x, y, psi):
+    """Whether ``outline`` at pose (x, y, psi) is among ``polys`` (closed or open)."""
+    from workbench.plots.common import outline_at
+
+    want = outline_at(np.asarray(outline, dtype=float), x, y, psi)
+    return any(p.shape[0] >= want.shape[0] and np.allclose(p[:want.shape[0]], want,
+                                                           rtol=0.0, atol=1e-9)
+               for p in polys)
+
+
+def _user_plant_run(monkeypatch, out):
+    """A short run of a user's own ship object (the KVLCC2 of 1.3 times the registry's
+    beam) with one full-plant target ``c1`` whose plant object (the
+    registry's ``cargo-nomoto2`` of other length and beam) is what the run built; the
+    registry is given back before the run's figures are drawn. Returns (result, own
+    object, target object, registry ship)."""
+    import plants.registry as registry
+
+    reg = registry.load_ship("cargo-nomoto2")
+    kv = registry.load_ship("kvlcc2")
+    own = type(kv)(kv.params.replace(B=1.3 * kv.beam))
+    ran = type(reg)(reg.params.replace(L=1.5 * reg.length, B=0.6 * reg.beam))
+    real = registry.load_ship
+
+    def load_ship(name):
+        return ran if name == "cargo-nomoto2" else real(name)
+
+    doc = {"scenario": {"name": "outline-test", "duration": 6.0},
+           "ship": {"name": "kvlcc2"}, "observer": {"type": "truth"},
+           "traffic": [{"name": "c1", "ship": "cargo-nomoto2", "x": 3000.0, "y": 500.0,
+                        "heading": 200.0, "speed": 7.7},
+                       _kin("k1", x=-2500.0)],
+           "tracker": {"type": "none"}, "metrics": {"sets": ["basic"]}}
+    with monkeypatch.context() as m:
+        m.setattr(registry, "load_ship", load_ship)
+        res = wb.run(Scenario.from_dict(doc), plant=own, progress=False, out=out)
+    assert res.status == "ok", res.message
+    return res, own, ran, reg
+
+
+def test_encounter_figure_draws_the_ships_that_ran(tmp_path, monkeypatch):
+    """Invariant: the encounter figure draws the ships of the run that happened, never
+    ships looked up again by name. A full-plant target's traffic record carries the
+    outline of the target plant object that ran (here 1.5 L, 0.6 B of the registry ship
+    of the same name, which the registry gives again at plot time): the figure draws
+    that outline at the target's logged pose, not the registry's. The own ship, with no
+    ``plant`` given, is ``result.plant`` (a user's KVLCC2 object of 1.3 B), not the
+    hexagon of 320 m x 58 m nor the registry's KVLCC2."""
+    from workbench.plots.encounter import _outline, encounter_figure
+
+    res, own, ran, reg = _user_plant_run(monkeypatch, tmp_path)
+    c1 = {tg["name"]: tg for tg in res.traffic}["c1"]
+    assert np.array_equal(np.asarray(c1["outline"]), ran.outline())
+    assert np.array_equal(_outline(c1), ran.outline())
+    assert not np.allclose(ran.outline(), reg.outline())
+    assert "outline" not in {tg["name"]: tg for tg in res.traffic}["k1"]  # length, beam only
+    log = res.log
+    pose = [float(log.series(f"traffic.c1.{k}")[0]) for k in ("x", "y", "psi")]
+    own_pose = [float(log.state(k)[0]) for k in ("x", "y", "psi")]
+    polys = _patch_polygons(encounter_figure(res))
+    assert _drawn(polys, ran.outline(), *pose)
+    assert not _drawn(polys, reg.outline(), *pose)
+    assert _drawn(polys, own.outline(), *own_pose)
+    assert not _drawn(polys, wb.load_ship("kvlcc2").outline(), *own_pose)
+
+
+def test_stored_runs_draw_the_same_outlines_and_old_records_still_plot(tmp_path,
+                                                                     monkeypatch):
+    """Invariant: a saved and loaded run gives the same traffic records (outlines to the
+    last bit: JSON floats round-trip) and the same outline polygons in its figure as the
+    run in memory. A result.json written before targets recorded their outline (and
+    before runs recorded their plant) still plots: its full-plant target falls back to
+    the registry ship of its name as the registry has it now (the documented fallback),
+    its kinematic target to the hexagon of its length and beam. A malformed recorded
+    outline is an InputError naming the key."""
+    from plants.errors import InputError
+    from workbench.plots.encounter import _hexagon, encounter_figure
+
+    res, own, ran, reg = _user_plant_run(monkeypatch, tmp_path)
+    loaded = wb.load_result(tmp_path)
+    assert loaded.traffic == res.traffic
+    assert np.array_equal(loaded.plant.outline(), own.outline())
+    a, b = _patch_polygons(encounter_figure(res)), _patch_polygons(encounter_figure(loaded))
+    assert len(a) == len(b) and all(np.array_equal(p, q) for p, q in zip(a, b, strict=True))
+
+    doc = json.loads((tmp_path / "result.json").read_text())
+    for tg in doc["traffic"]:
+        tg.pop("outline", None)
+    doc.pop("plant")
+    (tmp_path / "result.json").write_text(json.dumps(doc))
+    old = wb.load_result(tmp_path)
+    assert all("outline" not in tg for tg in old.traffic)
+    log = old.log
+    polys = _patch_polygons(encounter_figure(old))
+    c1 = [float(log.series(f"traffic.c1.{k}")[0]) for k in ("x", "y", "psi")]
+    k1 = [float(log.series(f"traffic.k1.{k}")[0]) for k in ("x", "y", "psi")]
+    assert _drawn(polys, reg.outline(), *c1)
+    assert _drawn(polys, _hexagon(100.0, 20.0), *k1)
+
+    doc["traffic"][0]["outline"] = [[1.0, 0.0], [0.0, float("nan")]]
+    (tmp_path / "result.json").write_text(json.dumps(doc))
+    with pytest.raises(InputError, match=r"'traffic'\[0\]\.outline: expected 3 or more"):
+        wb.load_result(tmp_path)
+
+
 def test_full_plant_targets_hold_course_and_follow_waypoints():
     """Full-plant targets (Nomoto cargo ship, the same RK4 Stepper as the own ship):
     `straight` keeps its heading and speed (reference: p0 + U t on the heading, to

@@ -3,10 +3,18 @@
 Panels, all from the logged TRUE states (``x``, ``y``, ``psi``, ``u``, ``v`` of the
 own ship; ``traffic.<name>.*`` of the targets):
 
-1. tracks of all ships, east right, north up, with their outlines to scale
-   (:meth:`plants.core.Plant.outline` for the own ship and full-plant targets, the
-   same hexagon of the target's length and beam for kinematic ones) at even
-   intervals, marked with the time in minutes;
+1. tracks of all ships, east right, north up, with their outlines to scale at even
+   intervals, marked with the time in minutes. The outlines are those of the ships
+   that ran, never ships looked up again by name: the own ship's is the ``plant``
+   given, else the run's ``result.plant`` (the plant object, or the
+   :class:`~workbench.sim.results.StoredPlant` of a stored run); a full-plant
+   target's is the ``outline`` its traffic record carries (the target plant that
+   ran); a kinematic target's is the hexagon of its recorded length and beam (the
+   shape of :meth:`plants.core.Plant.outline`). Fallbacks for runs stored before
+   these were recorded: a target record without ``outline`` is drawn with the
+   outline of the registry ship of its ``ship`` name (as the registry has it now),
+   else the hexagon of its length and beam; an own ship without either plant, the
+   hexagon of 320 m x 58 m;
 2. distance from the own ship to each target against time, with the safety
    distance (``[metrics] safety_distance`` m, default 0.5 NM = 926 m);
 3. DCPA and TCPA of each target against time (:func:`plants.colreg.cpa_tcpa` on
@@ -45,7 +53,10 @@ def _hexagon(length: float, beam: float) -> np.ndarray:
 
 
 def _outline(info: dict[str, Any]) -> np.ndarray:
-    if info.get("kind") == "plant":
+    """A target's outline, body axes, m: the recorded one, else as the module says."""
+    if "outline" in info:  # the target plant that ran
+        return np.asarray(info["outline"], dtype=float)
+    if info.get("kind") == "plant":  # stored before targets recorded their outline
         try:
             from plants.registry import load_ship
 
@@ -53,6 +64,19 @@ def _outline(info: dict[str, Any]) -> np.ndarray:
         except Exception:  # noqa: BLE001 - a ship file gone since the run: the hexagon
             pass
     return _hexagon(float(info.get("length", 100.0)), float(info.get("beam", 20.0)))
+
+
+def _own_outline(result: Any, plant: Any) -> np.ndarray:
+    """The own ship's outline, body axes, m: ``plant``, else ``result.plant``, else the
+    hexagon of 320 m x 58 m (module docstring)."""
+    for p in (plant, getattr(result, "plant", None)):
+        if p is None:
+            continue
+        if hasattr(p, "outline"):
+            return np.asarray(p.outline(), dtype=float)
+        if hasattr(p, "length") and hasattr(p, "beam"):
+            return _hexagon(float(p.length), float(p.beam))
+    return _hexagon(320.0, 58.0)
 
 
 def encounter_figure(result: Any, plant: Any = None, scenario: Any = None,
@@ -64,7 +88,7 @@ def encounter_figure(result: Any, plant: Any = None, scenario: Any = None,
     result : RunResult
         A run with target ships.
     plant : Plant, optional
-        The own ship (for its outline; else the hexagon of its length from the log).
+        The own ship that ran (for its outline); default ``result.plant``.
     scenario : Scenario, optional
         For ``[metrics] safety_distance`` and the waypoints.
     path : str or Path, optional
@@ -94,8 +118,7 @@ def encounter_figure(result: Any, plant: Any = None, scenario: Any = None,
     x, y, psi = log.state("x"), log.state("y"), log.state("psi")
     u, v = log.state("u"), log.state("v")
     sog, cog = np.hypot(u, v), psi + np.arctan2(v, u)
-    own_outline = (np.asarray(plant.outline(), dtype=float) if plant is not None
-                   else _hexagon(320.0, 58.0))
+    own_outline = _own_outline(result, plant)
     L_own = float(own_outline[:, 0].max() - own_outline[:, 0].min())
     safety = SAFETY_DISTANCE_M
     if scenario is not None:

@@ -17,8 +17,10 @@ Format (one directory per run; every file is plain, none is pickled):
     ``metrics`` (finite numbers and booleans), ``undefined_metrics`` (names of
     metrics that are NaN for this run), ``status``, ``message``, ``setup_s``, ``files``;
     with target ships also ``traffic`` (a list of ``name``, ``ship``, ``kind``,
-    ``length``, ``beam``, ``mmsi``; their series are ``traffic.<name>.*`` and
-    ``track.<name>.*`` in ``log.npz``).
+    ``length``, ``beam``, ``mmsi`` and, for a full-plant target, ``outline``: the hull
+    polygon of the target plant that ran, body axes, m, a list of ``[x, y]`` points,
+    absent from directories written before targets recorded it; their series are
+    ``traffic.<name>.*`` and ``track.<name>.*`` in ``log.npz``).
     Every result also records ``machine`` (:func:`workbench.sim.save.machine_info`:
     Python, library and solver versions, CPU) and ``plant``, what the figures and
     checks read of the plant object that ran (:func:`workbench.sim.save.plant_record`:
@@ -142,6 +144,34 @@ class StoredPlant:
                    state_names=list(names), INPUTS=signals, hull=hull)
 
 
+def _outline_points(rec: Any) -> bool:
+    """Whether ``rec`` is 3 or more finite ``[x, y]`` points (an outline, m)."""
+    try:
+        hull = np.array(rec, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return hull.ndim == 2 and hull.shape[0] >= 3 and hull.shape[1] == 2 and bool(
+        np.isfinite(hull).all())
+
+
+def _traffic_records(raw: Any, where: str) -> list[dict[str, Any]]:
+    """``result.json``'s ``traffic`` list, each recorded ``outline`` checked.
+
+    Raises
+    ------
+    InputError
+        Not a list of objects, or an ``outline`` that is not 3 or more finite points.
+    """
+    if not isinstance(raw, list) or not all(isinstance(tg, dict) for tg in raw):
+        raise InputError(f"run result {where}: 'traffic' = {type(raw).__name__}: expected a "
+                         "list of objects")
+    for i, tg in enumerate(raw):
+        if "outline" in tg and not _outline_points(tg["outline"]):
+            raise InputError(f"run result {where}: 'traffic'[{i}].outline: expected 3 or "
+                             "more finite [x, y] points, m")
+    return list(raw)
+
+
 def load_result(out_dir: str | Path) -> Any:
     """Load a run written by :func:`save_result` back into a ``RunResult``.
 
@@ -159,7 +189,8 @@ def load_result(out_dir: str | Path) -> Any:
         back to the ship of the registry named in ``scenario.json`` (the plant as the
         registry has it now, which need not be the plant that ran), or None when that
         name is not a registry ship (a user's plant object) or there is no
-        ``scenario.json``.
+        ``scenario.json``. ``traffic`` is the stored list as the run made it (a
+        full-plant target's ``outline`` included, when the run recorded it).
 
     Raises
     ------
@@ -226,6 +257,6 @@ def load_result(out_dir: str | Path) -> Any:
         plant=plant, source=scen,
         threads=summary.get("threads", {}),
         reproducible=bool(summary.get("reproducible", True)),
-        traffic=list(summary.get("traffic", [])),
+        traffic=_traffic_records(summary.get("traffic", []), str(d / "result.json")),
         settings=summary.get("settings", {}),
     )

@@ -744,7 +744,20 @@ class TrafficRuntime:
             tg.advance(k, t)
 
     def info(self) -> list[dict[str, Any]]:
-        """``result.json``'s ``traffic`` list: name, ship, kind, length, beam, mmsi."""
-        return [{"name": tg.info.name, "ship": tg.info.ship, "kind": tg.info.kind,
-                 "length": tg.info.length, "beam": tg.info.beam, "mmsi": tg.info.mmsi}
-                for tg in self.targets]
+        """``result.json``'s ``traffic`` list: name, ship, kind, length, beam, mmsi.
+
+        A full-plant target also records ``outline``: :meth:`plants.core.Plant.outline`
+        of the plant object that ran (body axes, x forward, y starboard, m; a list of
+        ``[x, y]`` points), so that its figures draw the ship that ran, never the ship
+        looked up again by name. A kinematic target has only its length and beam.
+        """
+        out = []
+        for tg in self.targets:
+            rec: dict[str, Any] = {"name": tg.info.name, "ship": tg.info.ship,
+                                   "kind": tg.info.kind, "length": tg.info.length,
+                                   "beam": tg.info.beam, "mmsi": tg.info.mmsi}
+            if isinstance(tg, PlantTarget):
+                rec["outline"] = [[float(a), float(b)]
+                                  for a, b in np.asarray(tg.plant.outline(), dtype=float)]
+            out.append(rec)
+        return out

@@ -221,7 +221,8 @@ class RunResult:
         and seed need not give the same log on another machine or under load.
     traffic : list of dict
         The target ships of the run (``name``, ``ship``, ``kind``, ``length``,
-        ``beam``, ``mmsi``); empty without traffic.
+        ``beam``, ``mmsi``; a full-plant target also ``outline``, the hull polygon of
+        the target plant that ran, body axes, m); empty without traffic.
     settings : dict
         The sensor, actuator and environment settings in effect, defaults and the
         sensor preset included (:func:`workbench.sim.settings.effective_settings`).

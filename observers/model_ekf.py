@@ -28,8 +28,8 @@ and a circular mean for heading (Wan & van der Merwe 2000; filterpy docs,
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from typing import Any
+from collections.abc import Callable, Mapping
+from typing import Any, TypeVar
 
 import casadi as ca
 import numpy as np
@@ -48,6 +48,7 @@ __all__ = ["ModelEKF", "ModelUKF", "augment_kinematics", "linear_velocity_model"
 
 Array = NDArray[np.float64]
 _NAV = ("x", "y", "psi", "u", "v", "r")
+_S = TypeVar("_S")  # what a step cache holds per step length
 
 
 def augment_kinematics(model: EmbeddedModel) -> EmbeddedModel:
@@ -135,19 +136,29 @@ class _ModelFilter(Observer):
         # the same functions through the buffer interface (the EKF's update, every sample)
         self._hbuf = {c: FastFunction(f) for c, f in self._h.items()}
 
-    def _step_functions(self, dt: float) -> tuple[FastFunction, FastFunction]:
+    def _cached_step(self, cache: dict[float, _S], dt: float,
+                     make: Callable[[ca.SX, ca.SX, ca.SX], _S]) -> _S:
+        """``make(x, u, x+)`` of the RK4 step over ``dt`` (sub-steps of at most
+        :attr:`h` s), kept in ``cache`` by ``dt`` rounded to 1 ns; a cache of more
+        than 32 step lengths is emptied before the next one is added."""
         key = round(dt, 9)
-        if key not in self._steps:
+        if key not in cache:
             nsub = max(1, math.ceil(dt / self.h - 1e-9))
             xs = ca.SX.sym("x", self.model.nx)
             us = ca.SX.sym("u", self.model.nu)
             xn = self.model.step_expression(xs, us, dt, nsub)
+            if len(cache) > 32:
+                cache.clear()
+            cache[key] = make(xs, us, xn)
+        return cache[key]
+
+    def _step_functions(self, dt: float) -> tuple[FastFunction, FastFunction]:
+        def make(xs: ca.SX, us: ca.SX, xn: ca.SX) -> tuple[FastFunction, FastFunction]:
             Fx = ca.Function("Fx", [xs, us], [ca.densify(ca.jacobian(xn, xs))])
-            if len(self._steps) > 32:
-                self._steps.clear()
             Fd = ca.Function("Fd", [xs, us], [ca.densify(xn)])
-            self._steps[key] = (FastFunction(Fd), FastFunction(Fx))
-        return self._steps[key]
+            return FastFunction(Fd), FastFunction(Fx)
+
+        return self._cached_step(self._steps, dt, make)
 
     def _step_and_jacobian(self, dt: float) -> FastFunction:
         """The step over ``dt`` and its Jacobian in one function (outputs ``x+``, ``A``).
@@ -156,19 +167,11 @@ class _ModelFilter(Observer):
         each output is the same operations on the same values, bit for bit; the RK4
         step is evaluated once instead of twice.
         """
-        key = round(dt, 9)
-        f = self._steps_jac.get(key)
-        if f is None:
-            nsub = max(1, math.ceil(dt / self.h - 1e-9))
-            xs = ca.SX.sym("x", self.model.nx)
-            us = ca.SX.sym("u", self.model.nu)
-            xn = self.model.step_expression(xs, us, dt, nsub)
-            if len(self._steps_jac) > 32:
-                self._steps_jac.clear()
-            f = FastFunction(ca.Function("Fdx", [xs, us], [ca.densify(xn),
-                                                           ca.densify(ca.jacobian(xn, xs))]))
-            self._steps_jac[key] = f
-        return f
+        def make(xs: ca.SX, us: ca.SX, xn: ca.SX) -> FastFunction:
+            return FastFunction(ca.Function("Fdx", [xs, us], [ca.densify(xn),
+                                                              ca.densify(ca.jacobian(xn, xs))]))
+
+        return self._cached_step(self._steps_jac, dt, make)
 
     def _inputs(self, inputs: Mapping[str, float] | None) -> Array:
         u = self.u_default.copy()

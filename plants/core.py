@@ -457,6 +457,19 @@ class Plant(ABC):
         nav = ("x", "y", "psi", "u", "v", "r")
         return {n: i for i, n in enumerate(self.state_names) if n in nav}
 
+    def initial_estimate(self, x: Array) -> dict[str, float]:
+        """The navigation values an observer is reset with at state ``x``.
+
+        The navigation states of ``x`` by name (:meth:`nav_indices`, m, rad, m/s,
+        rad/s); a plant without a ``u`` state adds ``u`` from :meth:`nav` and
+        ``v = 0``. Every path of a closed-loop run starts its observer from this.
+        """
+        initial = {k: float(x[i]) for k, i in self.nav_indices().items()}
+        if "u" not in initial:
+            initial["u"] = self.nav(x)[3]
+            initial["v"] = 0.0
+        return initial
+
     @cached_property
     def _symbols(self) -> tuple[ca.SX, ca.SX, ca.SX]:
         return (ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu), ca.SX.sym("w", self.nw))

@@ -80,7 +80,7 @@ def output_error(path: str | os.PathLike[str], exc: OSError, what: str = "output
     return InputError(f"{what} {str(path)!r}: cannot be written ({exc.strerror or exc})")
 
 
-def atomic_write_json(path: Path, obj: Any) -> None:
+def atomic_write_json(path: Path, obj: Any, *, indent: int | None = 1) -> None:
     """Write ``obj`` as JSON to ``path`` through a temporary file and a rename.
 
     A reader never sees a half-written file; non-finite floats become ``null``.
@@ -91,12 +91,15 @@ def atomic_write_json(path: Path, obj: Any) -> None:
         Destination file; its folder must exist.
     obj : Any
         JSON-convertible object (see :func:`to_jsonable`).
+    indent : int or None
+        Indentation of :func:`json.dump`; None writes one line (``", "`` and ``": "``
+        between items).
     """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
     try:
         with open(tmp, "w", encoding="utf-8") as fh:
-            json.dump(to_jsonable(obj), fh, indent=1, allow_nan=False)
+            json.dump(to_jsonable(obj), fh, indent=indent, allow_nan=False)
         os.replace(tmp, path)
     except OSError as exc:  # name the destination, not the temporary file
         with contextlib.suppress(OSError):

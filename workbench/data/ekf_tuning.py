@@ -27,7 +27,6 @@ import inspect
 import json
 import math
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -35,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from plants.errors import InputError
+from workbench.jsonio import atomic_write_json
 
 __all__ = ["TUNING_RECORDS", "SCORING_RECORDS", "GRID_Q_ACC", "GRID_Q_RATE", "GRID_GATE",
            "RESULT_CACHE_ENV", "tuning_cost", "tune_gnss_ekf", "score_gnss_ekf",
@@ -114,12 +114,10 @@ def _cached(cache: Path | None) -> dict[str, Any] | None:
 
 
 def _keep(cache: Path | None, out: dict[str, Any]) -> None:
-    """Write ``out`` to ``cache`` whole, then rename: a reader never sees half a file."""
+    """Write ``out`` to ``cache`` whole, then rename: a reader never sees half a file
+    (:func:`workbench.jsonio.atomic_write_json`, on one line)."""
     if cache is not None:
-        fd, tmp = tempfile.mkstemp(dir=cache.parent, suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            json.dump(out, f)
-        os.replace(tmp, cache)
+        atomic_write_json(cache, out, indent=None)
 
 
 def _records(data_dir: str | Path, names: Sequence[str]) -> list[Any]:

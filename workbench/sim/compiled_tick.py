@@ -131,15 +131,10 @@ def actuator_params(acts: Actuators) -> list[float]:
 
 
 def initial_estimate(cl: Any) -> dict[str, Any]:
-    """The navigation values the observer is reset with at the start of a run, as the
-    engine's Python path takes them from the initial state (``u``, ``v`` from
-    ``plant.nav`` when they are not states)."""
-    plant = cl.plant
-    initial = {k: float(cl.x0[i]) for k, i in plant.nav_indices().items()}
-    if "u" not in initial:
-        initial["u"] = plant.nav(cl.x0)[3]
-        initial["v"] = 0.0
-    return initial
+    """The navigation values the observer is reset with at the start of a run: the
+    plant's :meth:`~plants.core.Plant.initial_estimate` of the initial state, as on
+    the engine's Python path."""
+    return cl.plant.initial_estimate(cl.x0)
 
 
 def initial_accumulator(cl: Any, dead: tuple[int, ...], size: int) -> tuple[Array, int]:

@@ -692,10 +692,7 @@ def ticks(cl: ClosedLoop, log: RunLog) -> Any:
     truth = "truth" in consumed
     nav = plant.nav_indices()
     nav_idx = np.array(list(nav.values()), dtype=np.int64)
-    initial = {k: float(cl.x0[i]) for k, i in nav.items()}
-    if "u" not in initial:
-        initial["u"] = plant.nav(cl.x0)[3]
-        initial["v"] = 0.0
+    initial = plant.initial_estimate(cl.x0)
     if callable(getattr(observer, "reset", None)):  # optional for objects
         observer.reset(initial)
     for part in (observer, *(getattr(observer, a, None) for a in ("gnss", "heading"))):

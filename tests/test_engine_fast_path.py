@@ -91,3 +91,39 @@ def test_build_then_execute_runs_the_loop_run_runs(monkeypatch: pytest.MonkeyPat
     for key in a.data:
         if "time" not in key and "cpu" not in key:  # solve times are machine figures
             assert a.data[key].tobytes() == b.data[key].tobytes(), key
+
+
+@pytest.mark.parametrize("scenario", ["kvlcc2-heading-autopilot", "cargo-nomoto2-heading"])
+def test_every_path_starts_the_observer_from_the_plants_initial_estimate(
+        scenario: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Definition of ``Plant.initial_estimate``: the navigation states of the initial
+    state by name, and for a plant without a ``u`` state (the Nomoto cargo ship)
+    ``u = U0`` (its ``nav``) and ``v = 0``. Invariant: the compiled tick and the
+    engine's object path reset the observer with exactly that."""
+    from observers.direct import DirectObserver
+
+    sc = load_scenario(scenario).with_overrides({"scenario.duration": 1.0})
+    cl = build(sc)
+    plant, x0 = cl.plant, cl.x0
+    nav = [n for n in ("x", "y", "psi", "u", "v", "r") if n in plant.state_names]
+    expected = {n: float(x0[plant.state_index(n)]) for n in nav}
+    if "u" not in nav:
+        expected |= {"u": float(plant.p["U0"]), "v": 0.0}
+    assert plant.initial_estimate(x0) == expected
+    assert compiled_tick.initial_estimate(cl) == expected
+    seen: list[dict[str, float]] = []
+    reset = DirectObserver.reset
+
+    def recording(self: DirectObserver, initial: dict[str, float]) -> None:
+        seen.append(dict(initial))
+        reset(self, initial)
+
+    monkeypatch.setattr(DirectObserver, "reset", recording)
+    other = build(sc)
+    objects = build(sc, parts={"observer": other.observer})
+    for loop, path in ((cl, "compiled"), (objects, "objects")):
+        seen.clear()
+        execute(loop)
+        assert loop.tick_path == path
+        # the first reset of the run (the compiled tick leaves its final estimate after)
+        assert seen[0] == expected, path

@@ -913,9 +913,25 @@ def write_ship_file(path: str | os.PathLike[str], base: Any, result: FitResult,
 
     Examples
     --------
-    >>> import workbench as wb
-    >>> callable(wb.write_ship_file)
-    True
+    A zig-zag record of the cargo ship, fitted from K' and T' set 20 % low and 25 % high
+    (the set-up of ``tests/test_fit.py``; the record is noise-free, so the fit returns
+    the published K' = 3.86 and T' = 5.15):
+
+    >>> import numpy as np, workbench as wb
+    >>> ship = wb.load_ship("cargo-nomoto1")
+    >>> base = type(ship)(ship.params.replace(K_prime=3.86 * 0.8, T_prime=5.15 * 1.25))
+    >>> t = np.arange(0.0, 240.5, 1.0)
+    >>> delta = np.radians(10.0) * np.sign(np.sin(2 * np.pi * t / 60.0))
+    >>> res = wb.fit(base, ["K_prime", "T_prime"], [wb.synthetic_record(ship, t, delta)],
+    ...              method="gauss-newton", duration=120.0)
+
+    The file loads as a ship carrying the fitted values (the folder is removed after):
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     fitted = wb.load_ship(wb.write_ship_file(f"{d}/cargo-fitted.toml", base.params, res))
+    >>> fitted.name, round(fitted.params["K_prime"], 4), round(fitted.params["T_prime"], 4)
+    ('cargo-fitted', 3.86, 5.15)
     """
     from workbench.data.fit import write_ship_file as _w
 
@@ -938,9 +954,31 @@ def plot_correlations(result: FitResult, path: str | os.PathLike[str] | None = N
 
     Examples
     --------
-    >>> import workbench as wb
-    >>> callable(wb.plot_correlations)
+    A zig-zag record of the cargo ship, fitted from K' and T' set 20 % low and 25 % high
+    (the set-up of ``tests/test_fit.py``; the record is noise-free, so the fit returns
+    the published K' = 3.86 and T' = 5.15):
+
+    >>> import numpy as np, workbench as wb
+    >>> ship = wb.load_ship("cargo-nomoto1")
+    >>> base = type(ship)(ship.params.replace(K_prime=3.86 * 0.8, T_prime=5.15 * 1.25))
+    >>> t = np.arange(0.0, 240.5, 1.0)
+    >>> delta = np.radians(10.0) * np.sign(np.sin(2 * np.pi * t / 60.0))
+    >>> res = wb.fit(base, ["K_prime", "T_prime"], [wb.synthetic_record(ship, t, delta)],
+    ...              method="gauss-newton", duration=120.0)
+
+    The image is the result's correlation matrix, labelled by parameter; K' and T' of
+    one zig-zag are nearly collinear (above the 0.95 that marks them poorly determined):
+
+    >>> import matplotlib.pyplot as plt
+    >>> fig = wb.plot_correlations(res)
+    >>> ax = fig.axes[0]
+    >>> [t.get_text() for t in ax.get_xticklabels()]
+    ['K_prime', 'T_prime']
+    >>> bool(np.array_equal(ax.images[0].get_array(), res.correlations))
     True
+    >>> bool(res.correlations[0, 1] > 0.95), sorted(res.poorly_determined())
+    (True, ['K_prime', 'T_prime'])
+    >>> plt.close(fig)
     """
     from workbench.plots.fit import plot_correlations as _pc
 
@@ -963,9 +1001,29 @@ def plot_window_errors(result: FitResult, path: str | os.PathLike[str] | None = 
 
     Examples
     --------
-    >>> import workbench as wb
-    >>> callable(wb.plot_window_errors)
-    True
+    A zig-zag record of the cargo ship, fitted from K' and T' set 20 % low and 25 % high
+    (the set-up of ``tests/test_fit.py``; the record is noise-free, so the fit returns
+    the published K' = 3.86 and T' = 5.15):
+
+    >>> import numpy as np, workbench as wb
+    >>> ship = wb.load_ship("cargo-nomoto1")
+    >>> base = type(ship)(ship.params.replace(K_prime=3.86 * 0.8, T_prime=5.15 * 1.25))
+    >>> t = np.arange(0.0, 240.5, 1.0)
+    >>> delta = np.radians(10.0) * np.sign(np.sin(2 * np.pi * t / 60.0))
+    >>> res = wb.fit(base, ["K_prime", "T_prime"], [wb.synthetic_record(ship, t, delta)],
+    ...              method="gauss-newton", duration=120.0)
+
+    One panel (no validation records): the base's bars, then the fitted ones, in m; the
+    fitted windows end on the noise-free record:
+
+    >>> import matplotlib.pyplot as plt
+    >>> fig = wb.plot_window_errors(res)
+    >>> len(fig.axes), fig.axes[0].get_title()
+    (1, 'train: 2 windows of 120 s')
+    >>> h = [bar.get_height() for bar in fig.axes[0].patches]
+    >>> len(h), bool(min(h[:2]) > 1.0 and max(h[2:]) < 1e-3)
+    (4, True)
+    >>> plt.close(fig)
     """
     from workbench.plots.fit import plot_window_errors as _pw
 
@@ -1003,8 +1061,8 @@ def replay(plant: Plant, record: Record, start: float | None = None,
     >>> t = np.arange(0.0, 20.0, 0.1)
     >>> rec = wb.synthetic_record(ship, t, np.full(t.size, 0.1), n=np.full(t.size, 10.0))
     >>> rp = wb.replay(ship, rec)
-    >>> type(rp).__name__
-    'ReplayResult'
+    >>> rp.predicted.shape, bool(rp.metrics["final_position_error_m"] < 1e-6)
+    ((200, 6), True)
     """
     from workbench.data.replay import replay as _rp
 
@@ -1155,9 +1213,18 @@ def fit_berthing_model(plant: Plant, w: ArrayLike | None = None, **options: Any,
 
     Examples
     --------
-    >>> import workbench as wb
-    >>> callable(wb.fit_berthing_model)
+    On 1000 points (the NMPC's model takes the default 20000): the in-sample R^2 of
+    u', v', r' (``tests/test_berthing_closed_loop.py`` asks 0.97 of the default fit) and
+    the exact kinematics (heading east, psi = pi/2, at u = 0.2 m/s: x' = 0, y' = 0.2 m/s):
+
+    >>> import math, numpy as np, workbench as wb
+    >>> model = wb.fit_berthing_model(wb.load_ship("esso-osaka-3m"), samples=1000)
+    >>> fit = model.info["fit"]
+    >>> bool(min(fit["udot_r2"], fit["vdot_r2"], fit["rdot_r2"]) > 0.97)
     True
+    >>> xdot = np.asarray(model.f([0.0, 0.0, math.pi / 2, 0.2, 0.0, 0.0], np.zeros(4)))
+    >>> [round(float(v), 9) for v in xdot[:3, 0]]
+    [0.0, 0.2, 0.0]
     """
     from workbench.design.reduction import fit_berthing_model as _f
 
@@ -1186,9 +1253,17 @@ def score_along_trajectories(model: EmbeddedModel, plant: Plant, logs: Sequence[
 
     Examples
     --------
+    Scoring needs closed-loop runs (``tests/test_berthing_closed_loop.py`` scores the
+    berthing runs of seeds 4-6); without any, the call says so:
+
     >>> import workbench as wb
-    >>> callable(wb.score_along_trajectories)
-    True
+    >>> ship = wb.load_ship("esso-osaka-3m")
+    >>> model = wb.fit_berthing_model(ship, samples=1000)
+    >>> try:
+    ...     wb.score_along_trajectories(model, ship, [])
+    ... except Exception as exc:
+    ...     print(exc)
+    logs is empty; expected at least one closed-loop run
     """
     from workbench.design.reduction import score_along_trajectories as _s
 

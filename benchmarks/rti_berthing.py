@@ -57,6 +57,7 @@ from benchmarks.berthing_study import (  # noqa: E402
     targets_met,
     warm_cpu_figures,
 )
+from benchmarks.claims import parse_seeds  # noqa: E402 - the seed ranges as the claims script reads them
 
 
 def one(seed: int, steps: int, compiled: bool = False,
@@ -133,13 +134,6 @@ def _margins(rows: list[dict[str, Any]], goal_ms: float = 2.0) -> list[str]:
     return out
 
 
-def _seeds(text: str) -> list[int]:
-    if "-" in text:
-        a, b = (int(s) for s in text.split("-"))
-        return list(range(a, b + 1))
-    return [int(s) for s in text.split(",")]
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run the study, write the JSON and Markdown; exit 1 if a target is missed."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -175,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--slack-blocking needs --move-blocking")
     if args.fused_check and args.move_blocking is None:
         ap.error("--fused-check needs --move-blocking")
-    seeds = _seeds(args.seeds)
+    seeds = parse_seeds(args.seeds)
     blocking = None if args.move_blocking is None else [
         int(b) for b in args.move_blocking.split(",")]
     load0 = os.getloadavg()

@@ -49,7 +49,7 @@ from benchmarks.berthing_study import (  # noqa: E402
     targets_met,
     warm_cpu_figures,
 )
-from benchmarks.rti_berthing import _seeds  # noqa: E402
+from benchmarks.claims import parse_seeds  # noqa: E402
 
 BASE: dict[str, Any] = {"controller.solver": "rti", "controller.rti_steps": 3,
                         "controller.compiled": True, "controller.condensing": "full",
@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", default="11-20")
     ap.add_argument("--out", default=str(ROOT / "docs"))
     args = ap.parse_args(argv)
-    seeds = _seeds(args.seeds)
+    seeds = parse_seeds(args.seeds)
     refuse_scoring_seeds(ap, seeds, "selection")
     load0 = os.getloadavg()
     runs = {name: [] for name in CANDIDATES}

@@ -40,7 +40,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from benchmarks.berthing_study import refuse_scoring_seeds  # noqa: E402
-from benchmarks.rti_berthing import _seeds  # noqa: E402
+from benchmarks.claims import parse_seeds  # noqa: E402
 from benchmarks.rti_realtime_selection import BASE, SCENARIO  # noqa: E402
 
 SCHEMES: dict[str, dict[str, Any]] = {
@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", default="11-13")
     ap.add_argument("--out", default=str(ROOT / "docs"))
     args = ap.parse_args(argv)
-    seeds = _seeds(args.seeds)
+    seeds = parse_seeds(args.seeds)
     refuse_scoring_seeds(ap, seeds, "profile")
     load0 = os.getloadavg()
     rows = [dict(profile(s, over), scheme=name) for s in seeds

@@ -62,8 +62,9 @@ def import_target(target: str) -> Any:
     object
         The attribute ``Name`` of the imported module.
 
-    >>> import_target("plants.angles:wrap_to_pi").__name__
-    'wrap_to_pi'
+    >>> import math
+    >>> round(import_target("plants.angles:wrap_to_pi")(1.5 * math.pi), 6)  # -pi/2
+    -1.570796
     """
     module, name = target.split(":")
     return getattr(importlib.import_module(module), name)

@@ -578,10 +578,15 @@ def plot_capability(result: Mapping[str, Any], path: str | os.PathLike[str] | No
 
     Examples
     --------
+    The limit curve is the result's wind speeds, bow up, closed at the first direction:
+
     >>> import workbench as wb
-    >>> fig = wb.plot_capability(wb.capability(wb.load_ship("supply-dp"), step_deg=90.0))
-    >>> len(fig.axes) >= 1
+    >>> cap = wb.capability(wb.load_ship("supply-dp"), step_deg=90.0)
+    >>> line = wb.plot_capability(cap).axes[0].lines[0]
+    >>> list(line.get_ydata()) == cap["wind_speed_max_m_s"] + cap["wind_speed_max_m_s"][:1]
     True
+    >>> [round(float(a), 6) for a in line.get_xdata()]  # 0, 90, 180, 270 and 0 deg, in rad
+    [0.0, 1.570796, 3.141593, 4.712389, 0.0]
     """
     from workbench.design.capability import plot_capability as _pc
 

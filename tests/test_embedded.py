@@ -12,7 +12,13 @@ from plants.errors import InputError
 from plants.nomoto import Nomoto1, Nomoto2
 from plants.registry import available_ships, load_ship
 from workbench.design.linearize import linearize, straight_run
-from workbench.design.reduction import departure, fitted_nomoto, linear_3dof, nomoto_model
+from workbench.design.reduction import (
+    departure,
+    fitted_nomoto,
+    linear_3dof,
+    nomoto_model,
+    score_along_trajectories,
+)
 
 
 def test_nomoto_of_a_nomoto1_plant_is_itself_and_departs_by_nothing():
@@ -166,3 +172,21 @@ def test_berthing_fit_is_kept_per_process_and_pool_and_equal_to_a_fresh_fit(monk
         fresh = model()
     assert fresh.f is not a.f and fresh.f.serialize() == a.f.serialize()
     assert fresh.info == a.info and a.info["samples"] == 2000
+
+
+def test_score_along_trajectories_refuses_logs_without_two_valid_ticks():
+    """R^2 over the logged ticks needs at least two samples: logs whose runs failed at
+    their first tick give a clear error naming the count, not a CasADi map error."""
+    from types import SimpleNamespace
+
+    plant = load_ship("esso-osaka-3m")
+    model = linear_3dof(plant, speed=0.2).embedded
+    names = list(plant.state_names)
+    empty = SimpleNamespace(n_valid=0, state_names=names, X=np.zeros((5, plant.nx)),
+                            U_act=np.zeros((5, plant.nu)), W=np.zeros((5, plant.nw)))
+    with pytest.raises(InputError, match=r"logs hold 0 valid tick\(s\) in all; expected at "
+                                         r"least 2"):
+        score_along_trajectories(model, plant, [empty])
+    one = SimpleNamespace(**{**vars(empty), "n_valid": 1})
+    with pytest.raises(InputError, match=r"logs hold 1 valid tick"):
+        score_along_trajectories(model, plant, [one])

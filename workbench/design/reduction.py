@@ -479,6 +479,9 @@ def score_along_trajectories(model: EmbeddedModel, plant: Plant, logs: Sequence[
         Ws.append(log.W[:n])
     X, U, W = np.vstack(Xs), np.vstack(Us), np.vstack(Ws)
     ns = X.shape[0]
+    if ns < 2:
+        raise InputError(f"logs hold {ns} valid tick(s) in all; expected at least 2 "
+                         "(R^2 needs a spread)")
     fp = plant.f.map(ns)
     true = np.asarray(fp(X.T, U.T, W.T), dtype=float).T
     ref_fc = np.asarray(fp(X.T, U.T, np.tile(wf[:, None], (1, ns))), dtype=float).T

@@ -5,7 +5,13 @@ and returns a flat dict of floats and booleans whose names carry their unit
 (``_deg``, ``_m``, ``_s`` ...). Units and limits are those of the plant object
 that ran (``ctx.plant``). Options come from the ``[metrics]`` table: ``settle``
 (s, default 120) is the time after each heading-reference change excluded from
-the steady heading error.
+the steady heading error (the start of the run counts as a change: the first
+``settle`` s are never steady).
+
+Non-finite samples (the last row of a diverged run) are left out of every RMS,
+maximum and minimum: :func:`rms` and :func:`finite_max` are over the finite
+entries, NaN when there are none. A figure "at the end" is the last logged
+sample as it is (NaN when that sample is).
 """
 
 from __future__ import annotations
@@ -18,7 +24,7 @@ from numpy.typing import NDArray
 
 from plants.angles import wrap_to_pi
 
-__all__ = ["basic", "heading", "estimation", "actuators", "rms"]
+__all__ = ["basic", "heading", "estimation", "actuators", "rms", "finite_max"]
 
 Array = NDArray[np.float64]
 
@@ -28,6 +34,19 @@ def rms(a: Array) -> float:
     a = np.asarray(a, dtype=float)
     a = a[np.isfinite(a)]
     return float(np.sqrt(np.mean(a * a))) if a.size else math.nan
+
+
+def finite_max(a: Array) -> float:
+    """Maximum of the finite entries (NaN when there are none).
+
+    Examples
+    --------
+    >>> finite_max(np.array([1.0, 3.0, np.nan])), finite_max(np.array([np.nan]))
+    (3.0, nan)
+    """
+    a = np.asarray(a, dtype=float)
+    a = a[np.isfinite(a)]
+    return float(np.max(a)) if a.size else math.nan
 
 
 def basic(ctx: Any) -> dict[str, float | bool]:
@@ -47,9 +66,9 @@ def basic(ctx: Any) -> dict[str, float | bool]:
         out["final_y_m"] = float(y[-1])
         out["distance_m"] = float(np.sum(np.hypot(np.diff(x), np.diff(y))))
     if "r" in log.state_names:
-        out["max_abs_r_deg_s"] = float(np.degrees(np.max(np.abs(log.state("r")))))
+        out["max_abs_r_deg_s"] = math.degrees(finite_max(np.abs(log.state("r"))))
     if "delta" in log.input_names:
-        out["max_abs_rudder_deg"] = float(np.degrees(np.nanmax(np.abs(log.series("act.delta")))))
+        out["max_abs_rudder_deg"] = math.degrees(finite_max(np.abs(log.series("act.delta"))))
     return out
 
 
@@ -80,15 +99,11 @@ def heading(ctx: Any) -> dict[str, float | bool]:
     for c in change:
         last_change[c:] = t[c]
     steady = t - last_change >= settle
-    fin = np.isfinite(e)
     out: dict[str, float | bool] = {
         "heading_error_rms_deg": math.degrees(rms(e)),
-        "heading_error_max_deg": float(np.degrees(np.max(np.abs(e[fin])))) if fin.any()
-        else math.nan,
-        "heading_error_steady_rms_deg": math.degrees(rms(e[steady])) if steady.any()
-        else math.nan,
-        "heading_error_steady_max_deg": float(np.degrees(np.max(np.abs(e[steady]))))
-        if steady.any() else math.nan,
+        "heading_error_max_deg": math.degrees(finite_max(np.abs(e))),
+        "heading_error_steady_rms_deg": math.degrees(rms(e[steady])),
+        "heading_error_steady_max_deg": math.degrees(finite_max(np.abs(e[steady]))),
     }
     over = 0.0
     bounds = list(change) + [t.shape[0]]
@@ -141,7 +156,8 @@ def actuators(ctx: Any) -> dict[str, float | bool]:
 
     Keys ``<input>_tracking_rms_<unit>`` and ``<input>_max_rate_<rate unit>`` with
     the input's unit suffixes (rad shown in deg: ``delta_tracking_rms_deg``,
-    ``delta_max_rate_deg_s``; rps: ``n_tracking_rms_rps``, ``n_max_rate_rps_s``).
+    ``delta_max_rate_deg_s``; rps: ``n_tracking_rms_rps``, ``n_max_rate_rps_s``);
+    the rate is the finite difference over each tick (NaN with fewer than two samples).
     """
     from workbench.sim.metrics.registry import rate_suffix, unit_suffix
 
@@ -154,6 +170,6 @@ def actuators(ctx: Any) -> dict[str, float | bool]:
         suffix, factor = unit_suffix(unit)
         c, a = log.series(f"cmd.{name}"), log.series(f"act.{name}")
         out[f"{name}_tracking_rms_{suffix}"] = factor * rms(a - c)
-        out[f"{name}_max_rate_{rate_suffix(unit)}"] = factor * float(
-            np.max(np.abs(np.diff(a) / np.diff(t)))) if t.size > 1 else 0.0
+        out[f"{name}_max_rate_{rate_suffix(unit)}"] = factor * finite_max(
+            np.abs(np.diff(a) / np.diff(t)))
     return out

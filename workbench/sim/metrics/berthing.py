@@ -94,8 +94,9 @@ def berthing(ctx: Any) -> dict[str, Any]:
         ``final_position_error_m`` (midship to berth point at the end),
         ``final_heading_error_deg``, ``final_speed_mps`` (sqrt(u^2 + v^2)),
         ``time_to_berth_s`` (first time from which position, heading and speed
-        stay within the tolerances to the end; NaN if never), ``min_quay_clearance_m``
-        (hull outline to quay over the run), ``contact`` (clearance <= 0 at any
+        stay within the tolerances to the end; NaN if never),
+        ``min_quay_clearance_m`` (hull outline to quay over the ticks with a
+        finite pose; NaN without one), ``contact`` (clearance <= 0 at any such
         tick), ``solve_time_ms`` (``median``, ``p95``, ``max`` over the controller
         samples), ``solver_failures`` (failed or late solves), the fallback
         counts ``fallback_shifted`` (shifted previous plan applied) and
@@ -129,13 +130,15 @@ def berthing(ctx: Any) -> dict[str, Any]:
         t_berth = math.nan
     outline = np.asarray(ship.outline(), dtype=float)
     clear = clearance_series(quay, outline, x, y, psi)
+    clear = clear[np.isfinite(clear)]  # a pose that is not finite has no clearance
+    min_clear = float(np.min(clear)) if clear.size else math.nan
     out: dict[str, Any] = {
         "final_position_error_m": float(pos_err[-1]),
         "final_heading_error_deg": float(np.degrees(head_err[-1])),
         "final_speed_mps": float(speed[-1]),
         "time_to_berth_s": t_berth,
-        "min_quay_clearance_m": float(np.min(clear)),
-        "contact": bool(np.min(clear) <= 0.0),
+        "min_quay_clearance_m": min_clear,
+        "contact": bool(min_clear <= 0.0),
     }
     if log.has("diag.solve_time_s"):
         out["solve_time_ms"] = _stats_ms(log.series("diag.solve_time_s"))

@@ -10,7 +10,9 @@ etc., ``ctx.plant``, ``ctx.traffic``, ``ctx.reference["waypoints"]``,
 Keys: each per-target figure is ``<key>.<target name>``; the key without a
 suffix is the figure over all targets (minimum, maximum, total or "all rules
 passed", as stated). Distances are between the ships' reference points
-(midship on the centre line) unless "outline".
+(midship on the centre line) unless "outline". A tick at which either ship's
+pose is not finite (the last row of a diverged run) is left out of the distances,
+the closest approach and the outline check; a figure with no such tick is NaN.
 
 - ``min_distance_m``, ``min_distance_L`` (over the own length).
 - ``min_outline_distance_m``: the smallest distance between the two hull
@@ -92,6 +94,7 @@ from plants.colreg import (
     ship_domain,
 )
 from plants.errors import InputError
+from workbench.sim.metrics.basic import finite_max
 from workbench.sim.metrics.path import polyline_distance
 
 __all__ = ["ShipTrack", "ColavOptions", "encounter_metrics", "colav", "hull_outline",
@@ -282,7 +285,7 @@ def _encounter(own: ShipTrack, tgt: ShipTrack, dist: Array, opt: ColavOptions,
     man = np.flatnonzero((np.abs(dev) >= math.radians(opt.manoeuvre_deg)) |
                          (np.abs(dsp) >= opt.speed_change))
     k_man = k0 + int(man[0]) if man.size else None
-    j_max = int(np.argmax(np.abs(dev)))
+    j_max = int(np.argmax(np.where(np.isfinite(dev), np.abs(dev), -1.0)))
     max_dev = float(abs(dev[j_max]))
     to_port = man.size > 0 and float(dev[j_max]) < 0.0 and max_dev >= math.radians(
         opt.manoeuvre_deg)
@@ -291,8 +294,9 @@ def _encounter(own: ShipTrack, tgt: ShipTrack, dist: Array, opt: ColavOptions,
     out["max_course_change_deg"] = math.degrees(max_dev)
     out["first_manoeuvre_time_s"] = float(own.t[k_man]) if k_man is not None else math.nan
     out["tcpa_at_manoeuvre_s"] = float(tcpa[k_man]) if k_man is not None else math.nan
-    apparent = max_dev >= math.radians(opt.apparent_deg) or float(np.min(dsp)) <= (
-        -opt.apparent_speed)
+    dsp_fin = dsp[np.isfinite(dsp)]
+    apparent = max_dev >= math.radians(opt.apparent_deg) or bool(
+        dsp_fin.size and float(np.min(dsp_fin)) <= -opt.apparent_speed)
     safe = float(np.min(dist[k0:])) >= opt.safe_distance_m
     sit = enc.situation
     if enc.role == "give-way":
@@ -368,15 +372,17 @@ def encounter_metrics(own: ShipTrack, targets: Sequence[ShipTrack],
             raise InputError(f"target {tg.name!r}: {tg.x.shape[0]} samples, the own ship has {n}")
         if not tg.length > 0:
             raise InputError(f"target {tg.name!r} length = {tg.length!r}: expected > 0 m")
-        ok = np.isfinite(tg.x) & np.isfinite(tg.y)
+        # both positions known (a diverged own ship's last row is not)
+        ok = np.isfinite(tg.x) & np.isfinite(tg.y) & np.isfinite(own.x) & np.isfinite(own.y)
         dist = np.where(ok, np.hypot(tg.x - own.x, tg.y - own.y), np.inf)
         m: dict[str, float | bool] = {}
-        dmin = float(np.min(dist)) if n else math.nan
+        dmin = float(np.min(dist[ok])) if ok.any() else math.nan
         m["min_distance_m"] = dmin
         m["min_distance_L"] = dmin / own.length
         r_own = float(np.max(np.hypot(*own.polygon().T)))
         r_tgt = float(np.max(np.hypot(*tg.polygon().T)))
-        cand = np.flatnonzero(ok & (dist - r_own - r_tgt <= dmin))
+        cand = np.flatnonzero(ok & np.isfinite(own.psi) & np.isfinite(tg.psi)
+                              & (dist - r_own - r_tgt <= dmin))
         d_out, hit = outline_distances(own, tg, cand)
         m["min_outline_distance_m"] = float(np.min(d_out)) if cand.size else math.nan
         m["collision"] = bool(np.any(hit))
@@ -390,7 +396,9 @@ def encounter_metrics(own: ShipTrack, targets: Sequence[ShipTrack],
             out[f"{k}.{tg.name}"] = v
     if per:
         vals = list(per.values())
-        out["min_distance_m"] = min(float(v["min_distance_m"]) for v in vals)
+        dd = [float(v["min_distance_m"]) for v in vals
+              if math.isfinite(float(v["min_distance_m"]))]
+        out["min_distance_m"] = min(dd) if dd else math.nan
         out["min_distance_L"] = out["min_distance_m"] / own.length
         od = [float(v["min_outline_distance_m"]) for v in vals
               if math.isfinite(float(v["min_outline_distance_m"]))]
@@ -417,8 +425,8 @@ def encounter_metrics(own: ShipTrack, targets: Sequence[ShipTrack],
         wp = np.asarray(route, dtype=float)
         t_arr = arrival_time(own.t, own.x, own.y, wp)
         upto = own.t <= t_arr if math.isfinite(t_arr) else np.ones(n, dtype=bool)
-        out["route_deviation_max_m"] = float(np.max(polyline_distance(own.x[upto], own.y[upto],
-                                                                      wp)))
+        out["route_deviation_max_m"] = finite_max(polyline_distance(own.x[upto], own.y[upto],
+                                                                    wp))
         if baseline_arrival_s is not None:
             out["time_lost_s"] = t_arr - float(baseline_arrival_s)
     return out

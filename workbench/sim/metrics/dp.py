@@ -12,6 +12,8 @@ reference heading:
   run, from the actual shaft speeds (f = k n|n|) or azimuth forces, -;
 - ``allocation_error_rms``: RMS of the allocation error |B f - tau_c| with each DOF
   divided by its thrust capacity (controller diagnostic ``alloc_error``), -.
+
+Non-finite samples (the last row of a diverged run) are left out of every figure.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from plants.angles import wrap_to_pi
-from workbench.sim.metrics.basic import rms
+from workbench.sim.metrics.basic import finite_max, rms
 
 __all__ = ["station_keeping"]
 
@@ -59,8 +61,9 @@ def station_keeping(ctx: Any) -> dict[str, float | bool]:
     if pos is not None:
         d = np.hypot(log.state("x") - pos[0], log.state("y") - pos[1])
         out["position_error_rms_m"] = rms(d)
-        out["position_error_max_m"] = float(np.max(d))
-        out["position_error_r95_m"] = float(np.percentile(d, 95.0))
+        out["position_error_max_m"] = finite_max(d)
+        fin = d[np.isfinite(d)]
+        out["position_error_r95_m"] = float(np.percentile(fin, 95.0)) if fin.size else math.nan
     if log.has("ref.psi_d"):
         e = np.asarray(wrap_to_pi(log.state("psi") - log.series("ref.psi_d")))
         out["heading_error_rms_deg"] = math.degrees(rms(e))

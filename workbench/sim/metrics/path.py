@@ -42,6 +42,9 @@ Definitions (true state of the plant, not the estimate):
   of ``act.delta``).
 - ``legs_completed``: legs whose end was switched past; ``path_finished``:
   the last waypoint was reached.
+
+Non-finite samples (the last row of a diverged run) are left out of every RMS and
+maximum (NaN when no sample is finite).
 """
 
 from __future__ import annotations
@@ -52,6 +55,7 @@ from typing import Any
 import numpy as np
 
 from plants.angles import wrap_to_pi
+from workbench.sim.metrics.basic import finite_max
 from workbench.sim.series import forward_fill
 
 __all__ = ["path_following", "cross_track_series", "polyline_distance", "saturated_fraction",
@@ -128,17 +132,20 @@ def polyline_distance(x: np.ndarray, y: np.ndarray, waypoints: np.ndarray) -> np
 def saturated_fraction(ctx: Any) -> float:
     """Share of ticks with the actual rudder at its limit (NaN without a rudder).
 
-    The limit is the saturation the run's rudder actuator applied
-    (``ctx.limits["delta"]``, rad); a tick counts when ``|act.delta| >= limit - 1e-6``
-    rad.
+    The limits are the saturation the run's rudder actuator applied
+    (``ctx.limits["delta"]`` = (lower, upper), rad); a tick counts when
+    ``act.delta >= upper - 1e-6`` or ``act.delta <= lower + 1e-6`` rad (for the
+    symmetric limits of :func:`workbench.dynamics.actuators.build_actuators`:
+    ``|act.delta| >= limit - 1e-6``). Ticks without a finite rudder angle are
+    left out of the share.
     """
     log = ctx.log
     if "delta" not in log.input_names:
         return math.nan
-    lim = ctx.limit("delta")
-    d = np.abs(log.series("act.delta"))
+    lo, hi = (float(v) for v in ctx.limits.get("delta", (-math.inf, math.inf)))
+    d = np.asarray(log.series("act.delta"), dtype=float)
     d = d[np.isfinite(d)]
-    return float(np.mean(d >= lim - 1e-6)) if d.size else math.nan
+    return float(np.mean((d >= hi - 1e-6) | (d <= lo + 1e-6))) if d.size else math.nan
 
 
 def _logged_turn_radius(log: Any) -> float:
@@ -212,9 +219,9 @@ def path_following(ctx: Any) -> dict[str, float | bool]:
     dev = polyline_distance(x[:n_path], y[:n_path], wp)
     out: dict[str, float | bool] = {
         "path_deviation_rms_m": _rms(dev),
-        "path_deviation_max_m": float(np.max(dev)) if dev.size else math.nan,
+        "path_deviation_max_m": finite_max(dev),
         "cross_track_rms_m": _rms(flown),
-        "cross_track_max_m": float(np.max(flown)) if flown.size else math.nan,
+        "cross_track_max_m": finite_max(flown),
         "cross_track_steady_rms_m": _rms(ye[steady]),
         "cross_track_steady_max_m": float(np.max(np.abs(ye[steady]))) if steady.any()
         else math.nan,

@@ -16,6 +16,12 @@ Each entry has
   ``"true"``/``"false"`` (the good value of a flag) or ``"none"`` (a
   descriptive figure with no better direction).
 
+"Over every tick of the run" means the logged ticks (``log.n_valid`` rows) whose
+value is finite: a diverged run's last row (NaN or inf) is left out of every RMS,
+maximum and minimum, and a figure with no finite tick is NaN; a figure "at
+the end" is the last logged row as it is. A share (``*_fraction``) is 0-1, never a
+percentage.
+
 ``workbench metrics --json`` lists the table.
 """
 

@@ -7,6 +7,7 @@
 
 The roll angle is the true state of the plant that ran (``ctx.log``), never an
 estimate or a sensor reading. A plant without ``phi`` gives no roll keys.
+Non-finite samples (the last row of a diverged run) are left out.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from workbench.sim.metrics.basic import rms
+from workbench.sim.metrics.basic import finite_max, rms
 
 __all__ = ["roll"]
 
@@ -28,7 +29,7 @@ def roll(ctx: Any) -> dict[str, float | bool]:
         return {}
     phi = np.asarray(log.state("phi"), dtype=float)
     out: dict[str, float | bool] = {
-        "roll_max_deg": math.degrees(float(np.max(np.abs(phi)))),
+        "roll_max_deg": math.degrees(finite_max(np.abs(phi))),
         "roll_rms_deg": math.degrees(rms(phi)),
     }
     if "roll_limit" in ctx.options:

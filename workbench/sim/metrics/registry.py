@@ -129,10 +129,10 @@ REGISTRY: dict[str, dict[str, str]] = {
                                 f"maximum |wrap(psi - psi_d)|, true heading, {_WHOLE}"),
     "heading_error_steady_rms_deg": _e(
         "deg", "lower", "RMS of wrap(psi - psi_d) over the ticks at least [metrics] settle s "
-        "after the latest reference change"),
+        "after the latest reference change (the run's start counts as one)"),
     "heading_error_steady_max_deg": _e(
         "deg", "lower", "maximum |wrap(psi - psi_d)| over the ticks at least [metrics] settle "
-        "s after the latest reference change"),
+        "s after the latest reference change (the run's start counts as one)"),
     "overshoot_deg": _e("deg", "lower", "largest excursion past a new heading set-point, in "
                         "the direction of the step, over all steps"),
     "rudder_rate_rms_deg_s": _e("deg/s", "lower",
@@ -206,10 +206,10 @@ REGISTRY: dict[str, dict[str, str]] = {
                                    f"plant's low-frequency (manoeuvring) heading, {_WHOLE}"),
     "heading_error_lf_steady_rms_deg": _e(
         "deg", "lower", "RMS of wrap(psi - psi_d), psi the LF heading, over the ticks at least "
-        "[metrics] settle s after the latest reference change"),
+        "[metrics] settle s after the latest reference change (the run's start counts as one)"),
     "rudder_rate_steady_rms_deg_s": _e(
         "deg/s", "lower", "RMS of the actual rudder rate over the ticks at least [metrics] "
-        "settle s after the latest reference change"),
+        "settle s after the latest reference change (the run's start counts as one)"),
     "heading_wf_rms_deg": _e("deg", "none", "RMS of the wave-frequency heading the sea adds "
                              f"to the compass reading, {_WHOLE}"),
     # dynamic positioning

@@ -11,8 +11,9 @@ The plant state is the low-frequency (LF, manoeuvring) motion; the wave-frequenc
   deg/s (the same definition as the ``heading`` set);
 - ``rudder_rate_steady_rms_deg_s``, ``heading_error_lf_steady_rms_deg``: the same
   two over the steady ticks, at least ``[metrics] settle`` s (default 120) after
-  the latest heading-reference change (what the wave filter does while holding a
-  course, without the step manoeuvres that dominate the whole-run figures).
+  the latest heading-reference change, the run's start counting as one (what the
+  wave filter does while holding a course, without the step manoeuvres that
+  dominate the whole-run figures).
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ The plant state is the low-frequency (LF, manoeuvring) motion; the wave-frequenc
   two over the steady ticks, at least ``[metrics] settle`` s (default 120) after
   the latest heading-reference change, the run's start counting as one (what the
   wave filter does while holding a course, without the step manoeuvres that
-  dominate the whole-run figures).
+  dominate the whole-run figures); left out when no tick is steady.
 """
 
 from __future__ import annotations

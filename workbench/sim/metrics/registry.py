@@ -16,6 +16,12 @@ Each entry has
   ``"true"``/``"false"`` (the good value of a flag) or ``"none"`` (a
   descriptive figure with no better direction).
 
+"Over every tick of the run" means the logged ticks (``log.n_valid`` rows) whose
+value is finite: a diverged run's last row (NaN or inf) is left out of every RMS,
+maximum and minimum, and a figure with no finite tick is NaN; a figure "at
+the end" is the last logged row as it is. A share (``*_fraction``) is 0-1, never a
+percentage.
+
 ``workbench metrics --json`` lists the table.
 """
 
@@ -123,10 +129,10 @@ REGISTRY: dict[str, dict[str, str]] = {
                                 f"maximum |wrap(psi - psi_d)|, true heading, {_WHOLE}"),
     "heading_error_steady_rms_deg": _e(
         "deg", "lower", "RMS of wrap(psi - psi_d) over the ticks at least [metrics] settle s "
-        "after the latest reference change"),
+        "after the latest reference change (the run's start counts as one)"),
     "heading_error_steady_max_deg": _e(
         "deg", "lower", "maximum |wrap(psi - psi_d)| over the ticks at least [metrics] settle "
-        "s after the latest reference change"),
+        "s after the latest reference change (the run's start counts as one)"),
     "overshoot_deg": _e("deg", "lower", "largest excursion past a new heading set-point, in "
                         "the direction of the step, over all steps"),
     "rudder_rate_rms_deg_s": _e("deg/s", "lower",
@@ -200,10 +206,10 @@ REGISTRY: dict[str, dict[str, str]] = {
                                    f"plant's low-frequency (manoeuvring) heading, {_WHOLE}"),
     "heading_error_lf_steady_rms_deg": _e(
         "deg", "lower", "RMS of wrap(psi - psi_d), psi the LF heading, over the ticks at least "
-        "[metrics] settle s after the latest reference change"),
+        "[metrics] settle s after the latest reference change (the run's start counts as one)"),
     "rudder_rate_steady_rms_deg_s": _e(
         "deg/s", "lower", "RMS of the actual rudder rate over the ticks at least [metrics] "
-        "settle s after the latest reference change"),
+        "settle s after the latest reference change (the run's start counts as one)"),
     "heading_wf_rms_deg": _e("deg", "none", "RMS of the wave-frequency heading the sea adds "
                              f"to the compass reading, {_WHOLE}"),
     # dynamic positioning

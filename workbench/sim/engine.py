@@ -1064,15 +1064,16 @@ def new_log(cl: ClosedLoop) -> RunLog:
     return log
 
 
-def run_context(cl: ClosedLoop, log: RunLog) -> RunContext:
+def run_context(cl: ClosedLoop, log: RunLog, status: str = "ok") -> RunContext:
     """The :class:`~workbench.sim.metrics.context.RunContext` of a run of ``cl``: the
-    plant that ran, the limits its actuators applied, its reference and traffic."""
+    plant that ran, the limits its actuators applied, its reference and traffic, and
+    ``status``, how its tick loop ended."""
     rerun = None
     if cl.traffic:
         def rerun() -> RunLog:
             return _log_without_traffic(cl)
     return context_from(log, cl.scenario, cl.plant, cl.actuators, cl.reference,
-                        tuple(tg.info for tg in cl.traffic), rerun)
+                        tuple(tg.info for tg in cl.traffic), rerun, status)
 
 
 def compute_metrics(ctx: RunContext) -> dict[str, float | bool]:
@@ -1236,7 +1237,7 @@ def finish(cl: ClosedLoop, log: RunLog, status: str, message: str, *, wall: floa
     """
     _hold_estimates(log)
     sim = max(0, log.n_valid - 1) * cl.tick
-    metrics, status, message = finish_metrics(run_context(cl, log), status, message,
+    metrics, status, message = finish_metrics(run_context(cl, log, status), status, message,
                                               lambda: _fault_counts(cl, log))
     res = RunResult(
         scenario=cl.scenario.name,

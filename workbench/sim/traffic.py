@@ -406,7 +406,8 @@ def build_traffic(tables: Sequence[Mapping[str, Any]], scenario: Any, t: Array,
             continue
         plant = load_ship(tab["ship"])
         info = TargetInfo(name, tab["ship"], "plant", float(plant.length), float(plant.beam),
-                          mmsi)
+                          mmsi, tuple((float(a), float(b)) for a, b in np.asarray(
+                              plant.outline(), dtype=float)))
         xs, us = plant.straight_run(speed)
         xs = np.array(xs, dtype=float)
         xs[plant.state_index("x")] = x0

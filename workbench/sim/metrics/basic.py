@@ -11,13 +11,18 @@ the steady heading error (the start of the run counts as a change: the first
 Non-finite samples (the last row of a diverged run) are left out of every RMS,
 maximum and minimum: :func:`rms` and :func:`finite_max` are over the finite
 entries, NaN when there are none. A figure "at the end" is the last logged
-sample as it is (NaN when that sample is).
+sample as it is (NaN when that sample is). NumPy's invalid-value warnings that
+such a row raises on its way to the NaN that is left out (``inf - inf``,
+``inf * 0``, ``cos(inf)``) are silenced where the sets compute
+(:func:`quiet_nonfinite`); the values are the same.
 """
 
 from __future__ import annotations
 
+import functools
 import math
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,6 +32,23 @@ from plants.angles import wrap_to_pi
 __all__ = ["basic", "heading", "estimation", "actuators", "rms", "finite_max"]
 
 Array = NDArray[np.float64]
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def quiet_nonfinite(fn: F) -> F:
+    """``fn`` run under ``np.errstate(invalid="ignore")``.
+
+    A diverged run's last row is inf or NaN; arithmetic on it gives NaN (which the
+    metrics leave out) and NumPy's "invalid value encountered" RuntimeWarning. The
+    warning says nothing about the run, so a metric set is wrapped in this; no
+    value changes (the error state only decides whether NumPy warns).
+    """
+    @functools.wraps(fn)
+    def quiet(*args: Any, **kwargs: Any) -> Any:
+        with np.errstate(invalid="ignore"):
+            return fn(*args, **kwargs)
+
+    return cast(F, quiet)
 
 
 def rms(a: Array) -> float:
@@ -49,15 +71,28 @@ def finite_max(a: Array) -> float:
     return float(np.max(a)) if a.size else math.nan
 
 
+def rudder_input(ctx: Any) -> str | None:
+    """The run's rudder input (:attr:`~workbench.sim.metrics.context.RunContext.rudder`),
+    None without one; for a context object without that attribute, ``delta`` when the
+    log has it."""
+    if hasattr(ctx, "rudder"):
+        return ctx.rudder
+    return "delta" if "delta" in ctx.log.input_names else None
+
+
 def basic(ctx: Any) -> dict[str, float | bool]:
     """Completion, simulated time, final position, distance run, max yaw rate and rudder.
 
-    ``completed`` is true when the run reached the scenario's duration.
+    ``completed`` is true when the run reached the scenario's duration with status
+    ``"ok"`` (``ctx.status``): a run that diverged or failed at its final row has
+    every row logged but did not complete. The rudder is the run's rudder input
+    (``ctx.rudder``, the ``[actuators.rudder] input``).
     """
     log = ctx.log
     t = log.time
     out: dict[str, float | bool] = {
-        "completed": bool(log.n_valid == log.t.shape[0]),
+        "completed": bool(log.n_valid == log.t.shape[0]
+                          and getattr(ctx, "status", "ok") == "ok"),
         "sim_time_s": float(t[-1]) if t.size else 0.0,
     }
     if "x" in log.state_names and "y" in log.state_names:
@@ -67,11 +102,14 @@ def basic(ctx: Any) -> dict[str, float | bool]:
         out["distance_m"] = float(np.sum(np.hypot(np.diff(x), np.diff(y))))
     if "r" in log.state_names:
         out["max_abs_r_deg_s"] = math.degrees(finite_max(np.abs(log.state("r"))))
-    if "delta" in log.input_names:
-        out["max_abs_rudder_deg"] = math.degrees(finite_max(np.abs(log.series("act.delta"))))
+    rudder = rudder_input(ctx)
+    if rudder is not None:
+        out["max_abs_rudder_deg"] = math.degrees(finite_max(np.abs(log.series(
+            f"act.{rudder}"))))
     return out
 
 
+@quiet_nonfinite
 def heading(ctx: Any) -> dict[str, float | bool]:
     """Heading tracking: error RMS and maximum (whole run and steady), overshoot, rudder.
 
@@ -113,8 +151,9 @@ def heading(ctx: Any) -> dict[str, float | bool]:
         if seg.size and step != 0:
             over = max(over, float(np.max(np.sign(step) * seg)))
     out["overshoot_deg"] = math.degrees(over)
-    if "delta" in log.input_names:
-        d = log.series("act.delta")
+    rudder = rudder_input(ctx)
+    if rudder is not None:
+        d = log.series(f"act.{rudder}")
         out["rudder_rate_rms_deg_s"] = math.degrees(rms(np.diff(d) / np.diff(t)))
         out["rudder_rms_deg"] = math.degrees(rms(d))
     return out
@@ -125,6 +164,7 @@ def _units(plant: Any, kind: str) -> dict[str, str]:
     return {sig.name: sig.unit for sig in getattr(plant, kind)}
 
 
+@quiet_nonfinite
 def estimation(ctx: Any) -> dict[str, float | bool]:
     """RMS of estimate minus truth over the whole run for every estimated state.
 
@@ -132,7 +172,13 @@ def estimation(ctx: Any) -> dict[str, float | bool]:
     (:func:`workbench.sim.metrics.registry.unit_suffix`): angles in deg
     (``est_psi_rms_deg``, wrapped), angular rates in deg/s (``est_r_rms_deg_s``),
     positions in m, speeds in m/s (``_mps``).
+
+    A state whose unit has no key suffix (a unit other than those of
+    :func:`~workbench.sim.metrics.registry.unit_suffix`, or a state the plant's
+    ``STATES`` do not list) is left out: every key the set reports is one the
+    registry describes with its unit; the other estimated states are scored.
     """
+    from plants.errors import InputError
     from workbench.sim.metrics.registry import unit_suffix
 
     log = ctx.log
@@ -142,11 +188,14 @@ def estimation(ctx: Any) -> dict[str, float | bool]:
         key = f"est.{name}"
         if not log.has(key):
             continue
-        err = log.series(key) - log.state(name)
         unit = units.get(name, "")
+        try:
+            suffix, factor = unit_suffix(unit)
+        except InputError:  # no key suffix: left out (docstring)
+            continue
+        err = log.series(key) - log.state(name)
         if unit == "rad":
             err = np.asarray(wrap_to_pi(err))
-        suffix, factor = unit_suffix(unit)
         out[f"est_{name}_rms_{suffix}"] = factor * rms(err)
     return out
 

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from plants.angles import wrap_to_pi
 from plants.geometry import Quay
+from workbench.sim.metrics.basic import quiet_nonfinite
 
 __all__ = ["berthing", "berth_geometry", "clearance_series", "TimingStats"]
 
@@ -85,6 +86,7 @@ def _stats_ms(values: Array) -> TimingStats:
                        max=float(np.max(v)))
 
 
+@quiet_nonfinite
 def berthing(ctx: Any) -> dict[str, Any]:
     """Final pose error, time to berth, quay clearance, contact and NMPC statistics.
 

@@ -17,8 +17,10 @@ the closest approach and the outline check; a figure with no such tick is NaN.
 - ``min_distance_m``, ``min_distance_L`` (over the own length).
 - ``min_outline_distance_m``: the smallest distance between the two hull
   outlines as polygons (``shapely``; the outline of
-  :meth:`plants.core.Plant.outline` for the own ship and for targets, from their
-  length and beam); ``collision``: the outlines intersect at some tick.
+  :meth:`plants.core.Plant.outline` of the plant object that ran, for the own
+  ship (``ctx.plant``) and for a full-plant target (its ``TargetInfo.outline``);
+  a kinematic target's from its length and beam, :func:`hull_outline`);
+  ``collision``: the outlines intersect at some tick.
 - ``time_in_domain_s``: time the own ship's reference point is inside the
   target's ship domain (Fujii & Tanaka 1971 ellipse, :mod:`plants.colreg`; the
   ``colav_domain`` option names another); overall: inside any target's domain.
@@ -94,7 +96,7 @@ from plants.colreg import (
     ship_domain,
 )
 from plants.errors import InputError
-from workbench.sim.metrics.basic import finite_max
+from workbench.sim.metrics.basic import finite_max, quiet_nonfinite
 from workbench.sim.metrics.path import polyline_distance
 
 __all__ = ["ShipTrack", "ColavOptions", "encounter_metrics", "colav", "hull_outline",
@@ -331,6 +333,7 @@ def _encounter(own: ShipTrack, tgt: ShipTrack, dist: Array, opt: ColavOptions,
     return out
 
 
+@quiet_nonfinite
 def encounter_metrics(own: ShipTrack, targets: Sequence[ShipTrack],
                       route: Array | None = None, baseline_arrival_s: float | None = None,
                       options: ColavOptions | None = None) -> dict[str, float | bool]:
@@ -440,6 +443,7 @@ def _over_ground(t: Array, x: Array, y: Array) -> tuple[Array, Array]:
     return np.hypot(vn, ve), np.arctan2(ve, vn)
 
 
+@quiet_nonfinite
 def colav(ctx: Any, scenario: Any = None) -> dict[str, float | bool]:
     """The ``colav`` metric set of a run context (module docstring).
 
@@ -473,8 +477,10 @@ def colav(ctx: Any, scenario: Any = None) -> dict[str, float | bool]:
             tcog = np.asarray(log.series(pre + "cog")[:n], dtype=float)
         else:
             tsog, tcog = _over_ground(t, tx, ty)
+        shape = getattr(info, "outline", None)  # the target plant's hull, None: L and B
         targets.append(ShipTrack(str(info.name), t, tx, ty, tpsi, tsog, tcog,
-                                 float(info.length), float(info.beam)))
+                                 float(info.length), float(info.beam),
+                                 None if shape is None else np.asarray(shape, dtype=float)))
     ref = ctx.reference or {}
     route = ref.get("waypoints")
     route = None if route is None else np.asarray(route, dtype=float)

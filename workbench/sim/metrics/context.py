@@ -39,6 +39,11 @@ class TargetInfo:
         m.
     mmsi : int
         The target's MMSI (its AIS identity).
+    outline : tuple of (float, float), optional
+        Hull outline of the target plant that ran (:meth:`plants.core.Plant.outline`,
+        body axes x forward, y starboard, m), as its traffic record's ``outline``;
+        None for a kinematic target (or a record without one): the outline of its
+        length and beam (:func:`workbench.sim.metrics.colav.hull_outline`).
     """
 
     name: str
@@ -47,6 +52,7 @@ class TargetInfo:
     length: float
     beam: float
     mmsi: int
+    outline: tuple[tuple[float, float], ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -75,6 +81,12 @@ class RunContext:
         The target ships (empty without traffic).
     options : mapping
         The scenario's ``[metrics]`` table.
+    rerun : callable, optional
+        ``() -> RunLog`` of the same run without traffic.
+    status : str
+        How the tick loop ended: ``"ok"``, ``"diverged"`` or ``"error"`` (the
+        :class:`~workbench.sim.engine.RunResult` statuses; ``"ok"`` unless the
+        builder of the context says otherwise).
     """
 
     log: Any
@@ -86,6 +98,7 @@ class RunContext:
     traffic: tuple[TargetInfo, ...] = ()
     options: Mapping[str, Any] = field(default_factory=dict)
     rerun: Callable[[], Any] | None = field(default=None, repr=False, compare=False)
+    status: str = "ok"
     _cache: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     def option(self, key: str, default: float) -> float:
@@ -96,6 +109,15 @@ class RunContext:
     def length(self) -> float:
         """Length of the plant that ran, m."""
         return float(self.plant.length)
+
+    @property
+    def rudder(self) -> str | None:
+        """Name of the run's rudder input: the scenario's ``[actuators.rudder] input``
+        (default ``"delta"``), the input the steering gear drove; None when the log
+        has no such input (a plant without a rudder)."""
+        data = getattr(self.scenario, "data", None) or {}
+        name = str(data.get("actuators", {}).get("rudder", {}).get("input", "delta"))
+        return name if name in self.log.input_names else None
 
     def limit(self, name: str) -> float:
         """Symmetric magnitude of the saturation applied to input ``name``
@@ -122,7 +144,7 @@ class RunContext:
 def context_from(log: Any, scenario: Any, plant: Any, actuators: Any = None,
                  reference: Mapping[str, Any] | None = None,
                  traffic: tuple[TargetInfo, ...] = (),
-                 rerun: Callable[[], Any] | None = None) -> RunContext:
+                 rerun: Callable[[], Any] | None = None, status: str = "ok") -> RunContext:
     """A :class:`RunContext` from a log, a scenario, the plant and its actuators.
 
     Parameters
@@ -139,6 +161,8 @@ def context_from(log: Any, scenario: Any, plant: Any, actuators: Any = None,
     traffic : tuple of TargetInfo
     rerun : callable, optional
         ``() -> RunLog`` of the same run without traffic (for :meth:`RunContext.without_traffic`).
+    status : str
+        How the tick loop ended (``"ok"``, ``"diverged"``, ``"error"``); default ``"ok"``.
 
     Returns
     -------
@@ -160,4 +184,5 @@ def context_from(log: Any, scenario: Any, plant: Any, actuators: Any = None,
         reference = ref
     return RunContext(log, scenario, plant, limits, rates,
                       {k: v for k, v in reference.items() if k not in ("psi_d", "tracks")},
-                      tuple(traffic), dict(scenario.data.get("metrics", {})), rerun)
+                      tuple(traffic), dict(scenario.data.get("metrics", {})), rerun,
+                      str(status))

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from plants.angles import wrap_to_pi
-from workbench.sim.metrics.basic import finite_max, rms
+from workbench.sim.metrics.basic import finite_max, quiet_nonfinite, rms
 
 __all__ = ["station_keeping"]
 
@@ -50,6 +50,7 @@ def _utilisation(log: Any, plant: Any) -> float:
     return best
 
 
+@quiet_nonfinite
 def station_keeping(ctx: Any) -> dict[str, float | bool]:
     """Position/heading errors, thrust utilisation and allocation error (module docstring).
 

@@ -31,15 +31,16 @@ Definitions (true state of the plant, not the estimate):
   ``steady_fraction``: share of the run's ticks counted.
 - ``rudder_saturated_fraction``: share of the run's ticks at which the actual
   rudder angle is at its limit (within 1e-6 rad; the limit is the one the
-  run's rudder actuator applied, ``ctx.limits["delta"]``: ``[actuators.rudder]
-  limit`` or the rudder limit of the plant object that ran).
+  run's rudder actuator applied, ``ctx.limits[ctx.rudder]``: ``[actuators.rudder]
+  limit`` or the rudder limit of the plant object that ran; the rudder is the
+  input ``[actuators.rudder] input`` names, ``delta`` by default).
 - ``sog_rms_error_mps``, ``cog_rms_error_deg``: RMS of the observer's SOG and
   COG (``est.sog``, ``est.cog``) against the true ``hypot(u, v)`` and
   ``psi + atan2(v, u)`` over the whole run; with ``estimation_warmup`` s > 0
   (default 0) also ``sog_rms_error_after_warmup_mps`` and
   ``cog_rms_error_after_warmup_deg`` on the ticks after it.
 - ``rudder_rate_rms_deg_s``: RMS of the actual rudder rate (finite differences
-  of ``act.delta``).
+  of ``act.<rudder>``, ``act.delta`` by default).
 - ``legs_completed``: legs whose end was switched past; ``path_finished``:
   the last waypoint was reached.
 
@@ -55,7 +56,7 @@ from typing import Any
 import numpy as np
 
 from plants.angles import wrap_to_pi
-from workbench.sim.metrics.basic import finite_max
+from workbench.sim.metrics.basic import finite_max, quiet_nonfinite, rudder_input
 from workbench.sim.series import forward_fill
 
 __all__ = ["path_following", "cross_track_series", "polyline_distance", "saturated_fraction",
@@ -133,17 +134,19 @@ def saturated_fraction(ctx: Any) -> float:
     """Share of ticks with the actual rudder at its limit (NaN without a rudder).
 
     The limits are the saturation the run's rudder actuator applied
-    (``ctx.limits["delta"]`` = (lower, upper), rad); a tick counts when
-    ``act.delta >= upper - 1e-6`` or ``act.delta <= lower + 1e-6`` rad (for the
+    (``ctx.limits[rudder]`` = (lower, upper), rad, ``rudder`` the run's rudder
+    input ``ctx.rudder``, ``delta`` by default); a tick counts when
+    ``act.<rudder> >= upper - 1e-6`` or ``act.<rudder> <= lower + 1e-6`` rad (for the
     symmetric limits of :func:`workbench.dynamics.actuators.build_actuators`:
-    ``|act.delta| >= limit - 1e-6``). Ticks without a finite rudder angle are
+    ``|act.<rudder>| >= limit - 1e-6``). Ticks without a finite rudder angle are
     left out of the share.
     """
     log = ctx.log
-    if "delta" not in log.input_names:
+    rudder = rudder_input(ctx)
+    if rudder is None:
         return math.nan
-    lo, hi = (float(v) for v in ctx.limits.get("delta", (-math.inf, math.inf)))
-    d = np.asarray(log.series("act.delta"), dtype=float)
+    lo, hi = (float(v) for v in ctx.limits.get(rudder, (-math.inf, math.inf)))
+    d = np.asarray(log.series(f"act.{rudder}"), dtype=float)
     d = d[np.isfinite(d)]
     return float(np.mean((d >= hi - 1e-6) | (d <= lo + 1e-6))) if d.size else math.nan
 
@@ -194,6 +197,7 @@ def _rms(a: np.ndarray) -> float:
     return float(np.sqrt(np.mean(a * a))) if a.size else math.nan
 
 
+@quiet_nonfinite
 def path_following(ctx: Any) -> dict[str, float | bool]:
     """The ``path`` metric set (see the module docstring for the definitions)."""
     log = ctx.log
@@ -246,8 +250,9 @@ def path_following(ctx: Any) -> dict[str, float | bool]:
         out["cog_rms_error_deg"] = math.degrees(_rms(e_cog))
         if warm > 0:
             out["cog_rms_error_after_warmup_deg"] = math.degrees(_rms(e_cog[after]))
-    if "delta" in log.input_names:
-        d = log.series("act.delta")
+    rudder = rudder_input(ctx)
+    if rudder is not None:
+        d = log.series(f"act.{rudder}")
         out["rudder_rate_rms_deg_s"] = math.degrees(_rms(np.diff(d) / np.diff(t)))
         out["rudder_saturated_fraction"] = saturated_fraction(ctx)
     return out

@@ -24,11 +24,12 @@ from typing import Any
 import numpy as np
 
 from plants.angles import wrap_to_pi
-from workbench.sim.metrics.basic import rms
+from workbench.sim.metrics.basic import quiet_nonfinite, rms, rudder_input
 
 __all__ = ["wave_heading"]
 
 
+@quiet_nonfinite
 def wave_heading(ctx: Any) -> dict[str, float | bool]:
     """LF heading error, WF heading and rudder-rate RMS of a run (see the module docstring)."""
     log = ctx.log
@@ -49,8 +50,9 @@ def wave_heading(ctx: Any) -> dict[str, float | bool]:
         steady = t - last_change >= settle
         if steady.any():
             out["heading_error_lf_steady_rms_deg"] = math.degrees(rms(e[steady]))
-    if "delta" in log.input_names and t.size > 1:
-        d = log.series("act.delta")
+    rudder = rudder_input(ctx)
+    if rudder is not None and t.size > 1:
+        d = log.series(f"act.{rudder}")
         rate = np.diff(d) / np.diff(t)
         out["rudder_rate_rms_deg_s"] = math.degrees(rms(rate))
         if steady is not None and steady[1:].any():

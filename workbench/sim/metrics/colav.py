@@ -247,7 +247,7 @@ def arrival_time(t: Array, x: Array, y: Array, waypoints: Array) -> float:
     if ll == 0.0:
         return math.nan
     s = ((x - a[0]) * e[0] + (y - a[1]) * e[1]) / ll
-    k = np.flatnonzero(s >= ll)
+    k = np.flatnonzero(np.isfinite(s) & (s >= ll))  # a non-finite row never arrives
     return float(t[k[0]]) if k.size else math.nan
 
 
@@ -435,6 +435,13 @@ def encounter_metrics(own: ShipTrack, targets: Sequence[ShipTrack],
     return out
 
 
+def _nan_if_not_finite(a: Array) -> Array:
+    """``a`` as floats with inf entries made NaN: a diverged row is left out whether it
+    failed to inf or to NaN (its inf would reach the neighbours' SOG and COG)."""
+    a = np.asarray(a, dtype=float)
+    return np.where(np.isfinite(a), a, np.nan)
+
+
 def _over_ground(t: Array, x: Array, y: Array) -> tuple[Array, Array]:
     """SOG and COG from positions (central differences), m/s and rad."""
     if t.size < 2:
@@ -461,7 +468,7 @@ def colav(ctx: Any, scenario: Any = None) -> dict[str, float | bool]:
     log = ctx.log
     n = int(getattr(log, "n_valid", log.time.size))
     t = np.asarray(log.time[:n], dtype=float)
-    x, y, psi = (np.asarray(log.state(s)[:n], dtype=float) for s in ("x", "y", "psi"))
+    x, y, psi = (_nan_if_not_finite(log.state(s)[:n]) for s in ("x", "y", "psi"))
     sog, cog = _over_ground(t, x, y)
     plant = ctx.plant
     outline = plant.outline() if hasattr(plant, "outline") else None
@@ -470,11 +477,11 @@ def colav(ctx: Any, scenario: Any = None) -> dict[str, float | bool]:
     targets = []
     for info in ctx.traffic:
         pre = f"traffic.{info.name}."
-        tx, ty = (np.asarray(log.series(pre + s)[:n], dtype=float) for s in ("x", "y"))
-        tpsi = np.asarray(log.series(pre + "psi")[:n], dtype=float)
+        tx, ty = (_nan_if_not_finite(log.series(pre + s)[:n]) for s in ("x", "y"))
+        tpsi = _nan_if_not_finite(log.series(pre + "psi")[:n])
         if log.has(pre + "sog") and log.has(pre + "cog"):
-            tsog = np.asarray(log.series(pre + "sog")[:n], dtype=float)
-            tcog = np.asarray(log.series(pre + "cog")[:n], dtype=float)
+            tsog = _nan_if_not_finite(log.series(pre + "sog")[:n])
+            tcog = _nan_if_not_finite(log.series(pre + "cog")[:n])
         else:
             tsog, tcog = _over_ground(t, tx, ty)
         shape = getattr(info, "outline", None)  # the target plant's hull, None: L and B

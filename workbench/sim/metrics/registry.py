@@ -114,14 +114,16 @@ _STEADY = ("over the steady parts of the legs (along-track distance from the act
 #: metric key -> {"unit", "definition", "sense"}
 REGISTRY: dict[str, dict[str, str]] = {
     # basic
-    "completed": _e("bool", "true", "the run reached the scenario's duration"),
+    "completed": _e("bool", "true", "the run reached the scenario's duration with status "
+                    "ok (a run that diverged or failed at its final row did not)"),
     "sim_time_s": _e("s", "none", "simulated time at the last logged tick"),
     "final_x_m": _e("m", "none", "true north position of the plant origin at the end"),
     "final_y_m": _e("m", "none", "true east position of the plant origin at the end"),
     "distance_m": _e("m", "none", "length of the true track over the run"),
     "max_abs_r_deg_s": _e("deg/s", "none", f"maximum |yaw rate| {_WHOLE} (the manoeuvre asks "
                           "for it: not a cost)"),
-    "max_abs_rudder_deg": _e("deg", "lower", f"maximum |actual rudder angle| {_WHOLE}"),
+    "max_abs_rudder_deg": _e("deg", "lower", f"maximum |actual rudder angle| {_WHOLE} (the "
+                             "rudder: the [actuators.rudder] input, delta by default)"),
     # heading
     "heading_error_rms_deg": _e("deg", "lower",
                                 f"RMS of wrap(psi - psi_d), true heading, {_WHOLE}"),
@@ -145,7 +147,8 @@ REGISTRY: dict[str, dict[str, str]] = {
                           "the heel stayed inside the stated limit)"),
     # estimation and actuators (templated)
     "est_{state}_rms_{unit}": _e("{unit}", "lower", "RMS of estimate minus truth of the state "
-                                 f"(angles wrapped) {_WHOLE}"),
+                                 f"(angles wrapped) {_WHOLE}; a state whose unit has no key "
+                                 "suffix is left out"),
     "{input}_tracking_rms_{unit}": _e("{unit}", "lower",
                                       f"RMS of actual minus commanded input {_WHOLE}"),
     "{input}_max_rate_{rate}": _e("{rate}", "none",

@@ -12,7 +12,9 @@ suffix is the figure over all targets (minimum, maximum, total or "all rules
 passed", as stated). Distances are between the ships' reference points
 (midship on the centre line) unless "outline". A tick at which either ship's
 pose is not finite (the last row of a diverged run) is left out of the distances,
-the closest approach and the outline check; a figure with no such tick is NaN.
+the closest approach and the outline check; a figure with no such tick is NaN. An
+inf sample is read as NaN (its row never counts as an arrival, and the SOG and COG
+of the neighbouring ticks, from central differences, are those of a NaN row).
 
 - ``min_distance_m``, ``min_distance_L`` (over the own length).
 - ``min_outline_distance_m``: the smallest distance between the two hull

@@ -109,7 +109,10 @@ def test_dead_time_shifts_the_nomoto_step_response_by_exactly_d(tmp_path: Path) 
 def test_same_seed_bit_identical_other_seed_differs() -> None:
     sc = load_scenario("cargo-nomoto2-heading").with_overrides({"scenario.duration": 120.0})
     a, b, c = run(sc, seed=3), run(sc, seed=3), run(sc, seed=4)
-    assert np.array_equal(a.log.X, b.log.X) and a.metrics == b.metrics
+    # the metrics as JSON text (shortest round-trip reprs: bit for bit; NaN, the steady
+    # figures of a run shorter than settle after its last step, equal to NaN)
+    assert np.array_equal(a.log.X, b.log.X) and json.dumps(a.metrics, sort_keys=True) == \
+        json.dumps(b.metrics, sort_keys=True)
     assert np.array_equal(a.log.series("meas.heading"), b.log.series("meas.heading"),
                           equal_nan=True)
     assert not np.array_equal(a.log.X, c.log.X)

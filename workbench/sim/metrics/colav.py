@@ -12,13 +12,17 @@ suffix is the figure over all targets (minimum, maximum, total or "all rules
 passed", as stated). Distances are between the ships' reference points
 (midship on the centre line) unless "outline". A tick at which either ship's
 pose is not finite (the last row of a diverged run) is left out of the distances,
-the closest approach and the outline check; a figure with no such tick is NaN.
+the closest approach and the outline check; a figure with no such tick is NaN. An
+inf sample is read as NaN (its row never counts as an arrival, and the SOG and COG
+of the neighbouring ticks, from central differences, are those of a NaN row).
 
 - ``min_distance_m``, ``min_distance_L`` (over the own length).
 - ``min_outline_distance_m``: the smallest distance between the two hull
   outlines as polygons (``shapely``; the outline of
-  :meth:`plants.core.Plant.outline` for the own ship and for targets, from their
-  length and beam); ``collision``: the outlines intersect at some tick.
+  :meth:`plants.core.Plant.outline` of the plant object that ran, for the own
+  ship (``ctx.plant``) and for a full-plant target (its ``TargetInfo.outline``);
+  a kinematic target's from its length and beam, :func:`hull_outline`);
+  ``collision``: the outlines intersect at some tick.
 - ``time_in_domain_s``: time the own ship's reference point is inside the
   target's ship domain (Fujii & Tanaka 1971 ellipse, :mod:`plants.colreg`; the
   ``colav_domain`` option names another); overall: inside any target's domain.
@@ -94,7 +98,7 @@ from plants.colreg import (
     ship_domain,
 )
 from plants.errors import InputError
-from workbench.sim.metrics.basic import finite_max
+from workbench.sim.metrics.basic import finite_max, quiet_nonfinite
 from workbench.sim.metrics.path import polyline_distance
 
 __all__ = ["ShipTrack", "ColavOptions", "encounter_metrics", "colav", "hull_outline",
@@ -245,7 +249,7 @@ def arrival_time(t: Array, x: Array, y: Array, waypoints: Array) -> float:
     if ll == 0.0:
         return math.nan
     s = ((x - a[0]) * e[0] + (y - a[1]) * e[1]) / ll
-    k = np.flatnonzero(s >= ll)
+    k = np.flatnonzero(np.isfinite(s) & (s >= ll))  # a non-finite row never arrives
     return float(t[k[0]]) if k.size else math.nan
 
 
@@ -331,6 +335,7 @@ def _encounter(own: ShipTrack, tgt: ShipTrack, dist: Array, opt: ColavOptions,
     return out
 
 
+@quiet_nonfinite
 def encounter_metrics(own: ShipTrack, targets: Sequence[ShipTrack],
                       route: Array | None = None, baseline_arrival_s: float | None = None,
                       options: ColavOptions | None = None) -> dict[str, float | bool]:
@@ -432,6 +437,13 @@ def encounter_metrics(own: ShipTrack, targets: Sequence[ShipTrack],
     return out
 
 
+def _nan_if_not_finite(a: Array) -> Array:
+    """``a`` as floats with inf entries made NaN: a diverged row is left out whether it
+    failed to inf or to NaN (its inf would reach the neighbours' SOG and COG)."""
+    a = np.asarray(a, dtype=float)
+    return np.where(np.isfinite(a), a, np.nan)
+
+
 def _over_ground(t: Array, x: Array, y: Array) -> tuple[Array, Array]:
     """SOG and COG from positions (central differences), m/s and rad."""
     if t.size < 2:
@@ -440,6 +452,7 @@ def _over_ground(t: Array, x: Array, y: Array) -> tuple[Array, Array]:
     return np.hypot(vn, ve), np.arctan2(ve, vn)
 
 
+@quiet_nonfinite
 def colav(ctx: Any, scenario: Any = None) -> dict[str, float | bool]:
     """The ``colav`` metric set of a run context (module docstring).
 
@@ -457,7 +470,7 @@ def colav(ctx: Any, scenario: Any = None) -> dict[str, float | bool]:
     log = ctx.log
     n = int(getattr(log, "n_valid", log.time.size))
     t = np.asarray(log.time[:n], dtype=float)
-    x, y, psi = (np.asarray(log.state(s)[:n], dtype=float) for s in ("x", "y", "psi"))
+    x, y, psi = (_nan_if_not_finite(log.state(s)[:n]) for s in ("x", "y", "psi"))
     sog, cog = _over_ground(t, x, y)
     plant = ctx.plant
     outline = plant.outline() if hasattr(plant, "outline") else None
@@ -466,15 +479,17 @@ def colav(ctx: Any, scenario: Any = None) -> dict[str, float | bool]:
     targets = []
     for info in ctx.traffic:
         pre = f"traffic.{info.name}."
-        tx, ty = (np.asarray(log.series(pre + s)[:n], dtype=float) for s in ("x", "y"))
-        tpsi = np.asarray(log.series(pre + "psi")[:n], dtype=float)
+        tx, ty = (_nan_if_not_finite(log.series(pre + s)[:n]) for s in ("x", "y"))
+        tpsi = _nan_if_not_finite(log.series(pre + "psi")[:n])
         if log.has(pre + "sog") and log.has(pre + "cog"):
-            tsog = np.asarray(log.series(pre + "sog")[:n], dtype=float)
-            tcog = np.asarray(log.series(pre + "cog")[:n], dtype=float)
+            tsog = _nan_if_not_finite(log.series(pre + "sog")[:n])
+            tcog = _nan_if_not_finite(log.series(pre + "cog")[:n])
         else:
             tsog, tcog = _over_ground(t, tx, ty)
+        shape = getattr(info, "outline", None)  # the target plant's hull, None: L and B
         targets.append(ShipTrack(str(info.name), t, tx, ty, tpsi, tsog, tcog,
-                                 float(info.length), float(info.beam)))
+                                 float(info.length), float(info.beam),
+                                 None if shape is None else np.asarray(shape, dtype=float)))
     ref = ctx.reference or {}
     route = ref.get("waypoints")
     route = None if route is None else np.asarray(route, dtype=float)

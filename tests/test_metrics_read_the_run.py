@@ -222,6 +222,27 @@ def test_estimation_leaves_out_a_state_without_a_unit_suffix():
     assert status == "ok" and message == "" and set(m) <= set(metrics)
 
 
+def test_actuators_leave_out_an_input_without_a_unit_suffix():
+    """As the estimation set: a plant whose second input is a valve opening in %
+    (no metric key suffix) keeps its rudder figures (commanded = actual: tracking RMS
+    0; -5 ... 5 deg in 1 deg steps per s over the ten finite ticks: rate 1 deg/s) and
+    leaves the valve out, and the guarded metric pass keeps the run "ok"."""
+    from workbench.sim.metrics.basic import actuators
+
+    log = _log()
+    log.input_names = ["delta", "valve"]
+    plant = SimpleNamespace(length=1.0, INPUTS=[SimpleNamespace(name="delta", unit="rad"),
+                                                SimpleNamespace(name="valve", unit="%")])
+    m = actuators(_ctx(log, plant=plant))
+    assert set(m) == {"delta_tracking_rms_deg", "delta_max_rate_deg_s"}
+    assert m["delta_tracking_rms_deg"] == 0.0
+    assert m["delta_max_rate_deg_s"] == pytest.approx(1.0, rel=1e-12)
+    sc = SimpleNamespace(data={"metrics": {"sets": ["basic", "actuators"]}})
+    ctx = RunContext(log, sc, plant, {}, {}, {}, (), {})
+    metrics, status, message = finish_metrics(ctx, "ok", "", dict)
+    assert status == "ok" and message == "" and set(m) <= set(metrics)
+
+
 def test_an_inf_last_row_gives_the_finite_figures_without_warnings():
     """Reference: the figures of the same log with a NaN last row (both rows are left
     out); no RuntimeWarning is raised while computing them (warnings are errors here)."""

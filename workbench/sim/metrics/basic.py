@@ -207,7 +207,11 @@ def actuators(ctx: Any) -> dict[str, float | bool]:
     the input's unit suffixes (rad shown in deg: ``delta_tracking_rms_deg``,
     ``delta_max_rate_deg_s``; rps: ``n_tracking_rms_rps``, ``n_max_rate_rps_s``);
     the rate is the finite difference over each tick (NaN with fewer than two samples).
+
+    An input whose unit has no key suffix (as in :func:`estimation`) is left out; the
+    other inputs are scored.
     """
+    from plants.errors import InputError
     from workbench.sim.metrics.registry import rate_suffix, unit_suffix
 
     log = ctx.log
@@ -216,9 +220,13 @@ def actuators(ctx: Any) -> dict[str, float | bool]:
     t = log.time
     for name in log.input_names:
         unit = units.get(name, "")
-        suffix, factor = unit_suffix(unit)
+        try:
+            suffix, factor = unit_suffix(unit)
+            rate = rate_suffix(unit)
+        except InputError:  # no key suffix: left out (docstring)
+            continue
         c, a = log.series(f"cmd.{name}"), log.series(f"act.{name}")
         out[f"{name}_tracking_rms_{suffix}"] = factor * rms(a - c)
-        out[f"{name}_max_rate_{rate_suffix(unit)}"] = factor * finite_max(
+        out[f"{name}_max_rate_{rate}"] = factor * finite_max(
             np.abs(np.diff(a) / np.diff(t)))
     return out

@@ -150,9 +150,11 @@ REGISTRY: dict[str, dict[str, str]] = {
                                  f"(angles wrapped) {_WHOLE}; a state whose unit has no key "
                                  "suffix is left out"),
     "{input}_tracking_rms_{unit}": _e("{unit}", "lower",
-                                      f"RMS of actual minus commanded input {_WHOLE}"),
+                                      f"RMS of actual minus commanded input {_WHOLE}; an "
+                                      "input whose unit has no key suffix is left out"),
     "{input}_max_rate_{rate}": _e("{rate}", "none",
-                                  f"maximum |rate| of the actual input {_WHOLE}"),
+                                  f"maximum |rate| of the actual input {_WHOLE}; an input "
+                                  "whose unit has no key suffix is left out"),
     # path following
     "path_deviation_rms_m": _e(
         "m", "lower", "RMS distance of the true position to the nearest point of the waypoint "

@@ -144,7 +144,10 @@ def as_vector(value: ArrayLike | None, n: int, name: str) -> Array:
     """
     if value is None:
         return np.zeros(n)
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ShapeError(f"{name} = {value!r:.80}: expected a 1-D array of {n} numbers") from None
     if arr.ndim != 1 or arr.shape[0] != n:
         raise ShapeError(f"{name} must be a 1-D array of length {n}; got shape {arr.shape}")
     return arr
@@ -162,6 +165,54 @@ def as_finite_vector(value: ArrayLike | None, n: int, name: str) -> Array:
         raise InputError(f"{name} = {arr.tolist()!r}: element(s) {bad} not finite; expected "
                          "finite numbers")
     return arr
+
+
+def check_number(value: Any, argument: str, unit: str = "") -> None:
+    """Raise :class:`InputError` unless ``value`` is a real number (NaN passes: the
+    caller's range check names it); strings, sequences and None are refused.
+
+    Parameters
+    ----------
+    value : object
+        The value given.
+    argument : str
+        Its name in the error message.
+    unit : str
+        Its unit, named in the message.
+    """
+    try:
+        ok = not isinstance(value, str | bytes) and np.ndim(value) == 0
+        float(value)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InputError(f"{argument} = {value!r:.80}: expected a number"
+                         + (f" ({unit})" if unit else ""))
+
+
+def check_plant(obj: Any, argument: str = "plant") -> Plant:
+    """``obj``, after checking it is a :class:`Plant` instance.
+
+    Parameters
+    ----------
+    obj : object
+        The value given.
+    argument : str
+        Its name in the error message.
+
+    Raises
+    ------
+    InputError
+        Not a plant (a class, a ship name string, another object); the message
+        names the argument and what was given.
+    """
+    if isinstance(obj, Plant):
+        return obj
+    hint = (f"workbench.load_ship({obj!r})" if isinstance(obj, str)
+            else "workbench.load_ship(name)")
+    what = f"class {obj.__name__}" if isinstance(obj, type) else f"{type(obj).__name__} object"
+    raise InputError(f"{argument} = {what}: expected a plants.core.Plant instance (for example "
+                     f"{hint})")
 
 
 def compile_function(function: ca.Function, optimisation: str | None = None) -> ca.Function:
@@ -415,6 +466,7 @@ class Plant(ABC):
                 f"{argument}: ship {self.name} has no rudder input 'delta'; inputs: "
                 f"{', '.join(self.input_names)}"
             )
+        check_number(delta, argument, "rad")
         if not np.isfinite(delta) or abs(delta) > self.rudder_limit + 1e-12:
             raise InputError(
                 f"{argument} = {np.degrees(delta):.6g} deg is beyond the rudder limit of "

@@ -54,6 +54,8 @@ def check_output_dir(path: str | os.PathLike[str], option: str = "--out") -> Pat
     InputError
         ``path`` is a file, lies under a file, or cannot be written.
     """
+    if not isinstance(path, str | os.PathLike):
+        raise InputError(f"{option} = {path!r:.80}: expected a folder path (str or Path)")
     p = Path(path)
     if str(path) == "":
         raise InputError(f"{option} = '': expected a folder path")
@@ -82,6 +84,8 @@ def check_output_file(path: str | os.PathLike[str], option: str,
         ``path`` is a folder, lies under a file, cannot be written, or has
         another ending.
     """
+    if not isinstance(path, str | os.PathLike):
+        raise InputError(f"{option} = {path!r:.80}: expected a file path (str or Path)")
     p = Path(path)
     if str(path) == "" or p.name in ("", ".", ".."):
         raise InputError(f"{option} = {str(path)!r}: expected a file name")

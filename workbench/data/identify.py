@@ -704,6 +704,10 @@ def identify(
     """
     if model not in ("kt", "norrbin", "arx"):
         raise InputError(f"model = {model!r}: expected 'kt', 'norrbin' or 'arx'")
+    for arg, value in (("record", record), ("validation", validation)):
+        if not (isinstance(value, Record | YawData) or (arg == "validation" and value is None)):
+            raise InputError(f"{arg} = {type(value).__name__} object {value!r:.60}: expected a "
+                             "Record (workbench.read_record(path)) or YawData")
     d = record if isinstance(record, YawData) else yaw_data(record)
     f = dict(facts) if facts is not None else ship_facts(ship)
     L, U = f["L"], d.speed

@@ -135,6 +135,8 @@ def read_record(path: str | os.PathLike[str]) -> Record:
         Missing or unreadable file, not UTF-8 text, missing columns, ragged,
         non-numeric or non-finite rows, time not strictly increasing.
     """
+    if not isinstance(path, str | os.PathLike):
+        raise InputError(f"record = {path!r:.80}: expected a CSV file path (str or Path)")
     p = Path(path)
     if not p.is_file():
         raise InputError(f"record {str(p)!r} does not exist")

@@ -118,6 +118,16 @@ def closed_loop(L: control.TransferFunction) -> control.TransferFunction:
     return control.feedback(L, 1)
 
 
+def _check_siso(L: Any, argument: str = "L") -> None:
+    """Raise :class:`InputError` unless ``L`` is a SISO ``control`` linear system."""
+    if not isinstance(L, control.LTI):
+        raise InputError(f"{argument} = {type(L).__name__} object {L!r:.60}: expected a "
+                         "control.TransferFunction or control.StateSpace")
+    if (L.ninputs, L.noutputs) != (1, 1):
+        raise InputError(f"{argument}: {L.ninputs} input(s), {L.noutputs} output(s); expected "
+                         "a SISO loop (select one channel, e.g. sys[output, input])")
+
+
 def bode_data(
     L: control.TransferFunction | control.StateSpace, omega: ArrayLike | None = None
 ) -> dict[str, Array]:
@@ -137,13 +147,20 @@ def bode_data(
         the gain crossover in (-360, 0] deg, so the phase margin reads against the
         -180 deg line; without a crossover in ``omega``, the branch of the median].
     """
+    _check_siso(L)
     if omega is None:
         p = np.abs(np.concatenate([np.atleast_1d(L.poles()), np.atleast_1d(L.zeros())]))
         p = p[p > 0]
         lo = 0.01 * p.min() if p.size else 1e-4
         hi = 100 * p.max() if p.size else 10.0
         omega = np.logspace(np.log10(lo), np.log10(hi), 500)
-    w = np.asarray(omega, dtype=float)
+    try:
+        w = np.asarray(omega, dtype=float)
+    except (TypeError, ValueError):
+        w = np.array([math.nan])
+    if w.ndim != 1 or w.size == 0 or not (np.isfinite(w).all() and (w > 0).all()):
+        raise InputError(f"omega = {omega!r:.80}: expected a 1-D array of finite frequencies "
+                         "> 0, rad/s")
     resp = L(1j * w)
     resp = np.asarray(resp).reshape(-1)
     mag = np.abs(resp)
@@ -164,6 +181,7 @@ def margins(L: control.TransferFunction | control.StateSpace) -> dict[str, float
         ``gain_margin_db``, ``phase_margin_deg``, ``w_phase_crossover`` and
         ``w_gain_crossover`` [rad/s], ``closed_loop_stable``.
     """
+    _check_siso(L)
     gm, pm, _, wpc, wgc, _ = control.stability_margins(L)
     cl = closed_loop(L)
     stable = bool(np.all(np.real(cl.poles()) < 0))

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from plants.core import check_number, check_plant
 from plants.errors import InputError
 
 __all__ = ["capability", "environment_load", "plot_capability"]
@@ -115,6 +116,10 @@ def capability(plant: Any, step_deg: float = 10.0, current_speed: float = 0.5,
         ``limiting_dof`` and the rule (``current_speed_m_s``, ``wave_rule``,
         ``thrust_fraction``).
     """
+    check_plant(plant)
+    check_number(step_deg, "step", "deg")
+    check_number(current_speed, "current", "m/s")
+    check_number(thrust_fraction, "thrust_fraction")
     for need in ("configuration_matrix", "thrusters", "mass_matrix"):
         if not hasattr(plant, need):
             raise InputError(f"ship {plant.name}: not a thruster vessel (no {need}); "

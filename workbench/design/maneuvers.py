@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from plants.core import Plant
+from plants.core import Plant, check_number, check_plant
 from plants.errors import InputError
 from workbench.dynamics.integrate import Stepper, Trajectory, check_positive
 from workbench.dynamics.stepsize import (
@@ -354,6 +354,7 @@ def turning_circle(
         ``step_error`` (the estimate at ``h_s``), ``step_tolerance`` and, when
         chosen, ``step_error_parts`` and ``step_ladder``.
     """
+    check_plant(plant)
     plant.check_rudder(rudder)
     if rudder == 0.0:
         raise InputError("rudder = 0 deg: a turning circle needs a non-zero rudder angle")
@@ -475,6 +476,10 @@ def zigzag(
         (first to third reversal), ``distance_at_first_execute_L`` and
         ``time_to_check_s``. Settings: the step keys of :func:`turning_circle`.
     """
+    check_plant(plant)
+    check_number(angle, "angle", "rad")
+    if heading_angle is not None:
+        check_number(heading_angle, "heading_angle", "rad")
     if not (angle > 0):
         raise InputError(f"angle = {math.degrees(angle):.6g} deg: expected a positive rudder angle")
     plant.check_rudder(angle, "angle")
@@ -669,6 +674,7 @@ def crash_stop(
         ``time_to_stop_s``, ``stopped`` (bool). Settings: the step keys of
         :func:`turning_circle`.
     """
+    check_plant(plant)
     if "n" not in plant.input_names or "u" not in plant.state_names:
         raise InputError(
             f"ship {plant.name} has no propeller input 'n' and surge state 'u'; a crash stop "
@@ -848,6 +854,7 @@ def imo_criteria(plant: Plant, speed: float | None = None) -> list[dict[str, Any
         Rows with ``criterion``, ``value``, ``limit``, ``unit``, ``verdict``
         (``pass``/``fail``/``n/a``) and ``note`` (:func:`imo_verdicts`, one definition).
     """
+    check_plant(plant)
     U = plant.service_speed if speed is None else speed
     hard = min(math.radians(35.0), plant.rudder_limit)
     rows = imo_verdicts(plant, turning_circle(plant, hard, U))

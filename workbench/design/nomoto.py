@@ -56,7 +56,7 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from plants.core import Plant, plant_key
+from plants.core import Plant, check_plant, plant_key
 from plants.errors import InputError
 from plants.lru import BoundedCache
 from workbench.design.trim import (
@@ -321,6 +321,7 @@ def nomoto(plant: Plant, op: OperatingPoint | None = None, *, kink: str = "avera
     >>> round(nom.K_prime, 6), round(nom.T_prime, 6), nom.kink_found
     (3.86, 5.15, False)
     """
+    check_plant(plant)
     if not plant.has_rudder:
         raise InputError(f"ship {plant.name} has no rudder input 'delta'")
     if "r" not in plant.state_names:
@@ -441,6 +442,7 @@ def nomoto_source(plant: Plant, speed: float | None = None, kink: str = "average
         ``source(wn) -> (K, T, description)``; the linearisation is done once, on the
         first call.
     """
+    check_plant(plant)
     if fit not in FITS:
         raise InputError(f"nomoto_fit = {fit!r}: expected one of {', '.join(FITS)}")
     if kink not in KINK_POLICIES:

@@ -19,7 +19,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from plants.core import Plant, as_vector
+from plants.core import Plant, as_vector, check_plant
 from plants.errors import InputError, WorkbenchError
 
 __all__ = [
@@ -265,7 +265,11 @@ def straight_run(plant: Plant, speed: float | None = None, tol: float = 1e-10) -
     -------
     OperatingPoint
     """
-    U = plant.service_speed if speed is None else float(speed)
+    check_plant(plant)
+    try:
+        U = plant.service_speed if speed is None else float(speed)
+    except (TypeError, ValueError):
+        raise InputError(f"speed = {speed!r:.80}: expected a finite number > 0 (m/s)") from None
     if not math.isfinite(U) or U <= 0:
         raise InputError(f"speed = {speed!r} m/s: expected a finite number > 0")
     x0, u0 = plant.straight_run(U)
@@ -339,8 +343,12 @@ def linearize(
         Continuous time, with ``state_labels``, ``input_labels``,
         ``output_labels`` set to the plant's names (deviations from ``op``).
     """
+    check_plant(plant)
     if op is None:
         op = straight_run(plant)
+    elif not all(hasattr(op, a) for a in ("x", "u", "w", "info")):
+        raise InputError(f"op = {type(op).__name__} object {op!r:.60}: expected an "
+                         "OperatingPoint (workbench.straight_run(plant, speed))")
     if kinks not in KINK_POLICIES:
         raise InputError(f"kinks = {kinks!r}: expected one of {', '.join(KINK_POLICIES)}")
     A, B, kink = _jacobian_at(plant, op, kinks)

@@ -116,11 +116,34 @@ SPECTRA = ("jonswap", "pierson-moskowitz")
 
 
 def _check(name: str, value: float, lo: float = 0.0, strict: bool = True) -> float:
-    v = float(value)
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = math.nan
     if not math.isfinite(v) or (v <= lo if strict else v < lo):
         rel = ">" if strict else ">="
         raise InputError(f"{name} = {value!r}: expected a finite number {rel} {lo}")
     return v
+
+
+def _frequencies(omega: ArrayLike, name: str = "omega") -> Array:
+    """``omega`` as a float array, or an :class:`InputError` naming it."""
+    try:
+        return np.asarray(omega, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} = {omega!r:.80}: expected an array of frequencies, "
+                         "rad/s") from None
+
+
+def _spectrum(omega: ArrayLike, S: ArrayLike) -> tuple[Array, Array]:
+    """A sampled spectrum: ``omega`` and ``S`` finite 1-D float arrays of one length >= 1."""
+    w, s = _frequencies(omega), _frequencies(S, "S")
+    if w.ndim != 1 or w.shape != s.shape or w.size == 0:
+        raise InputError(f"omega, S: shapes {w.shape} and {s.shape}; expected two 1-D arrays "
+                         "of one length >= 1 (a spectrum sampled at omega)")
+    if not (np.isfinite(w).all() and np.isfinite(s).all()):
+        raise InputError("omega, S: non-finite values; expected a finite sampled spectrum")
+    return w, s
 
 
 def pierson_moskowitz(omega: ArrayLike, Hs: float, Tp: float) -> Array:
@@ -147,7 +170,7 @@ def pierson_moskowitz(omega: ArrayLike, Hs: float, Tp: float) -> Array:
     2.0
     """
     Hs, Tp = _check("Hs", Hs), _check("Tp", Tp)
-    w = np.asarray(omega, dtype=float)
+    w = _frequencies(omega)
     wp = 2.0 * math.pi / Tp
     A = 5.0 / 16.0 * Hs**2 * wp**4
     B = 1.25 * wp**4
@@ -177,7 +200,7 @@ def ittc_spectrum(omega: ArrayLike, Hs: float, T1: float) -> Array:
         S(omega), m^2 s.
     """
     Hs, T1 = _check("Hs", Hs), _check("T1", T1)
-    w = np.asarray(omega, dtype=float)
+    w = _frequencies(omega)
     with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
         out = 173.0 * Hs**2 / T1**4 * w**-5 * np.exp(-691.0 / T1**4 * w**-4)
     return np.where(w > 0.0, out, 0.0)
@@ -205,7 +228,7 @@ def jonswap(omega: ArrayLike, Hs: float, Tp: float, gamma: float = 3.3) -> Array
     gamma = float(gamma)
     if not (math.isfinite(gamma) and 1.0 <= gamma <= 7.0):
         raise InputError(f"gamma = {gamma!r}: expected a peak enhancement factor in [1, 7]")
-    w = np.asarray(omega, dtype=float)
+    w = _frequencies(omega)
     wp = 2.0 * math.pi / _check("Tp", Tp)
     sigma = np.where(w <= wp, 0.07, 0.09)
     peak = gamma ** np.exp(-((w - wp) ** 2) / (2.0 * sigma**2 * wp**2))
@@ -254,11 +277,13 @@ def spreading_cos2s(theta: ArrayLike, s: int) -> Array:
 
 def spectral_moment(omega: Array, S: Array, order: int = 0) -> float:
     """m_n = int omega^n S(omega) d omega (trapezoid), m^2 rad^n / s^n."""
+    omega, S = _spectrum(omega, S)
     return float(np.trapezoid(omega**order * S, omega))
 
 
 def peak_period(omega: Array, S: Array) -> float:
     """Peak period 2 pi / omega_peak, s, from the maximum of S (parabolic refinement)."""
+    omega, S = _spectrum(omega, S)
     i = int(np.argmax(S))
     if 0 < i < len(S) - 1:
         y0, y1, y2 = S[i - 1], S[i], S[i + 1]

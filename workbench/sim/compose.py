@@ -13,7 +13,7 @@ controller and observer.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -75,6 +75,13 @@ def compose_scenario(scenario: Any, plant: Any, sensors: Any, actuators: Any, en
             raise InputError(f"plant = {type(plant_obj).__name__} object: expected a "
                              "plants.core.Plant (for example workbench.load_ship(name)) "
                              "or a ship name")
+    if reference is not None and not isinstance(reference, Mapping):
+        raise InputError(f"reference = {reference!r:.80}: expected a mapping, the [reference] "
+                         "table (heading deg or [t, deg] steps, waypoints m, speed m/s)")
+    if metrics is not None and (isinstance(metrics, str | bytes | Mapping)
+                                or not isinstance(metrics, Iterable)):
+        raise InputError(f"metrics = {metrics!r:.80}: expected a sequence of metric set "
+                         "names, e.g. ['basic', 'heading']")
     if scenario is None:
         if plant is None:
             raise InputError("scenario = None: give plant= (a Plant or a ship name) and "

@@ -403,6 +403,9 @@ def _build(scenario: Scenario | str, seed: int | None,
            parts: Mapping[str, Any] | None) -> ClosedLoop:
     from workbench.sim.protocols import check_controller, check_observer, check_plant
 
+    if parts is not None and not isinstance(parts, Mapping):
+        raise InputError(f"parts = {parts!r:.80}: expected a mapping of plant, controller, "
+                         "observer objects")
     parts = dict(parts or {})
     given_parts = dict(parts)
     unknown = sorted(set(parts) - {"plant", "controller", "observer"})
@@ -410,6 +413,9 @@ def _build(scenario: Scenario | str, seed: int | None,
         raise InputError(f"parts {unknown}: expected only plant, controller, observer")
     sc = load_scenario(scenario)
     d = sc.data
+    for name in d.get("metrics", {}).get("sets", []):  # a typo found before the simulation
+        if name not in METRICS:
+            resolve(METRICS, "metrics.sets entry", name)  # raises, listing the registered sets
     seed = sc.seed if seed is None else check_seed(seed, "seed")
     if seed < 0:
         raise InputError(f"seed = {seed!r}: expected an integer >= 0")

@@ -108,15 +108,9 @@ def check_plant(obj: Any) -> Any:
     InputError
         Not a plant (a class, a name string, another object).
     """
-    from plants.core import Plant
+    from plants.core import check_plant as _check
 
-    if isinstance(obj, Plant):
-        return obj
-    hint = (f"workbench.load_ship({obj!r})" if isinstance(obj, str)
-            else "workbench.load_ship(name)")
-    what = f"class {obj.__name__}" if isinstance(obj, type) else f"{type(obj).__name__} object"
-    raise InputError(f"plant = {what}: expected a plants.core.Plant instance (for example "
-                     f"{hint})")
+    return _check(obj, "plant")
 
 
 def check_controller(obj: Any, plant: Any) -> Any:

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -168,6 +169,9 @@ def load_result(out_dir: str | Path) -> Any:
     """
     from workbench.sim.engine import RunLog, RunResult
 
+    if not isinstance(out_dir, str | os.PathLike):
+        raise InputError(f"out_dir = {out_dir!r:.80}: expected a run directory path (str or "
+                         "Path)")
     d = Path(out_dir)
     for f in ("log.npz", "result.json"):
         if not (d / f).is_file():

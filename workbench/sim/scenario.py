@@ -116,6 +116,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -229,7 +230,10 @@ def _coerce(src: str, key: str, raw: Any, spec: _F) -> Any:
     if k == "heading":
         if _num(raw):
             return float(raw)
-        return _coerce(src, key, raw, _F("pairs"))
+        try:
+            return _coerce(src, key, raw, _F("pairs"))
+        except ScenarioError:
+            raise bad() from None
     if k == "table":
         if not isinstance(raw, dict):
             raise bad()
@@ -400,6 +404,10 @@ SCHEMA: dict[str, dict[str, _F] | None] = {
 _TOP = {"scenario", "ship", "environment", "actuators", "sensors", "observer", "controller",
         "reference", "metrics", "traffic", "traffic_random", "tracker", "colav",
         "gym"}
+#: the numeric options of ``[metrics]`` the metric sets read (``RunContext.option``): a
+#: finite number with this check (the table's other keys are the sets' own)
+_METRIC_OPTIONS = {"settle": "nonnegative", "settle_distance": "nonnegative",
+                   "estimation_warmup": "nonnegative", "roll_limit": "positive"}
 
 #: keys of one ``[[traffic]]`` table (a target ship; angles in deg as everywhere)
 TRAFFIC_SCHEMA: dict[str, _F] = {
@@ -617,6 +625,9 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>",
     if "metrics" in data:
         sets = data["metrics"].get("sets", ["basic"])
         data["metrics"]["sets"] = _coerce(src, "metrics.sets", sets, _F("strs"))
+        for key, check in _METRIC_OPTIONS.items():  # checked, kept as written
+            if key in data["metrics"]:
+                _coerce(src, f"metrics.{key}", data["metrics"][key], _F("float", check=check))
     if "colav" in data:  # the avoidance layer's table (controllers.colav.factory)
         from controllers.colav.factory import validate_section
 
@@ -910,6 +921,10 @@ def load_scenario(name_or_path: str | Path | Scenario) -> Scenario:
             return Scenario.from_dict(encounter_scenario(name_or_path), name_or_path)
         except InputError as exc:
             raise ScenarioError(str(exc)) from None
+    if not isinstance(name_or_path, str | os.PathLike):
+        raise ScenarioError(f"scenario = {type(name_or_path).__name__} object "
+                            f"{name_or_path!r:.80}: expected a built-in scenario name "
+                            "(workbench scenarios), a TOML path or a Scenario")
     path = scenario_path(name_or_path)
     raw = read_toml(path, "a TOML scenario", ScenarioError)
     data = validate_scenario(raw, str(path))

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from plants.core import Plant
+from plants.core import Plant, check_plant
 from plants.errors import InputError
 from workbench.data.fit.windows import (
     CHANNELS,
@@ -38,6 +38,10 @@ def free_parameters(plant: Plant, patterns: Sequence[str]) -> list[str]:
     InputError
         A pattern that matches no parameter (the message lists them).
     """
+    check_plant(plant)
+    if isinstance(patterns, str | bytes):
+        raise InputError(f"patterns = {patterns!r}: expected a list of glob patterns, e.g. "
+                         "['Y*', 'N_r']")
     names = list(plant.PARAMETERS)
     out: list[str] = []
     for pat in patterns:
@@ -75,6 +79,13 @@ def default_bounds(plant: Plant, free: Sequence[str], spread: float = 1.0,
     """
     if not (math.isfinite(spread) and spread > 0):
         raise InputError(f"bound spread = {spread!r}: expected a finite number > 0")
+    check_plant(plant)
+    if isinstance(free, str | bytes):
+        raise InputError(f"free = {free!r}: expected a list of parameter names")
+    missing = [n for n in free if n not in plant.PARAMETERS]
+    if missing:
+        raise InputError(f"free = {list(free)!r}: {missing} not parameters of {plant.name} "
+                         f"({plant.MODEL}); parameters: {', '.join(plant.PARAMETERS)}")
     overrides = dict(overrides or {})
     unknown = sorted(set(overrides) - set(free))
     if unknown:

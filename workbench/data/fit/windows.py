@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from plants.core import Plant
+from plants.core import Plant, check_plant
 from plants.errors import InputError
 from workbench.data.record_checks import clip_inputs
 from workbench.data.records import Record, read_record
@@ -46,8 +46,13 @@ def read_records(paths: Sequence[str | os.PathLike[str]]) -> list[Record]:
     InputError
         A path that does not exist, a folder without CSV files, or no records.
     """
+    if isinstance(paths, str | bytes | os.PathLike):
+        raise InputError(f"paths = {paths!r}: expected a list of record files or folders "
+                         "(one path: [path], or read_record(path))")
     out: list[Record] = []
     for raw in paths:
+        if not isinstance(raw, str | os.PathLike):
+            raise InputError(f"paths: item {raw!r:.60}: expected a file or folder path")
         p = Path(raw)
         if p.is_dir():
             files = sorted(p.glob("*.csv"))
@@ -119,6 +124,7 @@ class Window:
 
 
 def _check_plant(plant: Plant) -> None:
+    check_plant(plant)
     idx = plant.nav_indices()
     missing = [c for c in ("x", "y", "psi", "r") if c not in idx]
     if missing:
@@ -309,13 +315,22 @@ def synthetic_record(
     from workbench.data.records import Record
 
     _check_plant(plant)
-    t = np.asarray(t, dtype=float)
+    try:
+        t = np.asarray(t, dtype=float)
+        delta = np.asarray(delta, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"t = {t!r:.60}, delta = {delta!r:.60}: expected 1-D arrays of "
+                         "numbers (s, rad)") from None
     m = t.size
     if t.ndim != 1 or m < 2 or not np.all(np.diff(t) > 0):
         raise InputError("t: expected an increasing 1-D array of at least two sample times")
-    delta = np.asarray(delta, dtype=float)
     if delta.shape != (m,):
         raise InputError(f"delta: expected shape ({m},), got {delta.shape}")
+    if not np.all(np.isfinite(delta)):
+        bad = np.flatnonzero(~np.isfinite(delta))
+        raise InputError(f"delta: {bad.size} non-finite value(s), the first "
+                         f"{float(delta[bad[0]])!r} "
+                         f"at sample {int(bad[0])}; expected finite rudder angles, rad")
     xs, us = plant.straight_run(plant.service_speed)
     x0 = xs if x0 is None else np.asarray(x0, dtype=float)
     U = np.tile(us, (m, 1))

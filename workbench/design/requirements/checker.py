@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from plants.core import Plant
+from plants.core import Plant, check_plant
 from plants.errors import InputError, WorkbenchError
 from workbench.design.requirements.context import TASKS, Context
 from workbench.design.requirements.items import ITEMS
@@ -41,7 +41,7 @@ def check_requirements(
     """
     if task not in ITEMS:
         raise InputError(f"task = {task!r}: expected one of {', '.join(TASKS)}")
-    ctx = Context(plant, task)
+    ctx = Context(check_plant(plant), task)
     out = []
     for item in ITEMS[task]:
         if progress:

@@ -1,0 +1,209 @@
+"""Hostile inputs at the public surface that used to end in a raw traceback or a silent NaN.
+
+Each case is one probe of a careless user (a ship name where a plant object goes, a string
+where a number goes, a NaN option, a list where a table goes). Invariant asserted: the
+error is the workbench's own (:class:`plants.errors.WorkbenchError`: ``InputError``,
+``ScenarioError``, ``ShapeError``) and its message names the argument and the value given;
+nothing runs a simulation first.
+"""
+
+from __future__ import annotations
+
+import math
+
+import control
+import numpy as np
+import pytest
+
+import workbench as wb
+from plants.errors import InputError, ShapeError, WorkbenchError
+from workbench.sim.scenario import ScenarioError, load_scenario
+
+SCENARIO = "cargo-nomoto2-heading"
+
+
+@pytest.fixture(scope="module")
+def ships():
+    return {name: wb.load_ship(name) for name in ("kvlcc2", "cargo-nomoto2", "supply-dp")}
+
+
+# ------------------------------------------------------------------ scenario tables
+@pytest.mark.parametrize(("key", "value", "expected"), [
+    ("metrics.settle", math.nan, "expected a finite number >= 0"),
+    ("metrics.settle", -1.0, "expected a finite number >= 0"),
+    ("metrics.settle", "abc", "expected a finite number >= 0"),
+    ("metrics.settle_distance", math.inf, "expected a finite number >= 0"),
+    ("metrics.estimation_warmup", [1, 2], "expected a finite number >= 0"),
+    ("metrics.roll_limit", 0.0, "expected a finite number > 0"),
+])
+def test_numeric_metric_options_are_checked_when_the_scenario_loads(key, value, expected):
+    """A NaN settle time used to run and leave the steady metrics undefined (a silent NaN);
+    a string one failed only after the simulation."""
+    base = load_scenario(SCENARIO)
+    with pytest.raises(ScenarioError) as exc:
+        base.with_overrides({key: value})
+    assert f"{key} = {value!r}" in str(exc.value) and expected in str(exc.value)
+
+
+def test_a_valid_metric_option_is_kept_as_written():
+    """Invariant: the check does not convert the value (scenario.json stays bit for bit)."""
+    sc = load_scenario(SCENARIO).with_overrides({"metrics.settle": 150})
+    assert sc.data["metrics"]["settle"] == 150 and isinstance(sc.data["metrics"]["settle"], int)
+
+
+def test_a_heading_reference_error_says_a_number_is_accepted_too():
+    with pytest.raises(ScenarioError, match=r"reference.heading = nan: expected a number "
+                                            r"\(deg\) or a list of \[t s, heading deg\] pairs"):
+        load_scenario(SCENARIO).with_overrides({"reference.heading": math.nan})
+
+
+@pytest.mark.parametrize("value", [None, 1, {"scenario": {}}, ["cargo-nomoto2-heading"]])
+def test_a_scenario_that_is_not_a_name_or_path_is_refused(value):
+    """Used to be a TypeError of pathlib (wb.load_scenario, wb.run, wb.build; ``wb.run(None)``
+    is the run without a scenario, its own message)."""
+    for fn in (wb.load_scenario, wb.build) + ((wb.run,) if value is not None else ()):
+        with pytest.raises(ScenarioError) as exc:
+            fn(value)
+        assert f"scenario = {type(value).__name__} object {value!r}" in str(exc.value)
+
+
+@pytest.mark.parametrize(("kwargs", "fragment"), [
+    ({"reference": [1, 2]}, "reference = [1, 2]: expected a mapping"),
+    ({"reference": "heading"}, "reference = 'heading': expected a mapping"),
+    # used to split into the sets 'b', 'a', 's', 'i', 'c', each failing after the run
+    ({"metrics": "basic"}, "metrics = 'basic': expected a sequence of metric set names"),
+    # used to fail only after the simulation
+    ({"metrics": ["basic", "bogus"]}, "metrics.sets entry = 'bogus' is not registered"),
+])
+def test_run_arguments_of_the_wrong_kind_are_refused_before_the_run(kwargs, fragment):
+    with pytest.raises(InputError) as exc:
+        wb.run(SCENARIO, duration=10.0, progress=False, **kwargs)
+    assert fragment in str(exc.value)
+
+
+def test_build_parts_must_be_a_mapping():
+    with pytest.raises(InputError, match=r"parts = \[1\]: expected a mapping"):
+        wb.build(SCENARIO, parts=[1])
+
+
+# ------------------------------------------------------------------ plants and numbers
+PLANT_CALLS = {
+    "straight_run": lambda p: wb.straight_run(p, 7.0),
+    "linearize": lambda p: wb.linearize(p),
+    "nomoto": lambda p: wb.nomoto(p, check_amplitude=False),
+    "course_stability": lambda p: wb.course_stability(p),
+    "turning_circle": lambda p: wb.turning_circle(p, 0.5),
+    "zigzag": lambda p: wb.zigzag(p, 0.17),
+    "crash_stop": lambda p: wb.crash_stop(p),
+    "imo_criteria": lambda p: wb.imo_criteria(p),
+    "capability": lambda p: wb.capability(p),
+    "requirements": lambda p: wb.requirements(p, "berthing"),
+    "design_autopilot": lambda p: wb.design_autopilot(p),
+    "free_parameters": lambda p: wb.free_parameters(p, ["Y*"]),
+    "synthetic_record": lambda p: wb.synthetic_record(p, np.arange(3.0), np.zeros(3)),
+}
+
+
+@pytest.mark.parametrize("call", sorted(PLANT_CALLS))
+def test_a_ship_name_where_a_plant_goes_is_named(call):
+    """Used to be an AttributeError ('str' object has no attribute ...)."""
+    with pytest.raises(InputError) as exc:
+        PLANT_CALLS[call]("kvlcc2")
+    assert "plant = str object" in str(exc.value)
+    assert "workbench.load_ship('kvlcc2')" in str(exc.value)
+
+
+@pytest.mark.parametrize(("call", "fragment"), [
+    (lambda s: wb.turning_circle(s["cargo-nomoto2"], "0.6"), "rudder = '0.6': expected a number"),
+    (lambda s: wb.turning_circle(s["cargo-nomoto2"], [0.6]), "rudder = [0.6]: expected a number"),
+    (lambda s: wb.zigzag(s["cargo-nomoto2"], "0.17"), "angle = '0.17': expected a number"),
+    (lambda s: wb.zigzag(s["cargo-nomoto2"], 0.17, heading_angle=[0.1]),
+     "heading_angle = [0.1]: expected a number"),
+    (lambda s: wb.straight_run(s["kvlcc2"], [7.0]), "speed = [7.0]: expected a finite number"),
+    (lambda s: wb.linearize(s["kvlcc2"], "x"), "op = str object 'x': expected an OperatingPoint"),
+    (lambda s: wb.capability(s["supply-dp"], step_deg="10"), "step = '10': expected a number"),
+    (lambda s: wb.capability(s["supply-dp"], current_speed=None),
+     "current = None: expected a number"),
+    (lambda s: wb.to_nlsys(s["kvlcc2"], disturbances=True, w="abc"),
+     "w = 'abc': expected a 1-D array of 4 numbers"),
+    (lambda s: wb.default_bounds(s["kvlcc2"], ["bogus"]),
+     "free = ['bogus']: ['bogus'] not parameters of kvlcc2"),
+    (lambda s: wb.free_parameters(s["kvlcc2"], "Y*"), "patterns = 'Y*': expected a list"),
+    (lambda s: wb.synthetic_record(s["cargo-nomoto2"], np.arange(4.0), [0.0, math.nan, 0, 0]),
+     "delta: 1 non-finite value(s), the first nan at sample 1"),
+    (lambda s: wb.synthetic_record(s["cargo-nomoto2"], "abc", "def"),
+     "t = 'abc', delta = 'def': expected 1-D arrays of numbers"),
+])
+def test_a_value_of_the_wrong_kind_is_named(ships, call, fragment):
+    """Used to be TypeError / ValueError / KeyError from numpy, float() or a dict lookup,
+    or (synthetic_record with a NaN rudder) a record of NaN positions."""
+    with pytest.raises(WorkbenchError) as exc:
+        call(ships)
+    assert fragment in str(exc.value)
+
+
+def test_to_nlsys_disturbance_error_is_a_shape_error(ships):
+    with pytest.raises(ShapeError):
+        wb.to_nlsys(ships["kvlcc2"], disturbances=True, w=["a", "b", "c", "d"])
+
+
+# ------------------------------------------------------------------ paths, records, LTI
+@pytest.mark.parametrize(("call", "fragment"), [
+    (lambda: wb.load_result(None), "out_dir = None: expected a run directory path"),
+    (lambda: wb.read_record(None), "record = None: expected a CSV file path"),
+    (lambda: wb.read_records("a.csv"), "paths = 'a.csv': expected a list of record files"),
+    (lambda: wb.read_records([1]), "paths: item 1: expected a file or folder path"),
+    (lambda: wb.run(SCENARIO, duration=10.0, out=1, progress=False),
+     "out_dir = 1: expected a folder path"),
+    (lambda: wb.identify("x"), "record = str object 'x': expected a Record"),
+])
+def test_paths_and_records_of_the_wrong_type_are_named(call, fragment):
+    """Used to be TypeError of pathlib, or AttributeError ('str' has no attribute 't')."""
+    with pytest.raises(InputError) as exc:
+        call()
+    assert fragment in str(exc.value)
+
+
+LOOP = control.tf([1.0], [1.0, 0.0])
+
+
+@pytest.mark.parametrize(("call", "fragment"), [
+    (lambda: wb.bode("x"), "L = str object 'x': expected a control.TransferFunction"),
+    (lambda: wb.margins("x"), "L = str object 'x': expected a control.TransferFunction"),
+    (lambda: wb.margins(control.ss(np.eye(2), np.eye(2), np.eye(2), 0)),
+     "L: 2 input(s), 2 output(s); expected a SISO loop"),
+    # a NaN frequency used to give a NaN response; a negative one a mirrored phase
+    (lambda: wb.bode(LOOP, [math.nan]), "omega = [nan]: expected a 1-D array of finite"),
+    (lambda: wb.bode(LOOP, [-1.0, 1.0]), "omega = [-1.0, 1.0]: expected a 1-D array"),
+])
+def test_loop_analysis_checks_its_system_and_frequencies(call, fragment):
+    with pytest.raises(InputError) as exc:
+        call()
+    assert fragment in str(exc.value)
+
+
+@pytest.mark.parametrize(("call", "fragment"), [
+    (lambda: wb.jonswap("x", 2.0, 10.0), "omega = 'x': expected an array of frequencies"),
+    (lambda: wb.jonswap(np.ones(3), "abc", 10.0), "Hs = 'abc': expected a finite number > 0"),
+    # mismatched lengths used to broadcast to a wrong moment without a word
+    (lambda: wb.spectral_moment(np.array([1.0, 2.0]), np.array([1.0])),
+     "omega, S: shapes (2,) and (1,)"),
+    (lambda: wb.peak_period(np.array([]), np.array([])), "omega, S: shapes (0,) and (0,)"),
+    (lambda: wb.spectral_moment(np.array([1.0, 2.0]), np.array([1.0, math.nan])),
+     "omega, S: non-finite values"),
+])
+def test_wave_spectra_check_their_arrays(call, fragment):
+    with pytest.raises(InputError) as exc:
+        call()
+    assert fragment in str(exc.value)
+
+
+def test_valid_spectra_and_loops_give_the_reference_values():
+    """Reference: analytic. The trapezoid of S = 1 on [0, 1] is 1 (m0) and 1/2 (m1); the
+    integrator 1/s has unit gain and -90 deg at 1 rad/s."""
+    w = np.linspace(0.0, 1.0, 11)
+    assert wb.spectral_moment(w, np.ones_like(w)) == pytest.approx(1.0, abs=1e-12)
+    assert wb.spectral_moment(w, np.ones_like(w), 1) == pytest.approx(0.5, abs=1e-12)
+    b = wb.bode(LOOP, [1.0])
+    assert b["mag_db"][0] == pytest.approx(0.0, abs=1e-12)
+    assert b["phase_deg"][0] == pytest.approx(-90.0, abs=1e-12)

@@ -101,6 +101,7 @@ PLANT_CALLS = {
     "design_autopilot": lambda p: wb.design_autopilot(p),
     "free_parameters": lambda p: wb.free_parameters(p, ["Y*"]),
     "synthetic_record": lambda p: wb.synthetic_record(p, np.arange(3.0), np.zeros(3)),
+    "dynamic_states": lambda p: wb.dynamic_states(p),
 }
 
 
@@ -156,6 +157,10 @@ def test_to_nlsys_disturbance_error_is_a_shape_error(ships):
     (lambda: wb.run(SCENARIO, duration=10.0, out=1, progress=False),
      "out_dir = 1: expected a folder path"),
     (lambda: wb.identify("x"), "record = str object 'x': expected a Record"),
+    (lambda: wb.replay(wb.load_ship("esso-osaka-3m"), None),
+     "record = NoneType object None: expected a Record"),
+    (lambda: wb.replay("esso-osaka-3m", None), "plant = str object"),
+    (lambda: wb.estimate_record("run.csv"), "record = str object 'run.csv': expected a Record"),
 ])
 def test_paths_and_records_of_the_wrong_type_are_named(call, fragment):
     """Used to be TypeError of pathlib, or AttributeError ('str' has no attribute 't')."""
@@ -170,6 +175,8 @@ LOOP = control.tf([1.0], [1.0, 0.0])
 @pytest.mark.parametrize(("call", "fragment"), [
     (lambda: wb.bode("x"), "L = str object 'x': expected a control.TransferFunction"),
     (lambda: wb.margins("x"), "L = str object 'x': expected a control.TransferFunction"),
+    (lambda: wb.closed_loop("x"), "L = str object 'x': expected a control.TransferFunction"),
+    (lambda: wb.heading_loop("x", None), "G_r = str object 'x': expected a control"),
     (lambda: wb.margins(control.ss(np.eye(2), np.eye(2), np.eye(2), 0)),
      "L: 2 input(s), 2 output(s); expected a SISO loop"),
     # a NaN frequency used to give a NaN response; a negative one a mirrored phase

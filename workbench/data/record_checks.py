@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from plants.core import check_plant
 from plants.errors import InputError
 from workbench.data.records import Record, check_inputs
 from workbench.limits import MAX_STEPS
@@ -56,6 +57,20 @@ def _first(bad: np.ndarray) -> int:
     return int(np.argmax(bad))
 
 
+def check_is_record(record: Any, argument: str = "record") -> Record:
+    """``record``, after checking it is a :class:`~workbench.data.records.Record`.
+
+    Raises
+    ------
+    InputError
+        Another object (a path string, None ...), named with the argument.
+    """
+    if not isinstance(record, Record):
+        raise InputError(f"{argument} = {type(record).__name__} object {record!r:.60}: expected "
+                         "a Record (workbench.read_record(path))")
+    return record
+
+
 def check_record(record: Record, plant: Any, inputs: bool = True) -> None:
     """Refuse a record that is not a record of this ship (see the module docstring).
 
@@ -73,6 +88,8 @@ def check_record(record: Record, plant: Any, inputs: bool = True) -> None:
     InputError
         Naming the record, the row, the time, the value and the bound.
     """
+    check_is_record(record)
+    check_plant(plant)
     where = f"record {record.path}"
     t = np.asarray(record.t, dtype=float)
     if t.size > MAX_STEPS:

@@ -24,9 +24,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from plants.angles import wrap_to_pi
-from plants.core import Plant
+from plants.core import Plant, check_plant
 from plants.errors import InputError
-from workbench.data.record_checks import REFUSE_FACTOR, check_record, clip_inputs
+from workbench.data.record_checks import (
+    REFUSE_FACTOR,
+    check_is_record,
+    check_record,
+    clip_inputs,
+)
 from workbench.data.records import Record
 from workbench.dynamics.integrate import Stepper
 from workbench.dynamics.kernel import TrajectoryKernel
@@ -141,6 +146,8 @@ def replay(
         limit (naming the file's data row). Inputs beyond the limit but within
         that are clipped to it; ``settings["clipped_samples"]`` counts them.
     """
+    check_plant(plant)
+    check_is_record(record)
     t0 = float(record.t[0]) if start is None else float(start)
     win = record.window(t0, duration)
     n = win.t.size

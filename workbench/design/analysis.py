@@ -86,6 +86,7 @@ def natural_frequency_from_bandwidth(wb: float, zeta: float) -> float:
 
 def heading_plant(G_r: control.TransferFunction | control.StateSpace) -> control.TransferFunction:
     """Heading over rudder G_psi(s) = G_r(s)/s from a yaw-rate transfer function."""
+    _check_siso(G_r, "G_r")
     G = control.tf(G_r) if isinstance(G_r, control.StateSpace) else G_r
     s = control.tf("s")
     return control.tf(G / s, inputs="delta", outputs="psi")
@@ -115,6 +116,7 @@ def closed_loop(L: control.TransferFunction) -> control.TransferFunction:
     on the error; for the workbench's controllers (derivative on the measured yaw rate,
     reference model) use :func:`heading_closed_loop`.
     """
+    _check_siso(L)
     return control.feedback(L, 1)
 
 
@@ -348,6 +350,8 @@ def controller_model(structure: PIDStructure, discrete: bool = False) -> control
 
 
 def _siso_ss(G_r: Any) -> tuple[Array, Array, Array]:
+    if not isinstance(G_r, control.LTI):
+        _check_siso(G_r, "G_r")  # raises, naming what was given
     G = G_r if isinstance(G_r, control.StateSpace) else control.ss(G_r)
     if G.ninputs != 1 or G.noutputs != 1:
         raise InputError(f"G_r: expected a SISO system (rudder to yaw rate), got "

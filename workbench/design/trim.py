@@ -77,6 +77,7 @@ class OperatingPoint:
 
 def dynamic_states(plant: Plant) -> list[str]:
     """Names of the states that are not position or heading (x, y, psi)."""
+    check_plant(plant)
     return [n for n in plant.state_names if n not in KINEMATIC_STATES]
 
 

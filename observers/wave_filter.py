@@ -237,6 +237,10 @@ def make_heading_wave_filter(plant: Any, section: Mapping[str, Any], scenario: A
     if "omega0" not in section:
         raise InputError("observer (heading-wave-filter): omega0 (rad/s, the wave encounter "
                          "peak frequency) is required")
+    if ("K" in section) != ("T" in section):
+        given = "K" if "K" in section else "T"
+        raise InputError(f"observer.{given} = {section[given]!r} given alone: expected K (1/s) "
+                         "and T (s) together, or neither (the plant's Nomoto model)")
     if "K" in section and "T" in section:
         K, T = float(section["K"]), float(section["T"])
     elif nomoto is not None:

@@ -214,3 +214,23 @@ def test_valid_spectra_and_loops_give_the_reference_values():
     b = wb.bode(LOOP, [1.0])
     assert b["mag_db"][0] == pytest.approx(0.0, abs=1e-12)
     assert b["phase_deg"][0] == pytest.approx(-90.0, abs=1e-12)
+
+
+# ------------------------------------------------------------------ part tables
+@pytest.mark.parametrize(("key", "value"), [("controller.Tf", "abc")])
+def test_a_table_value_a_factory_cannot_use_is_named(key, value):
+    """Used to be an internal error (ValueError: could not convert string to float)."""
+    sc = load_scenario(SCENARIO).with_overrides({key: value})
+    with pytest.raises(InputError) as exc:
+        wb.build(sc)
+    assert f"{key} = {value!r}: not usable by the controller 'heading-pid'" in str(exc.value)
+
+
+@pytest.mark.parametrize("given", ["K", "T"])
+def test_the_wave_filter_refuses_half_a_nomoto_model(given):
+    """K or T alone used to be ignored without a word (the plant's model was used)."""
+    from observers.wave_filter import make_heading_wave_filter
+
+    section = {"type": "heading-wave-filter", "omega0": 0.9, given: 30.0}
+    with pytest.raises(InputError, match=rf"observer.{given} = 30.0 given alone: expected K"):
+        make_heading_wave_filter(None, section, None, nomoto=lambda wn: (0.1, 30.0, ""))

@@ -72,7 +72,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from plants.core import Plant
-from plants.errors import InputError
+from plants.errors import InputError, WorkbenchError
 from plants.registry import load_ship
 from workbench.dynamics.actuators import Actuators, build_actuators
 from workbench.dynamics.integrate import Stepper
@@ -321,6 +321,33 @@ class RunResult:
 
 
 # ----------------------------------------------------------------------------- build
+def _make_part(registry: dict[str, str], table: str, section: Mapping[str, Any], plant: Any,
+               sc: Scenario) -> Any:
+    """The part ``registry`` builds from the ``[table]`` section.
+
+    A value of the wrong kind in the table (a string or NaN where the factory reads a
+    number) that makes the factory fail with a ``TypeError`` / ``ValueError`` is an
+    :class:`InputError` naming the key and the value; any other failure propagates.
+    """
+    kind = section["type"]
+    make = resolve(registry, f"{table}.type", kind)
+    try:
+        return make(plant, section, sc)
+    except WorkbenchError:
+        raise
+    except (TypeError, ValueError) as exc:
+        text = str(exc)
+        keys = [k for k, v in section.items() if k != "type" and (
+            (isinstance(v, str) and repr(v) in text)
+            or (isinstance(v, float) and not math.isfinite(v)))]
+        if not keys:
+            raise
+        where = ", ".join(f"{table}.{k} = {section[k]!r}" for k in keys)
+        raise InputError(f"{where}: not usable by the {table} {kind!r} ({type(exc).__name__}: "
+                         f"{exc}); expected the kind of value its table documents (a finite "
+                         "number for a numeric key)") from None
+
+
 def _reference_heading(ref: Mapping[str, Any], t: Array, psi0: float) -> Array | None:
     h = ref.get("heading")
     if h is None:
@@ -455,7 +482,7 @@ def _build(scenario: Scenario | str, seed: int | None,
                          or (ctl_sec or {}).get("rate_hz", 10.0))
     elif ctl_sec is not None:
         ctl_type = ctl_sec["type"]
-        controller = resolve(CONTROLLERS, "controller.type", ctl_type)(plant, ctl_sec, sc)
+        controller = _make_part(CONTROLLERS, "controller", ctl_sec, plant, sc)
         ctl_rate = float(ctl_sec.get("rate_hz", 10.0))
         for c in controller.commands:
             plant.input_index(c)
@@ -469,7 +496,7 @@ def _build(scenario: Scenario | str, seed: int | None,
         obs_rate = float(getattr(observer, "rate_hz", None) or obs_sec.get("rate_hz", ctl_rate))
     else:
         obs_type = obs_sec["type"]
-        observer = resolve(OBSERVERS, "observer.type", obs_type)(plant, obs_sec, sc)
+        observer = _make_part(OBSERVERS, "observer", obs_sec, plant, sc)
         obs_rate = float(obs_sec.get("rate_hz", ctl_rate))
     if gate_p is not None:
         from observers.kalman import InnovationGate

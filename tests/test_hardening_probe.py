@@ -234,3 +234,32 @@ def test_the_wave_filter_refuses_half_a_nomoto_model(given):
     section = {"type": "heading-wave-filter", "omega0": 0.9, given: 30.0}
     with pytest.raises(InputError, match=rf"observer.{given} = 30.0 given alone: expected K"):
         make_heading_wave_filter(None, section, None, nomoto=lambda wn: (0.1, 30.0, ""))
+
+
+# ------------------------------------------------------------------ results
+@pytest.fixture(scope="module")
+def short_run():
+    return wb.run(SCENARIO, duration=10.0, progress=False)
+
+
+@pytest.mark.parametrize(("call", "fragment"), [
+    (lambda r: r.plot(path="/dev/null/x.png"), "path '/dev/null': /dev/null is a file"),
+    (lambda r: r.plot(path="figure.txt"), "path 'figure.txt': expected a file name ending in"),
+    # used to be KeyError: 'berth'
+    (lambda r: r.plot(kind="berthing"), "scenario cargo-nomoto2-heading: no [reference.berth]"),
+    (lambda r: r.log.series(1), "series name = 1: expected a string"),
+    (lambda r: r.log.has(None), "series name = None: expected a string"),
+])
+def test_a_run_result_checks_what_it_is_asked(short_run, call, fragment):
+    """Used to be FileExistsError / ValueError of matplotlib after drawing, a KeyError, or an
+    AttributeError ('int' object has no attribute 'startswith')."""
+    with pytest.raises(InputError) as exc:
+        call(short_run)
+    assert fragment in str(exc.value)
+
+
+@pytest.mark.parametrize("value", [[("scenario.duration", 1.0)], "scenario.duration=1"])
+def test_overrides_must_be_a_mapping(value):
+    """Used to be AttributeError: 'list' object has no attribute 'items'."""
+    with pytest.raises(ScenarioError, match=r"overrides = .*: expected a mapping of dotted keys"):
+        load_scenario(SCENARIO).with_overrides(value)

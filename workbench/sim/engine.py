@@ -152,6 +152,9 @@ class RunLog:
 
     def series(self, name: str) -> Array:
         """Named series (valid rows only); ``cmd.*``, ``act.*``, ``meas.*``, ``est.*`` ..."""
+        if not isinstance(name, str):
+            raise InputError(f"series name = {name!r}: expected a string (log.names() lists "
+                             "them)")
         if name.startswith(("cmd.", "act.")) and name[4:] in self.input_names:
             arr = self.U_cmd if name.startswith("cmd.") else self.U_act
             return arr[: self.n_valid, self.input_names.index(name[4:])]
@@ -161,6 +164,8 @@ class RunLog:
 
     def has(self, name: str) -> bool:
         """Whether a series (or ``cmd.``/``act.`` input) is logged."""
+        if not isinstance(name, str):
+            raise InputError(f"series name = {name!r}: expected a string")
         return name in self.data or (name[4:] in self.input_names
                                      and name.startswith(("cmd.", "act.")))
 
@@ -278,8 +283,12 @@ class RunResult:
         -------
         matplotlib.figure.Figure
         """
+        from workbench.outputs import FIGURE_SUFFIXES, check_output_file
         from workbench.plots.run import run_figure
 
+        if path is not None:  # before drawing: a folder under a file, a wrong ending
+            check_output_file(path, "path",
+                              FIGURE_SUFFIXES if Path(str(path)).suffix else ())
         return run_figure(self, kind, self.plant, self.source, path)
 
     def summary(self) -> dict[str, Any]:

@@ -858,6 +858,10 @@ class Scenario:
         ScenarioError
             A key that walks through a non-table, or a value that fails validation.
         """
+        if not isinstance(overrides, Mapping):
+            raise ScenarioError(f"{self.source or self.name}: overrides = {overrides!r:.80}: "
+                                "expected a mapping of dotted keys to values, e.g. "
+                                "{'scenario.duration': 60.0}")
         raw = copy.deepcopy(self.data)
         raw["ship"].pop("_family", None)
         for dotted, value in overrides.items():

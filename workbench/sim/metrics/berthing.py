@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from plants.angles import wrap_to_pi
+from plants.errors import InputError
 from plants.geometry import Quay
 
 __all__ = ["berthing", "berth_geometry", "clearance_series", "TimingStats"]
@@ -39,7 +40,10 @@ def berth_geometry(scenario: Any) -> tuple[Array, Quay]:
     pose : ndarray, shape (3,)
     quay : Quay
     """
-    b = scenario.data["reference"]["berth"]
+    b = scenario.data.get("reference", {}).get("berth")
+    if b is None:
+        raise InputError(f"scenario {scenario.name}: no [reference.berth] table; expected a "
+                         "berthing scenario (its berth pose and quay)")
     pose = np.array([float(b["x"]), float(b["y"]), math.radians(float(b["psi"]))])
     quay = Quay(np.asarray(b["quay"], dtype=float), margin=float(b.get("margin", 0.0)),
                 water_point=np.asarray(b.get("water_point", pose[:2]), dtype=float))

@@ -263,3 +263,24 @@ def test_overrides_must_be_a_mapping(value):
     """Used to be AttributeError: 'list' object has no attribute 'items'."""
     with pytest.raises(ScenarioError, match=r"overrides = .*: expected a mapping of dotted keys"):
         load_scenario(SCENARIO).with_overrides(value)
+
+
+# ------------------------------------------------------------------ learning environment
+@pytest.mark.parametrize(("kwargs", "fragment"), [
+    ({"reward": [1]}, "reward = [1]: expected a mapping of term names to weights"),
+    ({"reward": "x"}, "reward = 'x': expected a mapping"),
+    ({"inputs": "delta"}, "inputs = 'delta': expected a list of input names"),
+    # used to be accepted and ignored by the actuators slot
+    ({"course_offset_max": math.nan}, "course_offset_max = nan: not used by action = "
+                                      "'actuators'"),
+    ({"plant": "kvlcc2"}, "plant = str object: expected a plants.core.Plant instance"),
+])
+def test_environment_arguments_of_the_wrong_kind_are_named(kwargs, fragment):
+    """Used to be TypeError / ValueError of dict(), AttributeError ('str' object has no
+    attribute 'input_names'), an input list of single letters, or an option ignored."""
+    pytest.importorskip("gymnasium")
+    from workbench.gym import ScenarioEnv
+
+    with pytest.raises(InputError) as exc:
+        ScenarioEnv(SCENARIO, **kwargs)
+    assert fragment in str(exc.value)

@@ -18,9 +18,10 @@ override them): ``action`` (``"actuators"``, ``"course-speed"``, ``"colav"``),
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
+from plants.core import check_plant
 from plants.errors import InputError
 from workbench.gym.layout import MAX_TRACK_SLOTS
 
@@ -94,7 +95,7 @@ class Interface:
             raise InputError(f"tracks = {n_tracks!r}: expected an integer in "
                              f"0..{MAX_TRACK_SLOTS}")
         self.terminate_on_arrival = bool(cfg.get("terminate_on_arrival", True))
-        base = plant if plant is not None else load_ship(sc.data["ship"]["name"])
+        base = check_plant(plant) if plant is not None else load_ship(sc.data["ship"]["name"])
         self.plant = base
         probe = ExternalPolicy(base.input_names[:1])
         cl = build(sc, parts={"plant": base, "controller": probe})
@@ -106,7 +107,11 @@ class Interface:
                                                                              sc)
         options: dict[str, Any] = {}
         if inputs is not None or "inputs" in cfg:
-            options["inputs"] = list(inputs if inputs is not None else cfg["inputs"])
+            given = inputs if inputs is not None else cfg["inputs"]
+            if isinstance(given, str | bytes) or not isinstance(given, Iterable):
+                raise InputError(f"inputs = {given!r}: expected a list of input names, e.g. "
+                                 "['delta']")
+            options["inputs"] = list(given)
         if course_offset_max is not None:
             options["course_offset_max"] = float(course_offset_max)
         elif "course_offset_max_deg" in cfg:
@@ -129,6 +134,9 @@ class Interface:
         has_rudder = "delta" in cl.plant.input_names
         if reward is None:
             reward = cfg.get("reward")
+        if reward is not None and not isinstance(reward, Mapping):
+            raise InputError(f"reward = {reward!r:.80}: expected a mapping of term names to "
+                             "weights, e.g. {'heading_error': 1.0}")
         weights = dict(reward) if reward is not None else default_weights(
             self.task, self.has_traffic, has_rudder)
         safe = safe_distance if safe_distance is not None else cfg.get("safe_distance")

@@ -413,6 +413,12 @@ def make_slot(name: str, cl: Any, inner: Any, options: Mapping[str, Any]) -> Act
     options : mapping
         ``inputs`` (actuators), ``course_offset_max`` (rad), ``speed_offset_max`` (m/s).
     """
+    used = {"actuators": {"inputs"}, "course-speed": set(),
+            "colav": {"course_offset_max", "speed_offset_max"}}.get(name, set(options))
+    unused = sorted(set(options) - used)
+    if unused:  # an option the slot would ignore without a word
+        raise InputError(f"{', '.join(f'{k} = {options[k]!r}' for k in unused)}: not used by "
+                         f"action = {name!r}; its options: {', '.join(sorted(used)) or 'none'}")
     if name == "actuators":
         return ActuatorSlot(cl, options.get("inputs"))
     if inner is None and name in ("course-speed", "colav"):

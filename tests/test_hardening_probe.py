@@ -284,3 +284,59 @@ def test_environment_arguments_of_the_wrong_kind_are_named(kwargs, fragment):
     with pytest.raises(InputError) as exc:
         ScenarioEnv(SCENARIO, **kwargs)
     assert fragment in str(exc.value)
+
+
+# ------------------------------------------------------------------ records, fits, figures
+def _record(ship, n=40):
+    t = np.arange(n) * 0.5
+    return wb.synthetic_record(ship, t, 0.1 * np.sign(np.sin(t / 5.0)))
+
+
+@pytest.mark.parametrize(("call", "fragment"), [
+    # used to identify with the Esso Osaka facts in place of the unknown ship
+    (lambda s: wb.identify(_record(s["cargo-nomoto2"]), ship="cargo-nomoto"),
+     "ship 'cargo-nomoto' is unknown"),
+    (lambda s: wb.identify(_record(s["cargo-nomoto2"]), facts={"L": 161.0}),
+     "delta_max, delta_rate missing"),
+    # arx_dt = 0 was read as the record's interval, NaN a ValueError of int()
+    (lambda s: wb.identify(_record(s["cargo-nomoto2"]), model="arx", arx_dt=0.0),
+     "arx_dt = 0.0: expected a finite sample interval > 0"),
+    (lambda s: wb.identify(_record(s["cargo-nomoto2"]), model="arx", arx_dt=math.nan),
+     "arx_dt = nan"),
+    (lambda s: wb.replay(s["cargo-nomoto2"], _record(s["cargo-nomoto2"]), start="x"),
+     "start = 'x': expected a number (s)"),
+    (lambda s: wb.replay(s["cargo-nomoto2"], _record(s["cargo-nomoto2"]), duration="10"),
+     "duration = '10': expected a number (s)"),
+    (lambda s: wb.fit("kvlcc2", ["Y*"], []), "plant = str object"),
+    (lambda s: wb.fit(s["cargo-nomoto2"], ["K_prime"], "a.csv"),
+     "train = 'a.csv': expected a list of Records"),
+    (lambda s: wb.fit(s["cargo-nomoto2"], "K_prime", []), "free = 'K_prime': expected a list"),
+    (lambda s: wb.synthetic_record(s["cargo-nomoto2"], np.arange(3.0), np.zeros(3), seed=-1),
+     "seed = -1: expected a non-negative integer"),
+    (lambda s: wb.synthetic_record(s["cargo-nomoto2"], np.arange(3.0), np.zeros(3),
+                                   noise={"x": math.nan}), "noise['x'] = nan"),
+    (lambda s: wb.synthetic_record(s["cargo-nomoto2"], np.arange(3.0), np.zeros(3),
+                                   noise={"heading": 0.1}), "noise['heading'] = 0.1"),
+    (lambda s: wb.synthetic_record(s["kvlcc2"], np.arange(3.0), np.zeros(3),
+                                   n=[1.0, math.nan, 1.0]), "n: shape (3,), finite False"),
+    (lambda s: wb.write_ship_file("never-written.toml", s["kvlcc2"], None),
+     "base = StandardMMG object (a plant: give its .params)"),
+    (lambda s: wb.step_peak("abc", "def", 1.0), "expected arrays of numbers and a number"),
+    (lambda s: wb.step_peak([0.0, 1.0], [0.0, math.nan], 1.0), "t, y: non-finite values"),
+    (lambda s: wb.loop_transfer(control.tf([0.1], [100.0, 1.0]), "x"),
+     "gains = 'x': expected PIDGains"),
+    (lambda s: wb.plot_capability({}), "result = {}: expected the dict of workbench.capability"),
+    (lambda s: wb.outline_at(np.zeros(3), 0.0, 0.0, 0.0), "outline: shape (3,); expected (k, 2)"),
+    (lambda s: wb.outline_at(s["kvlcc2"].outline(), math.nan, 0.0, 0.0),
+     "pose (x, y, psi) = (nan, 0.0, 0.0): expected finite numbers"),
+    (lambda s: wb.clearance_series(None, s["kvlcc2"].outline(), [0.0], [0.0], [0.0]),
+     "quay = NoneType object: expected a plants.geometry.Quay"),
+    (lambda s: wb.fit_berthing_model("esso-osaka-3m"), "plant = str object"),
+])
+def test_records_fits_and_figures_check_their_arguments(ships, call, fragment):
+    """Used to be AttributeError / KeyError / TypeError / ValueError from inside, a record
+    of NaN (a NaN propeller rate or noise), a NaN peak, or (identify with an unknown ship)
+    a model in another ship's prime system."""
+    with pytest.raises(WorkbenchError) as exc:
+        call(ships)
+    assert fragment in str(exc.value)

@@ -47,7 +47,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from plants.errors import InputError, UnknownShipError
+from plants.errors import InputError
 from plants.nomoto import Nomoto1, Norrbin
 from plants.parameters import ParameterSet
 from workbench.data.fit.optimise import Solution, solve
@@ -194,12 +194,9 @@ def ship_facts(ship: str | None = "esso-osaka-3m") -> dict[str, float]:
     if ship:
         from plants.registry import load_ship
 
-        try:
-            p = load_ship(ship)
-            return {"L": p.length, "B": p.beam, "delta_max": p.rudder_limit,
-                    "delta_rate": p.rudder_rate}
-        except UnknownShipError:
-            pass
+        p = load_ship(ship)  # an unknown name is an error, never replaced by the Esso facts
+        return {"L": p.length, "B": p.beam, "delta_max": p.rudder_limit,
+                "delta_rate": p.rudder_rate}
     return {**ESSO_3M, "delta_rate": math.radians(5.0)}
 
 
@@ -501,6 +498,9 @@ def fit_arx(d: YawData, dt: float = 1.0, max_order: int = 4,
     """
     if criterion not in ("simulation", "prediction"):
         raise InputError(f"criterion = {criterion!r}: expected 'simulation' or 'prediction'")
+    if isinstance(dt, bool) or not isinstance(dt, int | float) or not (
+            math.isfinite(dt) and dt > 0):
+        raise InputError(f"arx_dt = {dt!r}: expected a finite sample interval > 0, s")
     step = max(1, int(round(dt / d.dt)))
     r = d.r[::step]
     u = d.delta[::step]
@@ -710,6 +710,10 @@ def identify(
                              "Record (workbench.read_record(path)) or YawData")
     d = record if isinstance(record, YawData) else yaw_data(record)
     f = dict(facts) if facts is not None else ship_facts(ship)
+    missing = [k for k in ("L", "delta_max", "delta_rate") if k not in f]
+    if missing:
+        raise InputError(f"facts = {facts!r}: {', '.join(missing)} missing; expected L (m), "
+                         "delta_max (rad) and delta_rate (rad/s), optionally B (m)")
     L, U = f["L"], d.speed
     base = {"L": L, "B": f.get("B", L / 6), "U0": U, "delta_max": f["delta_max"],
             "delta_rate": f["delta_rate"]}

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from plants.angles import wrap_to_pi
-from plants.core import Plant, check_plant
+from plants.core import Plant, check_number, check_plant
 from plants.errors import InputError
 from workbench.data.record_checks import (
     REFUSE_FACTOR,
@@ -148,6 +148,9 @@ def replay(
     """
     check_plant(plant)
     check_is_record(record)
+    for arg, value in (("start", start), ("duration", duration)):
+        if value is not None:
+            check_number(value, arg, "s")
     t0 = float(record.t[0]) if start is None else float(start)
     win = record.window(t0, duration)
     n = win.t.size

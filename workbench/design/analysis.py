@@ -94,6 +94,9 @@ def heading_plant(G_r: control.TransferFunction | control.StateSpace) -> control
 
 def pid_controller(gains: PIDGains, Tf: float = 0.0) -> control.TransferFunction:
     """C(s) = Kp + Ki/s + Kd s/(Tf s + 1) (Tf = 0: ideal derivative), rad/rad."""
+    if not all(hasattr(gains, k) for k in ("Kp", "Ki", "Kd")):
+        raise InputError(f"gains = {gains!r:.60}: expected PIDGains (Kp, Ki, Kd), e.g. "
+                         "workbench.pole_placement(K, T, wn)")
     s = control.tf("s")
     Tf = float(Tf)
     if Tf < 0 or not math.isfinite(Tf):
@@ -591,10 +594,16 @@ def step_peak(t: ArrayLike, y: ArrayLike, target: float) -> dict[str, float]:
     >>> round(d["peak_time"], 2), round(d["overshoot"], 3)
     (1.34, 0.234)
     """
-    tt, yy = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
-    tgt = float(target)
+    try:
+        tt, yy = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+        tgt = float(target)
+    except (TypeError, ValueError):
+        raise InputError(f"t = {t!r:.40}, y = {y!r:.40}, target = {target!r:.40}: expected "
+                         "arrays of numbers and a number") from None
     if tt.shape != yy.shape or tt.ndim != 1 or tt.size == 0:
         raise InputError(f"t, y: expected 1-D arrays of one length, got {tt.shape}, {yy.shape}")
+    if not (np.isfinite(tt).all() and np.isfinite(yy).all()):
+        raise InputError("t, y: non-finite values; expected a finite step response")
     if not math.isfinite(tgt) or tgt == 0.0:
         raise InputError(f"target = {target!r}: expected a finite non-zero number")
     sgn = 1.0 if tgt > 0 else -1.0

@@ -26,6 +26,7 @@ normalised error below 1e-6; the limiting speed is found by bisection.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -204,6 +205,10 @@ def plot_capability(result: dict[str, Any], path: str | Path | None = None) -> A
     """
     from matplotlib.figure import Figure
 
+    need = ("directions_deg", "wind_speed_max_m_s")
+    if not isinstance(result, Mapping) or any(k not in result for k in need):
+        raise InputError(f"result = {result!r:.80}: expected the dict of "
+                         f"workbench.capability (keys {', '.join(need)} ...)")
     fig = Figure(figsize=(5.5, 5.5))
     ax = fig.add_subplot(projection="polar")
     th = np.radians(np.asarray(result["directions_deg"] + result["directions_deg"][:1]))

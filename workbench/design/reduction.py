@@ -41,7 +41,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from plants.core import FastFunction, Plant
+from plants.core import FastFunction, Plant, as_finite_vector, check_plant
 from plants.embedded import EmbeddedModel
 from plants.errors import InputError
 from plants.nomoto import Nomoto1, Nomoto2
@@ -349,13 +349,14 @@ def fit_berthing_model(plant: Any, w: ArrayLike | None = None, envelope: Sequenc
     EmbeddedModel
         States ``x, y, psi, u, v, r``; inputs as the plant's.
     """
+    check_plant(plant)
     need_x = ("x", "y", "psi", "u", "v", "r")
     need_u = ("delta", "n", "n_bt", "n_st")
     for n_ in need_x:
         plant.state_index(n_)
     for n_ in need_u:
         plant.input_index(n_)
-    wv = np.zeros(plant.nw) if w is None else np.asarray(w, dtype=float)
+    wv = as_finite_vector(w, plant.nw, "w")
     wind_dir = float(wv[plant.disturbance_names.index("wind_dir")]) \
         if "wind_dir" in plant.disturbance_names else 0.0
     rng = np.random.Generator(np.random.PCG64(seed))

@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from plants.errors import InputError
+
 __all__ = ["outline_at", "draw_track", "plot_maneuver", "maneuver_figure", "new_figure",
            "save_figure", "finish_figure"]
 
@@ -28,6 +30,11 @@ def outline_at(outline: Array, x: float, y: float, psi: float) -> Array:
     ndarray, shape (n, 2)
         Columns (east, north) for plotting with east to the right.
     """
+    outline = np.asarray(outline, dtype=float)
+    if outline.ndim != 2 or outline.shape[1] != 2:
+        raise InputError(f"outline: shape {outline.shape}; expected (k, 2) body-axis points, m")
+    if not all(math.isfinite(float(v)) for v in (x, y, psi)):
+        raise InputError(f"pose (x, y, psi) = ({x!r}, {y!r}, {psi!r}): expected finite numbers")
     c, s = math.cos(psi), math.sin(psi)
     xn = x + c * outline[:, 0] - s * outline[:, 1]
     ye = y + s * outline[:, 0] + c * outline[:, 1]

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from plants.core import Plant
+from plants.core import Plant, check_plant
 from plants.errors import InputError
 from workbench.data.checkpoint import (
     FitCheckpoint,
@@ -29,7 +29,7 @@ from workbench.data.fit.problem import FitProblem, FitResult, default_bounds, wi
 from workbench.data.fit.regimes import regime_of, regime_weights
 from workbench.data.fit.uncertainty import standard_errors
 from workbench.data.fit.windows import Array, Window, check_disjoint, make_windows, noise_levels
-from workbench.data.record_checks import check_record
+from workbench.data.record_checks import check_is_record, check_record
 from workbench.data.records import Record
 
 
@@ -337,6 +337,15 @@ def fit(
         raise InputError(f"sigma0 = {sigma0!r}: expected a finite number > 0")
     if window_weighting not in ("equal", "regime"):
         raise InputError(f"window_weighting = {window_weighting!r}: expected equal or regime")
+    check_plant(plant)
+    if isinstance(free, str | bytes):
+        raise InputError(f"free = {free!r}: expected a list of parameter names")
+    for arg, recs in (("train", train), ("validation", validation)):
+        if isinstance(recs, str | bytes | os.PathLike | Record):
+            raise InputError(f"{arg} = {recs!r:.60}: expected a list of Records "
+                             "(workbench.read_records(paths))")
+        for rec in recs:
+            check_is_record(rec, f"{arg} item")
     check_disjoint(train, validation)
     for rec in (*train, *validation):
         check_record(rec, plant)

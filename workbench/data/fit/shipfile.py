@@ -11,6 +11,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from plants.errors import InputError
 from plants.parameters import ParameterSet
 from workbench.data.fit.problem import FitResult
 
@@ -89,6 +90,15 @@ def write_ship_file(
     -------
     Path
     """
+    if not isinstance(path, str | os.PathLike):
+        raise InputError(f"path = {path!r:.60}: expected a file path (str or Path)")
+    if not isinstance(base, ParameterSet):
+        hint = " (a plant: give its .params)" if hasattr(base, "params") else ""
+        raise InputError(f"base = {type(base).__name__} object{hint}: expected the "
+                         "ParameterSet the fit started from")
+    if not isinstance(result, FitResult):
+        raise InputError(f"result = {type(result).__name__} object: expected the FitResult "
+                         "of workbench.fit")
     out = Path(path)
     name = name or out.stem
     values = dict(base.values)

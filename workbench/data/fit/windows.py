@@ -6,6 +6,7 @@ Part of :mod:`workbench.data.fit` (the method is described there).
 from __future__ import annotations
 
 import math
+import numbers
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -331,6 +332,19 @@ def synthetic_record(
         raise InputError(f"delta: {bad.size} non-finite value(s), the first "
                          f"{float(delta[bad[0]])!r} "
                          f"at sample {int(bad[0])}; expected finite rudder angles, rad")
+    for arg, series in (("n", n), ("wind_speed", wind_speed), ("wind_dir", wind_dir)):
+        if series is not None:
+            arr = np.asarray(series, dtype=float)
+            if arr.shape not in ((), (m,)) or not np.all(np.isfinite(arr)):
+                raise InputError(f"{arg}: shape {arr.shape}, finite {bool(np.isfinite(arr).all())}"
+                                 f"; expected finite values, one per sample ({m},)")
+    for channel, s in (noise or {}).items():
+        if channel not in CHANNELS or isinstance(s, bool) or not isinstance(s, numbers.Real) \
+                or not (math.isfinite(s) and s >= 0):
+            raise InputError(f"noise[{channel!r}] = {s!r}: expected a channel of "
+                             f"{', '.join(CHANNELS)} and a finite standard deviation >= 0")
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise InputError(f"seed = {seed!r}: expected a non-negative integer")
     xs, us = plant.straight_run(plant.service_speed)
     x0 = xs if x0 is None else np.asarray(x0, dtype=float)
     U = np.tile(us, (m, 1))

@@ -66,6 +66,14 @@ def clearance_series(quay: Quay, outline: Array, x: Array, y: Array, psi: Array)
     ndarray, shape (n,)
         Negative values are contact (hull vertex inside the keep-out region).
     """
+    if not isinstance(quay, Quay):
+        raise InputError(f"quay = {type(quay).__name__} object: expected a plants.geometry.Quay "
+                         "(workbench.berth_geometry(scenario)[1])")
+    outline, x, y, psi = (np.asarray(a, dtype=float) for a in (outline, x, y, psi))
+    if outline.ndim != 2 or outline.shape[1] != 2 or not (x.shape == y.shape == psi.shape) \
+            or x.ndim != 1:
+        raise InputError(f"outline, x, y, psi: shapes {outline.shape}, {x.shape}, {y.shape}, "
+                         f"{psi.shape}; expected (k, 2) and three of (n,)")
     c, s = np.cos(psi)[:, None], np.sin(psi)[:, None]
     px = x[:, None] + c * outline[None, :, 0] - s * outline[None, :, 1]
     py = y[:, None] + s * outline[None, :, 0] + c * outline[None, :, 1]

@@ -243,7 +243,6 @@ def short_run():
 
 
 @pytest.mark.parametrize(("call", "fragment"), [
-    (lambda r: r.plot(path="/dev/null/x.png"), "path '/dev/null': /dev/null is a file"),
     (lambda r: r.plot(path="figure.txt"), "path 'figure.txt': expected a file name ending in"),
     # used to be KeyError: 'berth'
     (lambda r: r.plot(kind="berthing"), "scenario cargo-nomoto2-heading: no [reference.berth]"),
@@ -256,6 +255,13 @@ def test_a_run_result_checks_what_it_is_asked(short_run, call, fragment):
     with pytest.raises(InputError) as exc:
         call(short_run)
     assert fragment in str(exc.value)
+
+
+def test_a_plot_path_under_a_file_is_refused_before_drawing(short_run, tmp_path):
+    """Used to be FileExistsError from mkdir after the figure was drawn."""
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(InputError, match=r"path .*file.*is a file, not a folder"):
+        short_run.plot(path=tmp_path / "file" / "x.png")
 
 
 @pytest.mark.parametrize("value", [[("scenario.duration", 1.0)], "scenario.duration=1"])

@@ -346,3 +346,16 @@ def test_records_fits_and_figures_check_their_arguments(ships, call, fragment):
     with pytest.raises(WorkbenchError) as exc:
         call(ships)
     assert fragment in str(exc.value)
+
+
+def test_a_campaign_store_is_never_a_run_directory(tmp_path):
+    """``workbench campaign --out`` naming a ``workbench run --out`` directory used to turn it
+    into a campaign store beside the run's files; nothing is written there now."""
+    from workbench.campaign.store import CampaignStore
+
+    run_dir = tmp_path / "run"
+    wb.run(SCENARIO, duration=10.0, out=run_dir, progress=False)
+    before = sorted(p.name for p in run_dir.iterdir())
+    with pytest.raises(InputError, match=r"is the directory of a single run"):
+        CampaignStore(run_dir).open({"scenario": SCENARIO})
+    assert sorted(p.name for p in run_dir.iterdir()) == before

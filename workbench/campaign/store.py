@@ -67,6 +67,11 @@ class CampaignStore:
             The directory holds a campaign of other scenario data or other axes.
         """
         old = self.read_manifest()
+        if old is None and any((self.root / f).is_file() for f in ("result.json", "log.npz")):
+            raise InputError(
+                f"campaign store {self.root} is the directory of a single run (result.json, "
+                "log.npz of workbench run --out), not a campaign store: writing the campaign "
+                "there would mix the two; choose another --out directory")
         if old is None and self.runs_dir.is_dir() and any(self.runs_dir.glob("*.json")):
             raise InputError(
                 f"campaign store {self.root} holds run records but no manifest.json: its runs "

@@ -86,6 +86,7 @@ def natural_frequency_from_bandwidth(wb: float, zeta: float) -> float:
 
 def heading_plant(G_r: control.TransferFunction | control.StateSpace) -> control.TransferFunction:
     """Heading over rudder G_psi(s) = G_r(s)/s from a yaw-rate transfer function."""
+    _check_siso(G_r, "G_r")
     G = control.tf(G_r) if isinstance(G_r, control.StateSpace) else G_r
     s = control.tf("s")
     return control.tf(G / s, inputs="delta", outputs="psi")
@@ -93,6 +94,9 @@ def heading_plant(G_r: control.TransferFunction | control.StateSpace) -> control
 
 def pid_controller(gains: PIDGains, Tf: float = 0.0) -> control.TransferFunction:
     """C(s) = Kp + Ki/s + Kd s/(Tf s + 1) (Tf = 0: ideal derivative), rad/rad."""
+    if not all(hasattr(gains, k) for k in ("Kp", "Ki", "Kd")):
+        raise InputError(f"gains = {gains!r:.60}: expected PIDGains (Kp, Ki, Kd), e.g. "
+                         "workbench.pole_placement(K, T, wn)")
     s = control.tf("s")
     Tf = float(Tf)
     if Tf < 0 or not math.isfinite(Tf):
@@ -115,7 +119,18 @@ def closed_loop(L: control.TransferFunction) -> control.TransferFunction:
     on the error; for the workbench's controllers (derivative on the measured yaw rate,
     reference model) use :func:`heading_closed_loop`.
     """
+    _check_siso(L)
     return control.feedback(L, 1)
+
+
+def _check_siso(L: Any, argument: str = "L") -> None:
+    """Raise :class:`InputError` unless ``L`` is a SISO ``control`` linear system."""
+    if not isinstance(L, control.LTI):
+        raise InputError(f"{argument} = {type(L).__name__} object {L!r:.60}: expected a "
+                         "control.TransferFunction or control.StateSpace")
+    if (L.ninputs, L.noutputs) != (1, 1):
+        raise InputError(f"{argument}: {L.ninputs} input(s), {L.noutputs} output(s); expected "
+                         "a SISO loop (select one channel, e.g. sys[output, input])")
 
 
 def bode_data(
@@ -137,13 +152,20 @@ def bode_data(
         the gain crossover in (-360, 0] deg, so the phase margin reads against the
         -180 deg line; without a crossover in ``omega``, the branch of the median].
     """
+    _check_siso(L)
     if omega is None:
         p = np.abs(np.concatenate([np.atleast_1d(L.poles()), np.atleast_1d(L.zeros())]))
         p = p[p > 0]
         lo = 0.01 * p.min() if p.size else 1e-4
         hi = 100 * p.max() if p.size else 10.0
         omega = np.logspace(np.log10(lo), np.log10(hi), 500)
-    w = np.asarray(omega, dtype=float)
+    try:
+        w = np.asarray(omega, dtype=float)
+    except (TypeError, ValueError):
+        w = np.array([math.nan])
+    if w.ndim != 1 or w.size == 0 or not (np.isfinite(w).all() and (w > 0).all()):
+        raise InputError(f"omega = {omega!r:.80}: expected a 1-D array of finite frequencies "
+                         "> 0, rad/s")
     resp = L(1j * w)
     resp = np.asarray(resp).reshape(-1)
     mag = np.abs(resp)
@@ -164,6 +186,7 @@ def margins(L: control.TransferFunction | control.StateSpace) -> dict[str, float
         ``gain_margin_db``, ``phase_margin_deg``, ``w_phase_crossover`` and
         ``w_gain_crossover`` [rad/s], ``closed_loop_stable``.
     """
+    _check_siso(L)
     gm, pm, _, wpc, wgc, _ = control.stability_margins(L)
     cl = closed_loop(L)
     stable = bool(np.all(np.real(cl.poles()) < 0))
@@ -330,6 +353,8 @@ def controller_model(structure: PIDStructure, discrete: bool = False) -> control
 
 
 def _siso_ss(G_r: Any) -> tuple[Array, Array, Array]:
+    if not isinstance(G_r, control.LTI):
+        _check_siso(G_r, "G_r")  # raises, naming what was given
     G = G_r if isinstance(G_r, control.StateSpace) else control.ss(G_r)
     if G.ninputs != 1 or G.noutputs != 1:
         raise InputError(f"G_r: expected a SISO system (rudder to yaw rate), got "
@@ -569,10 +594,16 @@ def step_peak(t: ArrayLike, y: ArrayLike, target: float) -> dict[str, float]:
     >>> round(d["peak_time"], 2), round(d["overshoot"], 3)
     (1.34, 0.234)
     """
-    tt, yy = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
-    tgt = float(target)
+    try:
+        tt, yy = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+        tgt = float(target)
+    except (TypeError, ValueError):
+        raise InputError(f"t = {t!r:.40}, y = {y!r:.40}, target = {target!r:.40}: expected "
+                         "arrays of numbers and a number") from None
     if tt.shape != yy.shape or tt.ndim != 1 or tt.size == 0:
         raise InputError(f"t, y: expected 1-D arrays of one length, got {tt.shape}, {yy.shape}")
+    if not (np.isfinite(tt).all() and np.isfinite(yy).all()):
+        raise InputError("t, y: non-finite values; expected a finite step response")
     if not math.isfinite(tgt) or tgt == 0.0:
         raise InputError(f"target = {target!r}: expected a finite non-zero number")
     sgn = 1.0 if tgt > 0 else -1.0

@@ -26,12 +26,14 @@ normalised error below 1e-6; the limiting speed is found by bisection.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from plants.core import check_number, check_plant
 from plants.errors import InputError
 
 __all__ = ["capability", "environment_load", "plot_capability"]
@@ -115,6 +117,10 @@ def capability(plant: Any, step_deg: float = 10.0, current_speed: float = 0.5,
         ``limiting_dof`` and the rule (``current_speed_m_s``, ``wave_rule``,
         ``thrust_fraction``).
     """
+    check_plant(plant)
+    check_number(step_deg, "step", "deg")
+    check_number(current_speed, "current", "m/s")
+    check_number(thrust_fraction, "thrust_fraction")
     for need in ("configuration_matrix", "thrusters", "mass_matrix"):
         if not hasattr(plant, need):
             raise InputError(f"ship {plant.name}: not a thruster vessel (no {need}); "
@@ -199,6 +205,10 @@ def plot_capability(result: dict[str, Any], path: str | Path | None = None) -> A
     """
     from matplotlib.figure import Figure
 
+    need = ("directions_deg", "wind_speed_max_m_s")
+    if not isinstance(result, Mapping) or any(k not in result for k in need):
+        raise InputError(f"result = {result!r:.80}: expected the dict of "
+                         f"workbench.capability (keys {', '.join(need)} ...)")
     fig = Figure(figsize=(5.5, 5.5))
     ax = fig.add_subplot(projection="polar")
     th = np.radians(np.asarray(result["directions_deg"] + result["directions_deg"][:1]))

@@ -72,7 +72,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from plants.core import Plant
-from plants.errors import InputError
+from plants.errors import InputError, WorkbenchError
 from plants.registry import load_ship
 from workbench.dynamics.actuators import Actuators, build_actuators
 from workbench.dynamics.integrate import Stepper
@@ -152,6 +152,9 @@ class RunLog:
 
     def series(self, name: str) -> Array:
         """Named series (valid rows only); ``cmd.*``, ``act.*``, ``meas.*``, ``est.*`` ..."""
+        if not isinstance(name, str):
+            raise InputError(f"series name = {name!r}: expected a string (log.names() lists "
+                             "them)")
         if name.startswith(("cmd.", "act.")) and name[4:] in self.input_names:
             arr = self.U_cmd if name.startswith("cmd.") else self.U_act
             return arr[: self.n_valid, self.input_names.index(name[4:])]
@@ -161,6 +164,8 @@ class RunLog:
 
     def has(self, name: str) -> bool:
         """Whether a series (or ``cmd.``/``act.`` input) is logged."""
+        if not isinstance(name, str):
+            raise InputError(f"series name = {name!r}: expected a string")
         return name in self.data or (name[4:] in self.input_names
                                      and name.startswith(("cmd.", "act.")))
 
@@ -279,8 +284,12 @@ class RunResult:
         -------
         matplotlib.figure.Figure
         """
+        from workbench.outputs import FIGURE_SUFFIXES, check_output_file
         from workbench.plots.run import run_figure
 
+        if path is not None:  # before drawing: a folder under a file, a wrong ending
+            check_output_file(path, "path",
+                              FIGURE_SUFFIXES if Path(str(path)).suffix else ())
         return run_figure(self, kind, self.plant, self.source, path)
 
     def summary(self) -> dict[str, Any]:
@@ -322,6 +331,33 @@ class RunResult:
 
 
 # ----------------------------------------------------------------------------- build
+def _make_part(registry: dict[str, str], table: str, section: Mapping[str, Any], plant: Any,
+               sc: Scenario) -> Any:
+    """The part ``registry`` builds from the ``[table]`` section.
+
+    A value of the wrong kind in the table (a string or NaN where the factory reads a
+    number) that makes the factory fail with a ``TypeError`` / ``ValueError`` is an
+    :class:`InputError` naming the key and the value; any other failure propagates.
+    """
+    kind = section["type"]
+    make = resolve(registry, f"{table}.type", kind)
+    try:
+        return make(plant, section, sc)
+    except WorkbenchError:
+        raise
+    except (TypeError, ValueError) as exc:
+        text = str(exc)
+        keys = [k for k, v in section.items() if k != "type" and (
+            (isinstance(v, str) and repr(v) in text)
+            or (isinstance(v, float) and not math.isfinite(v)))]
+        if not keys:
+            raise
+        where = ", ".join(f"{table}.{k} = {section[k]!r}" for k in keys)
+        raise InputError(f"{where}: not usable by the {table} {kind!r} ({type(exc).__name__}: "
+                         f"{exc}); expected the kind of value its table documents (a finite "
+                         "number for a numeric key)") from None
+
+
 def _reference_heading(ref: Mapping[str, Any], t: Array, psi0: float) -> Array | None:
     h = ref.get("heading")
     if h is None:
@@ -404,6 +440,9 @@ def _build(scenario: Scenario | str, seed: int | None,
            parts: Mapping[str, Any] | None) -> ClosedLoop:
     from workbench.sim.protocols import check_controller, check_observer, check_plant
 
+    if parts is not None and not isinstance(parts, Mapping):
+        raise InputError(f"parts = {parts!r:.80}: expected a mapping of plant, controller, "
+                         "observer objects")
     parts = dict(parts or {})
     given_parts = dict(parts)
     unknown = sorted(set(parts) - {"plant", "controller", "observer"})
@@ -411,6 +450,9 @@ def _build(scenario: Scenario | str, seed: int | None,
         raise InputError(f"parts {unknown}: expected only plant, controller, observer")
     sc = load_scenario(scenario)
     d = sc.data
+    for name in d.get("metrics", {}).get("sets", []):  # a typo found before the simulation
+        if name not in METRICS:
+            resolve(METRICS, "metrics.sets entry", name)  # raises, listing the registered sets
     seed = sc.seed if seed is None else check_seed(seed, "seed")
     if seed < 0:
         raise InputError(f"seed = {seed!r}: expected an integer >= 0")
@@ -450,7 +492,7 @@ def _build(scenario: Scenario | str, seed: int | None,
                          or (ctl_sec or {}).get("rate_hz", 10.0))
     elif ctl_sec is not None:
         ctl_type = ctl_sec["type"]
-        controller = resolve(CONTROLLERS, "controller.type", ctl_type)(plant, ctl_sec, sc)
+        controller = _make_part(CONTROLLERS, "controller", ctl_sec, plant, sc)
         ctl_rate = float(ctl_sec.get("rate_hz", 10.0))
         for c in controller.commands:
             plant.input_index(c)
@@ -464,7 +506,7 @@ def _build(scenario: Scenario | str, seed: int | None,
         obs_rate = float(getattr(observer, "rate_hz", None) or obs_sec.get("rate_hz", ctl_rate))
     else:
         obs_type = obs_sec["type"]
-        observer = resolve(OBSERVERS, "observer.type", obs_type)(plant, obs_sec, sc)
+        observer = _make_part(OBSERVERS, "observer", obs_sec, plant, sc)
         obs_rate = float(obs_sec.get("rate_hz", ctl_rate))
     if gate_p is not None:
         from observers.kalman import InnovationGate

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from plants.angles import wrap_to_pi
+from plants.errors import InputError
 from plants.geometry import Quay
 from workbench.sim.metrics.basic import quiet_nonfinite
 
@@ -40,7 +41,10 @@ def berth_geometry(scenario: Any) -> tuple[Array, Quay]:
     pose : ndarray, shape (3,)
     quay : Quay
     """
-    b = scenario.data["reference"]["berth"]
+    b = scenario.data.get("reference", {}).get("berth")
+    if b is None:
+        raise InputError(f"scenario {scenario.name}: no [reference.berth] table; expected a "
+                         "berthing scenario (its berth pose and quay)")
     pose = np.array([float(b["x"]), float(b["y"]), math.radians(float(b["psi"]))])
     quay = Quay(np.asarray(b["quay"], dtype=float), margin=float(b.get("margin", 0.0)),
                 water_point=np.asarray(b.get("water_point", pose[:2]), dtype=float))
@@ -63,6 +67,14 @@ def clearance_series(quay: Quay, outline: Array, x: Array, y: Array, psi: Array)
     ndarray, shape (n,)
         Negative values are contact (hull vertex inside the keep-out region).
     """
+    if not isinstance(quay, Quay):
+        raise InputError(f"quay = {type(quay).__name__} object: expected a plants.geometry.Quay "
+                         "(workbench.berth_geometry(scenario)[1])")
+    outline, x, y, psi = (np.asarray(a, dtype=float) for a in (outline, x, y, psi))
+    if outline.ndim != 2 or outline.shape[1] != 2 or not (x.shape == y.shape == psi.shape) \
+            or x.ndim != 1:
+        raise InputError(f"outline, x, y, psi: shapes {outline.shape}, {x.shape}, {y.shape}, "
+                         f"{psi.shape}; expected (k, 2) and three of (n,)")
     c, s = np.cos(psi)[:, None], np.sin(psi)[:, None]
     px = x[:, None] + c * outline[None, :, 0] - s * outline[None, :, 1]
     py = y[:, None] + s * outline[None, :, 0] + c * outline[None, :, 1]

@@ -8,6 +8,7 @@ it summarises.
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
@@ -100,7 +101,9 @@ def test_run_without_a_scenario_file_equals_the_same_scenario_from_a_dict():
         "environment": {"wind": {"speed": 8.0, "direction": 30.0}},
         "metrics": {"sets": ["basic", "heading"]}})
     b = wb.run(sc, controller=Hold(2.0, 60.0), seed=4, progress=False)
-    assert a.status == "ok" and a.metrics == b.metrics
+    # bit for bit, a NaN figure (no steady tick in 120 s) equal to itself
+    assert a.status == "ok" and json.dumps(a.metrics, sort_keys=True) == \
+        json.dumps(b.metrics, sort_keys=True)
     assert a.log.has("meas.heading") and a.log.has("env.wind_speed")
     # the wind reached the plant: its mean is the given 8 m/s within the gust spread
     assert abs(float(np.mean(a.log.series("env.wind_speed"))) - 8.0) < 2.0

@@ -240,13 +240,15 @@ def read_toml(path: str | Path, what: str,
     Examples
     --------
     >>> import tempfile, pathlib
-    >>> f = pathlib.Path(tempfile.mkdtemp()) / "x.toml"
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> f = pathlib.Path(tmp.name) / "x.toml"
     >>> _ = f.write_bytes(b"a = [")
     >>> try:
     ...     read_toml(f, "a TOML file")
     ... except ParameterError as exc:
     ...     print("not valid TOML" in str(exc))
     True
+    >>> tmp.cleanup()
     """
     p = Path(path)
     try:

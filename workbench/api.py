@@ -332,11 +332,12 @@ def load_result(path: str | os.PathLike[str]) -> RunResult:
     Examples
     --------
     >>> import tempfile, workbench as wb
-    >>> d = tempfile.mkdtemp()
-    >>> res = wb.run("cargo-nomoto2-heading", duration=30.0, out=d, progress=False)
-    >>> back = wb.load_result(d)
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> res = wb.run("cargo-nomoto2-heading", duration=30.0, out=tmp.name, progress=False)
+    >>> back = wb.load_result(tmp.name)
     >>> back.summary()["metrics"] == res.summary()["metrics"], back.log.n_valid
     (True, 301)
+    >>> tmp.cleanup()
     """
     from workbench.sim.results import load_result as _lr
 

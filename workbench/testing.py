@@ -39,7 +39,8 @@ A whole campaign against a stored baseline (``workbench baseline save``, or
 >>> import workbench as wb
 >>> from workbench.campaign.baseline import make_baseline, save_baseline
 >>> from workbench.testing import assert_matches_baseline
->>> d = tempfile.mkdtemp()
+>>> tmp = tempfile.TemporaryDirectory()
+>>> d = tmp.name
 >>> sc = wb.load_scenario("cargo-nomoto2-heading").with_overrides({"scenario.duration": 200.0})
 >>> camp = wb.campaign(sc, runs=2, vary={"sensors.heading.noise": [0.1, 0.3]},
 ...                    executor="serial", progress=False)
@@ -49,6 +50,7 @@ A whole campaign against a stored baseline (``workbench baseline save``, or
 >>> assert_matches_baseline(sc, path, runs=2, axes=[("sensors.heading.noise", [0.1, 0.3])],
 ...                         out_dir=d + "/store").passed
 True
+>>> tmp.cleanup()
 
 Each run goes through :func:`workbench.campaign.runner.run_one` (the same function the
 campaign executors call), so a regression test and a campaign of the same

@@ -112,10 +112,12 @@ def export_native_fmu(ship: str, out: str | Path, max_step: float | None = None,
     --------
     >>> import tempfile, pathlib
     >>> from workbench.io.fmu_native import export_native_fmu, fmi2_headers
-    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> d = pathlib.Path(tmp.name)
     >>> path = export_native_fmu("cargo-nomoto1", d / "c.fmu") if fmi2_headers() else None
     >>> path is None or path.stat().st_size > 0
     True
+    >>> tmp.cleanup()
     """
     import casadi as ca
 

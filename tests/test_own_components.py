@@ -8,6 +8,7 @@ the method and the protocol, raised when the run is built (no simulation time sp
 
 from __future__ import annotations
 
+import json
 import math
 import os
 
@@ -108,7 +109,8 @@ def test_optional_reset_may_be_absent_but_not_broken():
     NoReset = type("NoReset", (), {**body, "__init__": init})
     res = wb.run(FAST, observer=NoReset(), duration=60.0, seed=2, progress=False)
     ref = wb.run(FAST, observer=cls(), duration=60.0, seed=2, progress=False)
-    assert res.status == "ok" and res.metrics == ref.metrics  # same start, same run
+    # same start, same run: bit for bit (JSON text: a NaN figure equals itself)
+    assert res.status == "ok" and json.dumps(res.metrics, sort_keys=True) == json.dumps(ref.metrics, sort_keys=True)
     Broken = type("Broken", (), {**body, "__init__": init, "reset": None})
     with pytest.raises(InputError, match=r"observer = Broken object: reset = None is not a "
                                          r"method; the observer protocol"):

@@ -78,11 +78,11 @@ def test_registered_controller_as_object_gives_the_same_run():
     cl = build(sc, 3)
     obj = wb.run(sc, seed=3, controller=cl.controller, observer=cl.observer, plant=cl.plant,
                  progress=False)
-    assert obj.metrics == ref.metrics
+    assert json.dumps(obj.metrics, sort_keys=True) == json.dumps(ref.metrics, sort_keys=True)
     np.testing.assert_array_equal(obj.log.X, ref.log.X)
     # the given object is copied per run, not consumed
     again = wb.run(sc, seed=3, controller=cl.controller, progress=False)
-    assert again.metrics == ref.metrics
+    assert json.dumps(again.metrics, sort_keys=True) == json.dumps(ref.metrics, sort_keys=True)
 
 
 def test_run_without_a_scenario_file_equals_the_same_scenario_from_a_dict():

@@ -160,7 +160,7 @@ def test_traffic_leaves_the_own_ship_alone_and_without_traffic_is_the_baseline()
     assert np.array_equal(with_tr.log.X, without.log.X)
     assert np.array_equal(with_tr.log.series("meas.heading"), without.log.series("meas.heading"),
                           equal_nan=True)
-    assert with_tr.metrics == without.metrics
+    assert json.dumps(with_tr.metrics, sort_keys=True) == json.dumps(without.metrics, sort_keys=True)
     cl = build(Scenario.from_dict(_doc([_kin()], duration=100.0)))
     res = execute(cl)
     from workbench.sim.engine import run_context

@@ -15,7 +15,7 @@ from plants.errors import DisturbanceError
 from workbench.sim import components
 from workbench.sim.engine import run
 from workbench.sim.results import load_result
-from workbench.sim.scenario import ScenarioError, load_scenario
+from workbench.sim.scenario import Scenario, ScenarioError, load_scenario
 
 NOMOTO1 = """
 [scenario]
@@ -304,3 +304,17 @@ def test_demo_writes_the_headline_run(tmp_path: Path, capsys: pytest.CaptureFixt
     for f in ("track.png", "histories.png", "log.npz", "metrics.json", "metrics.md"):
         assert (tmp_path / f).is_file()
     assert doc["metrics"]["completed"] is True
+
+
+def test_a_controller_missing_its_estimate_is_told_which_and_why() -> None:
+    """A heading PID with no heading sensor: the direct observer estimates nothing, so
+    the controller's KeyError 'psi' at t = 0 is reported with what the observer held and
+    the likely cause (a sensor missing from [sensors]); the run keeps its log."""
+    sc = load_scenario("cargo-nomoto2-heading").with_overrides({"scenario.duration": 5.0})
+    data = dict(sc.data)
+    data["sensors"] = {}
+    r = run(Scenario.from_dict(data))
+    assert r.status == "error"
+    assert r.message.startswith("controller 'heading-pid' raised KeyError: 'psi' at t = 0 s; "
+                                "the observer 'direct' gave no estimate 'psi' (it holds "
+                                "nothing): does the scenario have the sensors it needs")

@@ -805,6 +805,7 @@ def ticks(cl: ClosedLoop, log: RunLog) -> Any:
     k = 0
     checked = 0
     stage = "sensor"
+    est: Any = None
     trt = cl.traffic_runtime
     # the own parts make no reference cycles per tick: the cyclic collector, which would
     # rescan the growing row lists, is paused during their loop (refcounting frees the rest)
@@ -946,7 +947,8 @@ def ticks(cl: ClosedLoop, log: RunLog) -> Any:
         kind = {"controller": cl.controller_type, "observer": cl.observer_type,
                 "traffic": "target ships"}.get(stage, "")
         log.n_valid = k
-        return "error", f"{stage} {kind!r} raised {type(exc).__name__}: {exc} at t = {k * h:.6g} s"
+        why = f"{stage} {kind!r} raised {type(exc).__name__}: {exc} at t = {k * h:.6g} s"
+        return "error", why + _missing_estimate_hint(cl, stage, exc, est)
     finally:
         if paused:
             gc.enable()
@@ -1058,6 +1060,17 @@ def _first_bad(X: Array, a: int, b: int, lo: Array, hi: Array) -> int | None:
     if good.all():
         return None
     return a + int(np.argmin(good))
+
+
+def _missing_estimate_hint(cl: ClosedLoop, stage: str, exc: Exception, est: Any) -> str:
+    """What a controller's ``KeyError`` on an estimate key means: the observer gave no
+    such estimate (typically a sensor it needs is missing from the scenario)."""
+    if stage != "controller" or not isinstance(exc, KeyError) or not exc.args \
+            or not isinstance(est, Mapping) or exc.args[0] in est:
+        return ""
+    held = ", ".join(str(key) for key in est) or "nothing"
+    return (f"; the observer {cl.observer_type!r} gave no estimate {exc.args[0]!r} (it holds "
+            f"{held}): does the scenario have the sensors it needs ([sensors])?")
 
 
 def _diverged_message(plant: Plant, X: Array, Ua: Array, Uc: Array, row: int, h: float,

@@ -139,6 +139,12 @@ def test_parse_overrides_values_and_errors():
     for bad in (["a.b"], ["=1"], ["a..b=1"], ["a.b="], ["a.b=1", "a.b=2"], ["a.b=1,,2"]):
         with pytest.raises(InputError):
             parse_overrides(bad)
+    # a bracketed value is a TOML array (nested lists, which a,b,c cannot express)
+    assert parse_overrides(["reference.heading=[[0, 20], [300, -10.5]]"]) == {
+        "reference.heading": [[0, 20], [300, -10.5]]}
+    with pytest.raises(InputError, match=r"--set 'a.b=\[\[0, 20\]': '\[\[0, 20\]' is not a "
+                                         r"TOML array .*; expected e.g. \[\[0, 20\], \[300, -10\]\]"):
+        parse_overrides(["a.b=[[0, 20]"])
 
 
 def test_cli_run_set_reports_a_bad_override_as_one_json_document():

@@ -11,7 +11,9 @@ when ``--out`` is given).
 (:meth:`workbench.sim.scenario.Scenario.with_overrides`), in the units of the
 scenario file: ``--set colav.safety_distance=1200 --set colav.type=vo``. Values
 are parsed as ``campaign --vary`` items (int, float, ``true``/``false``, else a
-string); a value with commas is a list (``--set colav.speed_factors=0.5,1``).
+string); a value with commas is a list (``--set colav.speed_factors=0.5,1``); a value
+in brackets is a TOML array, nested lists included
+(``--set "reference.heading=[[0, 20], [300, -10]]"``).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=None, help="seed (default: [scenario].seed)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                    help="set a dotted scenario key (file units, degrees for angles); "
-                   "repeatable; a,b,c is a list")
+                   "repeatable; a,b,c is a list; [[0, 20], [300, -10]] a TOML array")
     p.add_argument("--out", default=None, help="write log.npz, result.json, scenario copy here")
     p.add_argument("--plot", action="store_true", help="also write track.png, histories.png "
                    "(needs --out)")
@@ -77,7 +79,11 @@ def parse_overrides(items: list[str]) -> dict[str, object]:
     --------
     >>> parse_overrides(["colav.safety_distance=1200", "colav.speed_factors=0.5,1"])
     {'colav.safety_distance': 1200, 'colav.speed_factors': [0.5, 1]}
+    >>> parse_overrides(["reference.heading=[[0, 20], [300, -10.5]]"])
+    {'reference.heading': [[0, 20], [300, -10.5]]}
     """
+    import tomllib
+
     from plants.errors import InputError
     from workbench.campaign.runner import parse_value
     from workbench.campaign.variants import parse_list, split_assignment
@@ -90,7 +96,13 @@ def parse_overrides(items: list[str]) -> dict[str, object]:
             raise InputError(f"--set {text!r}: expected a value after '='")
         if key in out:
             raise InputError(f"--set {key}: given twice")
-        if "," in value:
+        if value.startswith("["):
+            try:
+                out[key] = tomllib.loads(f"v = {value}")["v"]
+            except tomllib.TOMLDecodeError as exc:
+                raise InputError(f"--set {text!r}: {value!r} is not a TOML array ({exc}); "
+                                 "expected e.g. [[0, 20], [300, -10]]") from None
+        elif "," in value:
             out[key] = parse_list(value, f"--set {text!r}")
         else:
             out[key] = parse_value(value)

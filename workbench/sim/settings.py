@@ -38,7 +38,8 @@ def effective_settings(scenario: Scenario, plant: Plant) -> dict[str, Any]:
     dict
         ``sensors``: ``preset``, ``preset_source`` and every parameter per channel
         present; ``actuators``: per plant input ``dead_time`` (s), ``lower``,
-        ``upper``, ``rate`` (deg, deg/s for ``delta``; input units otherwise;
+        ``upper``, ``rate`` (deg, deg/s for the rudder's input, ``delta`` unless
+        ``[actuators.rudder] input`` names another; input units otherwise;
         ``None`` for no rate limit) and ``lag`` (s); ``environment``: the validated
         tables (wind, current, waves) with defaults, ``{}`` for a calm run.
 
@@ -56,8 +57,10 @@ def effective_settings(scenario: Scenario, plant: Plant) -> dict[str, Any]:
     d = scenario.data
     acts = build_actuators(plant, d.get("actuators", {}), scenario.tick, np.zeros(plant.nu))
     actuators: dict[str, dict[str, Any]] = {}
+    # the rudder's input (``[actuators.rudder] input``) in deg, as in the scenario file
+    rudder = d.get("actuators", {}).get("rudder", {}).get("input", "delta")
     for spec in acts.specs:
-        deg = spec.input == "delta"
+        deg = spec.input == rudder
         conv = math.degrees if deg else float
         actuators[spec.input] = {
             "dead_time": spec.dead_ticks * scenario.tick,

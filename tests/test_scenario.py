@@ -101,3 +101,13 @@ def test_overrides_are_validated_again() -> None:
         sc.with_overrides({"environment.wind.speed": -1.0})
     with pytest.raises(ScenarioError, match=r"override 'scenario.name.x': 'name' is not a table"):
         sc.with_overrides({"scenario.name.x": 1})
+
+
+def test_an_unknown_gym_key_is_refused_at_load():
+    """[gym] is the learning environment's table; a misspelt key fails when the scenario
+    loads (a plain run would ignore it), naming the key and the known ones."""
+    with pytest.raises(ScenarioError, match=r"\[gym\] has unknown key\(s\) tracs; known: "
+                                            r"action, course_offset_max_deg, inputs"):
+        load_scenario("cargo-nomoto2-heading").with_overrides({"gym.tracs": 2})
+    ok = load_scenario("cargo-nomoto2-heading").with_overrides({"gym.tracks": 2})
+    assert ok.data["gym"] == {"tracks": 2}

@@ -27,8 +27,6 @@ from workbench.gym.layout import MAX_TRACK_SLOTS
 
 __all__ = ["Interface"]
 
-_GYM_KEYS = {"action", "observation", "tracks", "inputs", "course_offset_max_deg",
-             "speed_offset_max", "safe_distance", "terminate_on_arrival", "reward"}
 
 
 class Interface:
@@ -78,11 +76,7 @@ class Interface:
         sc = load_scenario(scenario)
         if duration is not None:
             sc = sc.with_overrides({"scenario.duration": float(duration)})
-        cfg = dict(sc.data.get("gym", {}))
-        unknown = sorted(set(cfg) - _GYM_KEYS)
-        if unknown:
-            raise InputError(f"[gym] has unknown key(s) {', '.join(unknown)}; known: "
-                             f"{', '.join(sorted(_GYM_KEYS))}")
+        cfg = dict(sc.data.get("gym", {}))  # its keys checked at load (scenario.GYM_KEYS)
         self.scenario = sc
         self.action = str(action or cfg.get("action", "actuators"))
         self.observation = str(observation or cfg.get("observation", "estimate"))

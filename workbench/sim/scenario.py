@@ -404,6 +404,10 @@ SCHEMA: dict[str, dict[str, _F] | None] = {
 _TOP = {"scenario", "ship", "environment", "actuators", "sensors", "observer", "controller",
         "reference", "metrics", "traffic", "traffic_random", "tracker", "colav",
         "gym"}
+#: the keys of ``[gym]`` (the learning environment's table, :mod:`workbench.gym`; their
+#: values are checked when an environment is built)
+GYM_KEYS = frozenset({"action", "observation", "tracks", "inputs", "course_offset_max_deg",
+                      "speed_offset_max", "safe_distance", "terminate_on_arrival", "reward"})
 #: the numeric options of ``[metrics]`` the metric sets read (``RunContext.option``): a
 #: finite number with this check (the table's other keys are the sets' own)
 _METRIC_OPTIONS = {"settle": "nonnegative", "settle_distance": "nonnegative",
@@ -628,6 +632,10 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>",
         for key, check in _METRIC_OPTIONS.items():  # checked, kept as written
             if key in data["metrics"]:
                 _coerce(src, f"metrics.{key}", data["metrics"][key], _F("float", check=check))
+    unknown = sorted(set(data.get("gym", {})) - GYM_KEYS)
+    if unknown:  # at load, so that a run (not only an environment) refuses a typo
+        raise ScenarioError(f"{src}: [gym] has unknown key(s) {', '.join(unknown)}; known: "
+                            f"{', '.join(sorted(GYM_KEYS))}")
     if "colav" in data:  # the avoidance layer's table (controllers.colav.factory)
         from controllers.colav.factory import validate_section
 

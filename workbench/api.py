@@ -259,7 +259,9 @@ def run(scenario: Any = None, *, controller: Any = None, observer: Any = None,
     traffic : sequence, optional
         Target ships (:class:`~workbench.sim.traffic.Target` objects or
         ``[[traffic]]`` tables); they replace the scenario's ``[[traffic]]`` and
-        ``[traffic_random]`` (an empty list: no targets).
+        ``[traffic_random]`` (an empty list: no targets). A target's ``ship`` may be
+        a :class:`plants.core.Plant` object: the document records its name, the run
+        integrates the object (``parts["traffic"]`` of the engine).
     colav : object, optional
         An avoidance layer (:class:`controllers.colav.base.AvoidanceLayer`: ``rate_hz``,
         ``reset()``, ``decide(t, own, tracks, nominal)``) put between the guidance and
@@ -292,7 +294,8 @@ def run(scenario: Any = None, *, controller: Any = None, observer: Any = None,
                           tick, metrics, name, traffic)
     if colav is not None:
         controller = _with_colav(sc, plant, controller, colav)
-    return engine_run(sc, seed=seed, out=out, parts=object_parts(plant, controller, observer),
+    return engine_run(sc, seed=seed, out=out,
+                      parts=object_parts(plant, controller, observer, traffic),
                       progress=progress)
 
 

@@ -148,8 +148,11 @@ def compose_scenario(scenario: Any, plant: Any, sensors: Any, actuators: Any, en
     return sc
 
 
-def object_parts(plant: Any, controller: Any, observer: Any) -> dict[str, Any]:
-    """The objects among ``plant``, ``controller``, ``observer`` (a ship name is not one)."""
+def object_parts(plant: Any, controller: Any, observer: Any,
+                 traffic: Any = None) -> dict[str, Any]:
+    """The objects among ``plant``, ``controller``, ``observer`` (a ship name is not one),
+    and ``traffic``: the plant objects given as targets' ships, by target name
+    (:func:`workbench.sim.traffic.traffic_plants`; absent when there is none)."""
     out = {}
     if plant is not None and not isinstance(plant, str | os.PathLike):
         out["plant"] = plant
@@ -157,4 +160,10 @@ def object_parts(plant: Any, controller: Any, observer: Any) -> dict[str, Any]:
         out["controller"] = controller
     if observer is not None:
         out["observer"] = observer
+    if traffic is not None:
+        from workbench.sim.traffic import traffic_plants
+
+        given = traffic_plants(traffic)
+        if given:
+            out["traffic"] = given
     return out

@@ -419,7 +419,9 @@ def build(scenario: Scenario | str, seed: int | None = None,
         :class:`observers.base.Observer`; deep-copied per run, so every run
         starts from the object as given). An optional ``rate_hz`` attribute of
         a controller or observer object sets its rate (else the scenario's
-        ``rate_hz``, else 10 Hz / the controller's rate).
+        ``rate_hz``, else 10 Hz / the controller's rate). ``traffic``: plant
+        objects by target name (:func:`workbench.sim.traffic.traffic_plants`),
+        integrated in place of the registry's ships their targets name.
 
     Returns
     -------
@@ -445,9 +447,18 @@ def _build(scenario: Scenario | str, seed: int | None,
                          "observer objects")
     parts = dict(parts or {})
     given_parts = dict(parts)
-    unknown = sorted(set(parts) - {"plant", "controller", "observer"})
+    unknown = sorted(set(parts) - {"plant", "controller", "observer", "traffic"})
     if unknown:
-        raise InputError(f"parts {unknown}: expected only plant, controller, observer")
+        raise InputError(f"parts {unknown}: expected only plant, controller, observer, "
+                         "traffic")
+    if parts.get("traffic") is not None:
+        from plants.core import check_plant as _check_plant
+
+        if not isinstance(parts["traffic"], Mapping):
+            raise InputError(f"parts['traffic'] = {parts['traffic']!r:.80}: expected a "
+                             "mapping of target names to plants.core.Plant objects")
+        for key, obj in parts["traffic"].items():
+            _check_plant(obj, f"parts['traffic'][{key!r}]")
     sc = load_scenario(scenario)
     d = sc.data
     for name in d.get("metrics", {}).get("sets", []):  # a typo found before the simulation
@@ -555,7 +566,7 @@ def _build_traffic(cl: ClosedLoop, t: Array, rng: np.random.Generator) -> None:
         own = (nav[0], nav[1], nav[2], math.hypot(nav[3], nav[4]))
         tables += random_traffic(d["traffic_random"], own, (plant.length, plant.beam), rng,
                                  len(tables))
-    targets = build_traffic(tables, cl.scenario, t, cl.tick)
+    targets = build_traffic(tables, cl.scenario, t, cl.tick, cl.parts.get("traffic"))
     if not targets:
         return
     sensors: list[Any] = []

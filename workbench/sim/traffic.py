@@ -2,7 +2,9 @@
 
 A target is either
 
-- a **full plant** (``ship`` = any ship of :func:`plants.registry.load_ship`):
+- a **full plant** (``ship`` = any ship of :func:`plants.registry.load_ship`, or a
+  :class:`plants.core.Plant` object given in its place: :class:`Target` with
+  ``ship=plant``, see :func:`traffic_plants`):
   integrated on the run's tick with the same compiled RK4
   :class:`~workbench.dynamics.integrate.Stepper` as the own ship, in calm water (no
   wind, current or waves act on targets), its rudder through the ship's own
@@ -66,7 +68,8 @@ from numpy.typing import NDArray
 from plants.errors import InputError
 from workbench.sim.metrics.context import TargetInfo
 
-__all__ = ["Target", "traffic_tables", "random_traffic", "build_traffic", "TrafficRuntime",
+__all__ = ["Target", "traffic_tables", "traffic_plants", "random_traffic", "build_traffic",
+           "TrafficRuntime",
            "ship_tracks",
            "KinematicTarget", "PlantTarget", "TruthTracker", "TRAFFIC_LOG_KEYS",
            "TRACK_LOG_KEYS"]
@@ -94,10 +97,17 @@ class Target:
         Initial heading, rad (clockwise from north).
     speed : float
         Speed, m/s (>= 0).
-    ship : str
-        A ship name of :func:`workbench.load_ship` (a full plant) or ``"kinematic"``.
+    ship : str or plants.core.Plant
+        A ship name of :func:`workbench.load_ship` (a full plant), ``"kinematic"``,
+        or a plant object (a ship with changed parameters, a model of one's own). The
+        table records the object's ``name`` (the document stays a file: its name must
+        be a registered ship's, whose file the scenario checks are made against); the
+        run integrates the object given, not the registry's ship of that name, and
+        the traffic record (length, beam, outline) is the object's. Anything else is
+        an InputError naming ``traffic[0].ship``.
     length, beam : float, optional
-        m; required for a kinematic target, not allowed for a ship (its own).
+        m; required for a kinematic target, not allowed for a ship or a plant
+        object (its own).
     mmsi : int, optional
         Default 200000001, 200000002, ... by position in the list.
     ais_class : str
@@ -129,7 +139,7 @@ class Target:
     y: float
     heading: float
     speed: float
-    ship: str = "kinematic"
+    ship: str | Any = "kinematic"
     length: float | None = None
     beam: float | None = None
     mmsi: int | None = None
@@ -140,11 +150,20 @@ class Target:
     def __post_init__(self) -> None:
         from workbench.sim.scenario import TRAFFIC_SCHEMA, validate_table
 
+        if not isinstance(self.ship, str):
+            _ship_object(self.ship, "Target: traffic[0].ship")
         validate_table("Target", "traffic[0]", self.table(), TRAFFIC_SCHEMA)
 
+    @property
+    def plant(self) -> Any:
+        """The plant object given as ``ship``, or None (a ship name or ``"kinematic"``)."""
+        return None if isinstance(self.ship, str) else self.ship
+
     def table(self) -> dict[str, Any]:
-        """The ``[[traffic]]`` table in file units (heading in degrees)."""
-        out: dict[str, Any] = {"name": self.name, "ship": self.ship, "x": self.x, "y": self.y,
+        """The ``[[traffic]]`` table in file units (heading in degrees); a plant object
+        as ``ship`` is recorded by its ``name``."""
+        ship = self.ship if isinstance(self.ship, str) else self.ship.name
+        out: dict[str, Any] = {"name": self.name, "ship": ship, "x": self.x, "y": self.y,
                                "heading": math.degrees(self.heading) if _finite(self.heading)
                                else self.heading, "speed": self.speed,
                                "ais_class": self.ais_class}
@@ -161,8 +180,36 @@ def _finite(v: Any) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(float(v))
 
 
+def _ship_object(obj: Any, argument: str) -> Any:
+    """``obj`` when it is a :class:`plants.core.Plant` (:func:`plants.core.check_plant`).
+
+    Raises
+    ------
+    InputError
+        Naming ``argument``: what was given, and that a plant, a ship name or
+        ``"kinematic"`` was expected.
+    """
+    from plants.core import check_plant
+
+    try:
+        return check_plant(obj, argument)
+    except InputError as exc:
+        raise InputError(f"{exc}, or a ship name (str) or \"kinematic\"") from None
+
+
+def _is_plant(obj: Any) -> bool:
+    if isinstance(obj, str):
+        return False
+    from plants.core import Plant
+
+    return isinstance(obj, Plant)
+
+
 def traffic_tables(traffic: Sequence[Any]) -> list[dict[str, Any]]:
     """``[[traffic]]`` tables from :class:`Target` objects or tables (file units).
+
+    A plant object as ``ship`` (of a Target or a table) is recorded by its ``name``;
+    :func:`traffic_plants` gives the objects.
 
     Raises
     ------
@@ -174,10 +221,44 @@ def traffic_tables(traffic: Sequence[Any]) -> list[dict[str, Any]]:
         if isinstance(tg, Target):
             out.append(tg.table())
         elif isinstance(tg, Mapping):
-            out.append(dict(tg))
+            tab = dict(tg)
+            if _is_plant(tab.get("ship")):
+                tab["ship"] = _ship_object(tab["ship"], f"traffic[{i}].ship").name
+            out.append(tab)
         else:
             raise InputError(f"traffic[{i}] = {type(tg).__name__} object: expected a "
                              "workbench.Target or a [[traffic]] table (dict)")
+    return out
+
+
+def traffic_plants(traffic: Sequence[Any]) -> dict[str, Any]:
+    """The plant objects given as ``ship`` of targets, by target name.
+
+    They travel beside the scenario document (which records only their names,
+    :func:`traffic_tables`): ``parts["traffic"]`` of :func:`workbench.sim.engine.build`,
+    handed to :func:`build_traffic`, which integrates these objects in place of the
+    registry's ships of those names.
+
+    Parameters
+    ----------
+    traffic : sequence
+        :class:`Target` objects or ``[[traffic]]`` tables, as for :func:`traffic_tables`.
+
+    Returns
+    -------
+    dict of str to Plant
+        Empty when every ship is a name.
+    """
+    out: dict[str, Any] = {}
+    for tg in traffic:
+        if isinstance(tg, Target):
+            ship, name = tg.ship, tg.name
+        elif isinstance(tg, Mapping):
+            ship, name = tg.get("ship"), tg.get("name")
+        else:
+            continue
+        if _is_plant(ship):
+            out[str(name)] = ship
     return out
 
 
@@ -368,7 +449,8 @@ class PlantTarget:
 
 
 def build_traffic(tables: Sequence[Mapping[str, Any]], scenario: Any, t: Array,
-                  own_tick: float) -> list[KinematicTarget | PlantTarget]:
+                  own_tick: float, plants: Mapping[str, Any] | None = None
+                  ) -> list[KinematicTarget | PlantTarget]:
     """The runtime targets of validated ``[[traffic]]`` tables (module docstring).
 
     Parameters
@@ -381,16 +463,39 @@ def build_traffic(tables: Sequence[Mapping[str, Any]], scenario: Any, t: Array,
         The run's tick times, s.
     own_tick : float
         The run's tick, s.
+    plants : mapping of str to Plant, optional
+        Plant objects by target name (:func:`traffic_plants`): such a target
+        integrates that object, used as given like the own ship's ``parts["plant"]``
+        (a run keeps its state in the target's stepper, never on the object),
+        instead of :func:`plants.registry.load_ship` of its ``ship``; its
+        :class:`TargetInfo` (length, beam, outline) is the object's.
 
     Returns
     -------
     list of KinematicTarget or PlantTarget
+
+    Raises
+    ------
+    InputError
+        A plant object for a name that is no full-plant target, or whose ``name``
+        is not the target's ``ship``.
     """
     from plants.registry import load_ship
     from workbench.sim.components import CONTROLLERS, resolve
     from workbench.sim.scenario import Scenario
     from workbench.sim.sensors import period_ticks
 
+    plants = dict(plants or {})
+    if plants:
+        known = {tab["name"]: (i, tab["ship"]) for i, tab in enumerate(tables)}
+        for key, obj in plants.items():
+            if key not in known or known[key][1] == "kinematic":
+                raise InputError(f"parts['traffic'][{key!r}]: no full-plant target of that "
+                                 f"name (targets: {', '.join(map(repr, known)) or 'none'})")
+            if obj.name != known[key][1]:
+                raise InputError(f"traffic[{known[key][0]}].ship = {known[key][1]!r}: the "
+                                 f"plant object given for target {key!r} is named "
+                                 f"{obj.name!r}")
     out: list[KinematicTarget | PlantTarget] = []
     for i, tab in enumerate(tables):
         name = tab["name"]
@@ -404,7 +509,8 @@ def build_traffic(tables: Sequence[Mapping[str, Any]], scenario: Any, t: Array,
                               float(tab["beam"]), mmsi)
             out.append(KinematicTarget(info, ais, x0, y0, psi0, speed, tab.get("waypoints"), t))
             continue
-        plant = load_ship(tab["ship"])
+        given = plants.get(name)
+        plant = given if given is not None else load_ship(tab["ship"])
         info = TargetInfo(name, tab["ship"], "plant", float(plant.length), float(plant.beam),
                           mmsi, tuple((float(a), float(b)) for a, b in np.asarray(
                               plant.outline(), dtype=float)))
@@ -430,7 +536,8 @@ def build_traffic(tables: Sequence[Mapping[str, Any]], scenario: Any, t: Array,
                "controller": ctl, "reference": ref}
         if "colav" in tab:
             doc["colav"] = dict(tab["colav"])
-        sub = Scenario.from_dict(doc, f"{scenario.source or scenario.name}: traffic[{i}]")
+        sub = Scenario.from_dict(doc, f"{scenario.source or scenario.name}: traffic[{i}]",
+                                 plant=given)
         make = resolve(CONTROLLERS, f"traffic[{i}].controller.type", ctl["type"])
         try:
             controller = make(plant, sub.data["controller"], sub)

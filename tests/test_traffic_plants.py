@@ -90,7 +90,8 @@ def test_a_plant_object_target_is_the_object_that_runs(monkeypatch):
 def test_a_bad_plant_target_is_refused_naming_the_key():
     """A non-plant object (or a class) as ``ship`` is an InputError naming
     ``traffic[0].ship`` (a Target alone is traffic[0], as for its other keys; a table in
-    the list names its index); length and beam stay refused for a plant target; a plant
+    the list names its index), and so is a plant whose name no registered ship has (the
+    table records the name); length and beam stay refused for a plant target; a plant
     object handed to the engine under a target whose ship is another name is refused."""
     reg, obj = _ships()
     with pytest.raises(InputError, match=r"traffic\[0\]\.ship = object object: expected a "
@@ -98,6 +99,12 @@ def test_a_bad_plant_target_is_refused_naming_the_key():
         _target(object())
     with pytest.raises(InputError, match=r"traffic\[0\]\.ship = class Nomoto2"):
         _target(type(obj))
+    import dataclasses
+
+    mine = type(obj)(dataclasses.replace(obj.params, name="my-ship"))
+    with pytest.raises(InputError, match=r"traffic\[0\]\.ship = Nomoto2 object named "
+                                         r"'my-ship': expected a plant named as a registered"):
+        _target(mine)
     tab = _target("cargo-nomoto2").table()
     with pytest.raises(ScenarioError, match=r"traffic\[1\]: length and beam come from ship "
                                             r"'cargo-nomoto2'"):

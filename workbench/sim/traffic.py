@@ -187,14 +187,26 @@ def _ship_object(obj: Any, argument: str) -> Any:
     ------
     InputError
         Naming ``argument``: what was given, and that a plant, a ship name or
-        ``"kinematic"`` was expected.
+        ``"kinematic"`` was expected; or a plant whose ``name`` is no registered
+        ship's (the ``[[traffic]]`` table records it, and the scenario's checks read
+        that ship's file).
     """
     from plants.core import check_plant
+    from plants.errors import UnknownShipError
+    from plants.registry import available_ships, ship_file
 
     try:
-        return check_plant(obj, argument)
+        plant = check_plant(obj, argument)
     except InputError as exc:
         raise InputError(f"{exc}, or a ship name (str) or \"kinematic\"") from None
+    try:
+        ship_file(plant.name)
+    except UnknownShipError:
+        raise InputError(f"{argument} = {type(plant).__name__} object named {plant.name!r}: "
+                         "expected a plant named as a registered ship (the [[traffic]] "
+                         "table records the name; for example a registry ship with changed "
+                         f"parameters); registered: {', '.join(available_ships())}") from None
+    return plant
 
 
 def _is_plant(obj: Any) -> bool:

@@ -60,7 +60,7 @@ from benchmarks.berthing_study import (  # noqa: E402
     targets_met,
     warm_cpu_figures,
 )
-from benchmarks.rti_berthing import _seeds  # noqa: E402
+from benchmarks.claims import parse_seeds  # noqa: E402
 
 REALTIME: dict[str, Any] = {"controller.solver": "rti", "controller.rti_steps": 3,
                             "controller.compiled": True, "controller.condensing": "full",
@@ -141,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
         doc = json.loads((out / "rti_guard_selection.json").read_text())
         write_page(doc, out)
         return 0
-    seeds = _seeds(args.seeds)
+    seeds = parse_seeds(args.seeds)
     refuse_scoring_seeds(ap, seeds, "selection", ((1, 10), (201, 210)))
     load0 = os.getloadavg()
     runs: dict[str, list[dict[str, Any]]] = {name: [] for name in CANDIDATES}

@@ -686,10 +686,9 @@ class Plant(ABC):
 
     def outline(self) -> Array:
         """Ship outline polygon in body coordinates (x forward, y starboard), m, shape (n, 2)."""
-        L, B = self.length, self.beam
-        xs = np.array([0.5, 0.35, -0.5, -0.5, 0.35, 0.5]) * L
-        ys = np.array([0.0, 0.5, 0.5, -0.5, -0.5, 0.0]) * B
-        return np.column_stack([xs, ys])
+        from plants.geometry import hull_outline
+
+        return hull_outline(self.length, self.beam)
 
     def describe(self) -> dict[str, Any]:
         """Facts for listings: name, model, family, L, source."""

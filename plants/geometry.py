@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from plants.errors import InputError
 
-__all__ = ["Quay", "hull_points", "quay_clearance"]
+__all__ = ["Quay", "hull_outline", "hull_points", "quay_clearance"]
 
 Array = NDArray[np.float64]
 
@@ -134,6 +134,18 @@ class Quay:
             s = np.clip(((p - a) @ e) / (e @ e), 0.0, 1.0)
             dist = np.minimum(dist, np.hypot(*(p - (a + s[:, None] * e)).T))
         return np.where(inside < 0.0, inside, dist)
+
+
+def hull_outline(length: float, beam: float) -> Array:
+    """Hull outline in body axes (x forward, y starboard), m, shape (6, 2): the default
+    :meth:`plants.core.Plant.outline`, and the shape drawn and scored for a ship known
+    only by its length and beam.
+
+    Bow point at ``L/2``, shoulders at ``0.35 L``, square stern.
+    """
+    xs = np.array([0.5, 0.35, -0.5, -0.5, 0.35, 0.5]) * float(length)
+    ys = np.array([0.0, 0.5, 0.5, -0.5, -0.5, 0.0]) * float(beam)
+    return np.column_stack([xs, ys])
 
 
 def hull_points(length: float, beam: float) -> Array:

@@ -464,7 +464,8 @@ def test_stored_runs_draw_the_same_outlines_and_old_records_still_plot(tmp_path,
     its kinematic target to the hexagon of its length and beam. A malformed recorded
     outline is an InputError naming the key."""
     from plants.errors import InputError
-    from workbench.plots.encounter import _hexagon, encounter_figure
+    from plants.geometry import hull_outline
+    from workbench.plots.encounter import encounter_figure
 
     res, own, ran, reg = _user_plant_run(monkeypatch, tmp_path)
     loaded = wb.load_result(tmp_path)
@@ -485,7 +486,7 @@ def test_stored_runs_draw_the_same_outlines_and_old_records_still_plot(tmp_path,
     c1 = [float(log.series(f"traffic.c1.{k}")[0]) for k in ("x", "y", "psi")]
     k1 = [float(log.series(f"traffic.k1.{k}")[0]) for k in ("x", "y", "psi")]
     assert _drawn(polys, reg.outline(), *c1)
-    assert _drawn(polys, _hexagon(100.0, 20.0), *k1)
+    assert _drawn(polys, hull_outline(100.0, 20.0), *k1)
 
     doc["traffic"][0]["outline"] = [[1.0, 0.0], [0.0, float("nan")]]
     (tmp_path / "result.json").write_text(json.dumps(doc))

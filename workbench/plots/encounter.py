@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from plants.geometry import hull_outline
 from workbench.plots.common import finish_figure, new_figure, outline_at
 
 __all__ = ["encounter_figure", "target_names", "SAFETY_DISTANCE_M"]
@@ -46,12 +47,6 @@ def target_names(log: Any) -> list[str]:
             and k.endswith(".x")]
 
 
-def _hexagon(length: float, beam: float) -> np.ndarray:
-    xs = np.array([0.5, 0.35, -0.5, -0.5, 0.35, 0.5]) * length
-    ys = np.array([0.0, 0.5, 0.5, -0.5, -0.5, 0.0]) * beam
-    return np.column_stack([xs, ys])
-
-
 def _outline(info: dict[str, Any]) -> np.ndarray:
     """A target's outline, body axes, m: the recorded one, else as the module says."""
     if "outline" in info:  # the target plant that ran
@@ -63,7 +58,7 @@ def _outline(info: dict[str, Any]) -> np.ndarray:
             return np.asarray(load_ship(info["ship"]).outline(), dtype=float)
         except Exception:  # noqa: BLE001 - a ship file gone since the run: the hexagon
             pass
-    return _hexagon(float(info.get("length", 100.0)), float(info.get("beam", 20.0)))
+    return hull_outline(float(info.get("length", 100.0)), float(info.get("beam", 20.0)))
 
 
 def _own_outline(result: Any, plant: Any) -> np.ndarray:
@@ -75,8 +70,8 @@ def _own_outline(result: Any, plant: Any) -> np.ndarray:
         if hasattr(p, "outline"):
             return np.asarray(p.outline(), dtype=float)
         if hasattr(p, "length") and hasattr(p, "beam"):
-            return _hexagon(float(p.length), float(p.beam))
-    return _hexagon(320.0, 58.0)
+            return hull_outline(float(p.length), float(p.beam))
+    return hull_outline(320.0, 58.0)
 
 
 def encounter_figure(result: Any, plant: Any = None, scenario: Any = None,

@@ -98,6 +98,7 @@ from plants.colreg import (
     ship_domain,
 )
 from plants.errors import InputError
+from plants.geometry import hull_outline
 from workbench.sim.metrics.basic import finite_max, quiet_nonfinite
 from workbench.sim.metrics.path import polyline_distance
 
@@ -106,16 +107,6 @@ __all__ = ["ShipTrack", "ColavOptions", "encounter_metrics", "colav", "hull_outl
 
 Array = NDArray[np.float64]
 RULES = (8, 13, 14, 15, 16, 17)
-
-
-def hull_outline(length: float, beam: float) -> Array:
-    """Hull outline in body axes (x forward, y starboard), m: the shape of ``Plant.outline``.
-
-    Bow point at ``L/2``, shoulders at ``0.35 L``, square stern.
-    """
-    xs = np.array([0.5, 0.35, -0.5, -0.5, 0.35, 0.5]) * float(length)
-    ys = np.array([0.0, 0.5, 0.5, -0.5, -0.5, 0.0]) * float(beam)
-    return np.column_stack([xs, ys])
 
 
 @dataclass(frozen=True)

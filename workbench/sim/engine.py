@@ -452,13 +452,11 @@ def _build(scenario: Scenario | str, seed: int | None,
         raise InputError(f"parts {unknown}: expected only plant, controller, observer, "
                          "traffic")
     if parts.get("traffic") is not None:
-        from plants.core import check_plant as _check_plant
-
         if not isinstance(parts["traffic"], Mapping):
             raise InputError(f"parts['traffic'] = {parts['traffic']!r:.80}: expected a "
                              "mapping of target names to plants.core.Plant objects")
         for key, obj in parts["traffic"].items():
-            _check_plant(obj, f"parts['traffic'][{key!r}]")
+            check_plant(obj, f"parts['traffic'][{key!r}]")
     sc = load_scenario(scenario)
     d = sc.data
     for name in d.get("metrics", {}).get("sets", []):  # a typo found before the simulation

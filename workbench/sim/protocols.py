@@ -100,8 +100,9 @@ def _check_rate(obj: Any, role: str) -> None:
                          "number > 0 (Hz) or no rate_hz attribute (optional)")
 
 
-def check_plant(obj: Any) -> Any:
-    """The plant object, after checking it is a :class:`plants.core.Plant`.
+def check_plant(obj: Any, argument: str = "plant") -> Any:
+    """The plant object, after checking it is a :class:`plants.core.Plant` (an error
+    names ``argument``).
 
     Raises
     ------
@@ -110,7 +111,7 @@ def check_plant(obj: Any) -> Any:
     """
     from plants.core import check_plant as _check
 
-    return _check(obj, "plant")
+    return _check(obj, argument)
 
 
 def check_controller(obj: Any, plant: Any) -> Any:

@@ -876,8 +876,7 @@ class TrafficRuntime:
             rec: dict[str, Any] = {"name": tg.info.name, "ship": tg.info.ship,
                                    "kind": tg.info.kind, "length": tg.info.length,
                                    "beam": tg.info.beam, "mmsi": tg.info.mmsi}
-            if isinstance(tg, PlantTarget):
-                rec["outline"] = [[float(a), float(b)]
-                                  for a, b in np.asarray(tg.plant.outline(), dtype=float)]
+            if tg.info.outline is not None:  # a full-plant target (build_traffic)
+                rec["outline"] = [list(point) for point in tg.info.outline]
             out.append(rec)
         return out

@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 from plants.core import Plant
 from plants.errors import InputError
 
-__all__ = ["ActuatorSpec", "Actuators", "build_actuators", "PROPELLER_INPUTS"]
+__all__ = ["ActuatorSpec", "Actuators", "build_actuators", "rudder_input", "PROPELLER_INPUTS"]
 
 Array = NDArray[np.float64]
 
@@ -201,6 +201,13 @@ def _ticks(key: str, seconds: float, tick: float) -> int:
     return int(n)
 
 
+def rudder_input(tables: Mapping[str, Any]) -> str:
+    """The input the steering gear drives: ``[actuators.rudder] input`` of the scenario's
+    ``[actuators]`` ``tables``, ``"delta"`` by default (whether the plant has it is the
+    caller's question)."""
+    return str(tables.get("rudder", {}).get("input", "delta"))
+
+
 def build_actuators(plant: Plant, tables: Mapping[str, Mapping[str, Any]], tick: float,
                     initial: ArrayLike) -> Actuators:
     """Actuators for a scenario's ``[actuators]`` tables.
@@ -263,7 +270,7 @@ def build_actuators(plant: Plant, tables: Mapping[str, Mapping[str, Any]], tick:
         )
 
     rud = dict(tables.get("rudder", {}))
-    rin = rud.get("input", "delta")
+    rin = rudder_input(tables)
     if rin in names or "rudder" in tables:
         rud.setdefault("limit", math.degrees(plant.rudder_limit))
         rud.setdefault("rate", math.degrees(plant.rudder_rate))

@@ -55,13 +55,13 @@ SLOTS = ("actuators", "course-speed", "colav")
 
 def default_inputs(cl: Any) -> list[str]:
     """The inputs the scenario gives an actuator (rudder, propeller, thrusters), else all."""
-    from workbench.dynamics.actuators import PROPELLER_INPUTS
+    from workbench.dynamics.actuators import PROPELLER_INPUTS, rudder_input
 
     plant = cl.plant
     names = plant.input_names
     tabs = cl.scenario.data.get("actuators", {})
     out: list[str] = []
-    rud = tabs.get("rudder", {}).get("input", "delta")
+    rud = rudder_input(tabs)
     if rud in names:
         out.append(rud)
     if "propeller" in tabs:

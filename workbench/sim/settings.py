@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from plants.core import Plant
-from workbench.dynamics.actuators import build_actuators
+from workbench.dynamics.actuators import build_actuators, rudder_input
 from workbench.sim.scenario import Scenario
 from workbench.sim.sensors import effective_tables
 
@@ -58,7 +58,7 @@ def effective_settings(scenario: Scenario, plant: Plant) -> dict[str, Any]:
     acts = build_actuators(plant, d.get("actuators", {}), scenario.tick, np.zeros(plant.nu))
     actuators: dict[str, dict[str, Any]] = {}
     # the rudder's input (``[actuators.rudder] input``) in deg, as in the scenario file
-    rudder = d.get("actuators", {}).get("rudder", {}).get("input", "delta")
+    rudder = rudder_input(d.get("actuators", {}))
     for spec in acts.specs:
         deg = spec.input == rudder
         conv = math.degrees if deg else float

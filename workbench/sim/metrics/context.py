@@ -115,8 +115,10 @@ class RunContext:
         """Name of the run's rudder input: the scenario's ``[actuators.rudder] input``
         (default ``"delta"``), the input the steering gear drove; None when the log
         has no such input (a plant without a rudder)."""
+        from workbench.dynamics.actuators import rudder_input
+
         data = getattr(self.scenario, "data", None) or {}
-        name = str(data.get("actuators", {}).get("rudder", {}).get("input", "delta"))
+        name = rudder_input(data.get("actuators", {}))
         return name if name in self.log.input_names else None
 
     def limit(self, name: str) -> float:

@@ -122,13 +122,9 @@ class StoredPlant:
         keys = ("name", "model", "length", "beam", "outline", "state_names", "inputs")
         if not isinstance(rec, dict) or any(k not in rec for k in keys):
             raise bad(f"= {type(rec).__name__}: expected an object with keys {', '.join(keys)}")
-        try:
-            hull = np.array(rec["outline"], dtype=float)
-        except (TypeError, ValueError):
-            hull = np.empty(0)
-        if hull.ndim != 2 or hull.shape[0] < 3 or hull.shape[1] != 2 or not np.isfinite(
-                hull).all():
+        if not _outline_points(rec["outline"]):
             raise bad("outline: expected 3 or more finite [x, y] points, m")
+        hull = np.array(rec["outline"], dtype=float)
         inputs, names = rec["inputs"], rec["state_names"]
         if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
             raise bad(f"state_names = {names!r}: expected a list of names")

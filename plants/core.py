@@ -169,7 +169,8 @@ def as_finite_vector(value: ArrayLike | None, n: int, name: str) -> Array:
 
 def check_number(value: Any, argument: str, unit: str = "") -> None:
     """Raise :class:`InputError` unless ``value`` is a real number (NaN passes: the
-    caller's range check names it); strings, sequences and None are refused.
+    caller's range check names it); booleans, strings, sequences, arrays (of any size)
+    and None are refused.
 
     Parameters
     ----------
@@ -181,7 +182,7 @@ def check_number(value: Any, argument: str, unit: str = "") -> None:
         Its unit, named in the message.
     """
     try:
-        ok = not isinstance(value, str | bytes) and np.ndim(value) == 0
+        ok = not isinstance(value, str | bytes | bool | np.bool_) and np.ndim(value) == 0
         float(value)
     except (TypeError, ValueError):
         ok = False

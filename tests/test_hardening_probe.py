@@ -359,3 +359,53 @@ def test_a_campaign_store_is_never_a_run_directory(tmp_path):
     with pytest.raises(InputError, match=r"is the directory of a single run"):
         CampaignStore(run_dir).open({"scenario": SCENARIO})
     assert sorted(p.name for p in run_dir.iterdir()) == before
+
+
+# ------------------------------------------------------------------ numbers of the wrong kind
+def _simulate(**kwargs):
+    from workbench.dynamics.integrate import simulate
+
+    return simulate(wb.load_ship("cargo-nomoto1"), np.zeros(4), [0.0], **kwargs)
+
+
+def _ais(**kwargs):
+    from workbench.sim.traffic_sensors import AISSensor
+
+    return AISSensor(0.1, np.random.default_rng(0), **kwargs)
+
+
+@pytest.mark.parametrize(("call", "fragment"), [
+    # a string used to pass as the number it spells, a word to end in a bare ValueError,
+    # a bool to pass as 1.0 or 0.0, an array of one element as its element
+    (lambda: _simulate(duration="5"), "duration = '5': expected a number (s)"),
+    (lambda: _simulate(duration="abc"), "duration = 'abc': expected a number (s)"),
+    (lambda: _simulate(duration=True), "duration = True: expected a number (s)"),
+    (lambda: _simulate(duration=None), "duration = None: expected a number (s)"),
+    (lambda: _simulate(duration=10.0, h=np.array([0.5, 0.5])),
+     "step h = array([0.5, 0.5]): expected a number (s)"),
+    (lambda: _simulate(duration=10.0, h=[0.5]), "step h = [0.5]: expected a number (s)"),
+    (lambda: wb.zigzag(wb.load_ship("cargo-nomoto1"), 0.1745, speed="7"),
+     "speed = '7': expected a number (m/s)"),
+    (lambda: wb.jonswap(np.ones(3), "5", 10.0), "Hs = '5': expected a finite number > 0"),
+    (lambda: wb.jonswap(np.ones(3), True, 10.0), "Hs = True: expected a finite number > 0"),
+    (lambda: wb.heading_step_prediction(wb.load_ship("kvlcc2"), None, "0.1", [0.0]),
+     "amplitude = '0.1': expected a number (rad)"),
+    (lambda: _ais(position_noise_m="2"),
+     "sensors.ais.position_noise_m = '2': expected a number"),
+    (lambda: _ais(loss_probability=True), "sensors.ais.loss_probability = True: expected a number"),
+    (lambda: _ais(origin_lat_deg="x"), "sensors.ais.origin_lat_deg = 'x': expected a number (deg)"),
+])
+def test_a_number_of_the_wrong_kind_is_refused_not_converted(call, fragment):
+    """Invariant: every value is checked for its kind (:func:`plants.core.check_number`)
+    before it is converted; the InputError names the argument, the value and a number."""
+    with pytest.raises(InputError) as exc:
+        call()
+    assert fragment in str(exc.value)
+
+
+def test_numbers_of_every_real_kind_still_integrate_alike():
+    """Invariant: an int, a NumPy scalar and a 0-d array are numbers; the run is the one of
+    the same floats, bit for bit."""
+    ref = _simulate(duration=5.0, h=0.5)
+    for d, h in ((5, np.float64(0.5)), (np.array(5.0), np.float32(0.5))):
+        assert np.array_equal(_simulate(duration=d, h=h).x, ref.x)

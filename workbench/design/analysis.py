@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from controllers.pid import PIDGains, PIDStructure
+from plants.core import check_number
 from plants.errors import InputError
 
 __all__ = [
@@ -67,6 +68,7 @@ Array = NDArray[np.float64]
 
 
 def _finite(name: str, value: float, positive: bool = False, nonzero: bool = False) -> float:
+    check_number(value, name)  # a bool, a string or an array is refused, never converted
     v = float(value)
     if not math.isfinite(v) or (positive and v <= 0) or (nonzero and v == 0):
         want = "> 0" if positive else ("non-zero" if nonzero else "finite")
@@ -98,6 +100,7 @@ def pid_controller(gains: PIDGains, Tf: float = 0.0) -> control.TransferFunction
         raise InputError(f"gains = {gains!r:.60}: expected PIDGains (Kp, Ki, Kd), e.g. "
                          "workbench.pole_placement(K, T, wn)")
     s = control.tf("s")
+    check_number(Tf, "Tf", "s")
     Tf = float(Tf)
     if Tf < 0 or not math.isfinite(Tf):
         raise InputError(f"Tf = {Tf!r} s: expected a finite number >= 0")
@@ -379,11 +382,13 @@ def _heading_plant_ss(G_r: Any, rudder_lag: float, dead_time: float, pade_order:
     Ca[0, n] = 1.0
     Ca[1, :n] = C[0]
     P = control.ss(Aa, Ba, Ca, np.zeros((2, 1)), inputs=["delta"], outputs=["psi", "r"])
+    check_number(rudder_lag, "rudder_lag", "s")
     lag = float(rudder_lag)
     if not math.isfinite(lag) or lag < 0:
         raise InputError(f"rudder_lag = {rudder_lag!r} s: expected a finite number >= 0")
     if lag > 0:
         P = P * control.ss([[-1.0 / lag]], [[1.0 / lag]], [[1.0]], [[0.0]])
+    check_number(dead_time, "dead_time", "s")
     d = float(dead_time)
     if not math.isfinite(d) or d < 0:
         raise InputError(f"dead_time = {dead_time!r} s: expected a finite number >= 0")
@@ -534,6 +539,7 @@ def heading_step_prediction(
     """
     from workbench.design.linearize import dynamic_states, linearize, straight_run
 
+    check_number(amplitude, "amplitude", "rad")
     amp = float(amplitude)
     if not math.isfinite(amp) or amp == 0.0:
         raise InputError(f"amplitude = {amplitude!r} rad: expected a finite non-zero number")

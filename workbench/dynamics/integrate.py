@@ -26,7 +26,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
-from plants.core import FastFunction, Plant, as_finite_vector, as_vector, compile_function
+from plants.core import (
+    FastFunction,
+    Plant,
+    as_finite_vector,
+    as_vector,
+    check_number,
+    compile_function,
+)
 from plants.discretize import EULER, HEUN, RK4, ButcherTableau, rk_step
 from plants.errors import InputError
 from workbench.limits import MAX_STEPS, check_size
@@ -48,7 +55,24 @@ Array = NDArray[np.float64]
 
 
 def check_positive(name: str, value: float, unit: str = "s") -> float:
-    """Return ``value`` as float or raise :class:`InputError` when not finite and > 0."""
+    """``value`` as float, or an :class:`InputError` naming ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name in the message.
+    value : float
+        The value given: a real number (:func:`plants.core.check_number`: a bool, a
+        string, None or an array is refused, never converted), finite and > 0.
+    unit : str
+        Its unit, named in the message.
+
+    Raises
+    ------
+    InputError
+        Not a number, or not finite and > 0.
+    """
+    check_number(value, name, unit)
     v = float(value)
     if not math.isfinite(v) or v <= 0.0:
         raise InputError(f"{name} = {value!r} {unit}: expected a finite number > 0")

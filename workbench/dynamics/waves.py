@@ -85,6 +85,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from plants.core import check_number
 from plants.errors import InputError
 
 __all__ = [
@@ -117,8 +118,9 @@ SPECTRA = ("jonswap", "pierson-moskowitz")
 
 def _check(name: str, value: float, lo: float = 0.0, strict: bool = True) -> float:
     try:
+        check_number(value, name)  # a bool, a string or an array is refused, never converted
         v = float(value)
-    except (TypeError, ValueError):
+    except InputError:
         v = math.nan
     if not math.isfinite(v) or (v <= lo if strict else v < lo):
         rel = ">" if strict else ">="

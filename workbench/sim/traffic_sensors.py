@@ -94,6 +94,7 @@ from typing import Any
 import numpy as np
 
 from observers.tracker import TargetReport, radar_sigmas
+from plants.core import check_number
 from plants.errors import InputError
 from workbench.sim.sensors import period_ticks
 
@@ -251,6 +252,7 @@ def _brief(v: Any, n: int = 160) -> str:
 
 
 def _nonneg(name: str, v: Any) -> float:
+    check_number(v, name)  # a bool, a string or an array is refused, never converted
     f = float(v)
     if not (math.isfinite(f) and f >= 0.0):
         raise InputError(f"{name} = {v!r}: expected a finite number >= 0")
@@ -258,6 +260,7 @@ def _nonneg(name: str, v: Any) -> float:
 
 
 def _probability(name: str, v: Any) -> float:
+    check_number(v, name)
     f = float(v)
     if not (0.0 <= f <= 1.0):
         raise InputError(f"{name} = {v!r}: expected a probability in [0, 1]")
@@ -323,10 +326,12 @@ class AISSensor:
         self.sc = _nonneg("sensors.ais.cog_noise_deg", cog_noise_deg)
         self.loss = _probability("sensors.ais.loss_probability", loss_probability)
         self.latency = round(_nonneg("sensors.ais.latency_s", latency_s) / self.tick)
+        check_number(origin_lat_deg, "sensors.ais.origin_lat_deg", "deg")
         lat0 = float(origin_lat_deg)
         if not (-80.0 <= lat0 <= 80.0):
             raise InputError(f"sensors.ais.origin_lat_deg = {origin_lat_deg!r}: expected a "
                              "latitude in [-80, 80] deg (flat earth about the origin)")
+        check_number(origin_lon_deg, "sensors.ais.origin_lon_deg", "deg")
         lon0 = float(origin_lon_deg)
         if not (-180.0 <= lon0 <= 180.0):
             raise InputError(f"sensors.ais.origin_lon_deg = {origin_lon_deg!r}: expected "

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from plants.core import Plant, check_plant
+from plants.core import Plant, check_number, check_plant
 from plants.errors import InputError
 from workbench.data.fit.windows import (
     CHANNELS,
@@ -214,12 +214,14 @@ class FitProblem:
         self._sqrt_ww = np.sqrt(self.ww)
         if not self.free:
             raise InputError("no free parameters: give at least one --free pattern")
+        check_number(self.prior, "prior")  # a bool or a string is refused, never converted
         if not (math.isfinite(self.prior) and self.prior >= 0):
             raise InputError(f"prior = {self.prior!r}: expected a finite number >= 0")
         w = {c: 1.0 for c in CHANNELS}
         for c, v in (self.weights or {}).items():
             if c not in w:
                 raise InputError(f"weight for {c!r}: channels are {', '.join(CHANNELS)}")
+            check_number(v, f"weight {c}")
             if not (math.isfinite(v) and v >= 0):
                 raise InputError(f"weight {c} = {v!r}: expected a finite number >= 0")
             w[c] = float(v)

@@ -260,6 +260,27 @@ def test_bad_arguments_are_named(kwargs, match):
         ScenarioEnv(FAST, duration=2.0, **kwargs)
 
 
+@pytest.mark.parametrize("options,match", [
+    ({"initial_state": [0.0, 0.0]}, r"reset\(options\) = keys 'initial_state': expected "
+                                    r"None or \{\} \(this environment accepts no reset "
+                                    r"options"),
+    ({"duration": 5.0, "seed": 1}, r"reset\(options\) = keys 'duration', 'seed': expected"),
+    ([("duration", 5.0)], r"reset\(options\) = \[\('duration', 5\.0\)\]: expected None "
+                          r"or \{\}"),
+])
+def test_reset_options_are_refused_not_ignored(options, match):
+    """Options used to be documented as unused and dropped without a word (an initial state
+    given had no effect). Invariant: a non-empty dict or a non-dict is an InputError naming
+    what was given; None and {} (what Gymnasium's checker passes) start the same episode,
+    bit for bit."""
+    env = ScenarioEnv(FAST, duration=2.0)
+    with pytest.raises(InputError, match=match):
+        env.reset(seed=3, options=options)
+    a, info_a = env.reset(seed=3, options={})
+    b, info_b = env.reset(seed=3, options=None)
+    assert a.tobytes() == b.tobytes() and info_a == info_b
+
+
 def test_adapter_observes_the_estimate_and_names_a_wrong_action_shape():
     """A controller sees only the estimate; a policy of the wrong shape stops the run with
     the reason."""

@@ -138,16 +138,32 @@ class ScenarioEnv(gymnasium.Env):  # type: ignore[misc]
         seed : int, optional
             Seed of the run (default: drawn from the environment's generator).
         options : dict, optional
-            Unused.
+            None or empty: this environment accepts no reset options (an episode is
+            the scenario's run of the seed; another initial state, duration or ``[gym]``
+            key is another environment: ``ScenarioEnv(scenario.with_overrides({...}))``).
+            A non-empty dict, or another object, is refused.
 
         Returns
         -------
         observation : ndarray
         info : dict
             ``t`` (s) and ``seed``.
+
+        Raises
+        ------
+        InputError
+            A seed that is not a non-negative integer; options that are not None or
+            an empty dict (the message names the keys given).
         """
         from workbench.sim.engine import new_log, ticks
 
+        if options is not None and not (isinstance(options, Mapping) and not options):
+            given = (f"keys {', '.join(repr(k) for k in options)}"
+                     if isinstance(options, Mapping) else f"{options!r:.80}")
+            raise InputError(f"reset(options) = {given}: expected None or {{}} (this "
+                             "environment accepts no reset options, so none is ignored; "
+                             "vary an episode through the seed, or make another "
+                             "environment: ScenarioEnv(scenario.with_overrides({...})))")
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)
                                  or seed < 0):  # never truncated (as workbench.options)
             raise InputError(f"reset(seed) = {seed!r}: expected a non-negative integer")

@@ -90,8 +90,7 @@ def test_a_plant_object_target_is_the_object_that_runs(monkeypatch):
 def test_a_bad_plant_target_is_refused_naming_the_key():
     """A non-plant object (or a class) as ``ship`` is an InputError naming
     ``traffic[0].ship`` (a Target alone is traffic[0], as for its other keys; a table in
-    the list names its index), and so is a plant whose name no registered ship has (the
-    table records the name); length and beam stay refused for a plant target; a plant
+    the list names its index); length and beam stay refused for a plant target; a plant
     object handed to the engine under a target whose ship is another name is refused."""
     reg, obj = _ships()
     with pytest.raises(InputError, match=r"traffic\[0\]\.ship = object object: expected a "
@@ -99,12 +98,6 @@ def test_a_bad_plant_target_is_refused_naming_the_key():
         _target(object())
     with pytest.raises(InputError, match=r"traffic\[0\]\.ship = class Nomoto2"):
         _target(type(obj))
-    import dataclasses
-
-    mine = type(obj)(dataclasses.replace(obj.params, name="my-ship"))
-    with pytest.raises(InputError, match=r"traffic\[0\]\.ship = Nomoto2 object named "
-                                         r"'my-ship': expected a plant named as a registered"):
-        _target(mine)
     tab = _target("cargo-nomoto2").table()
     with pytest.raises(ScenarioError, match=r"traffic\[1\]: length and beam come from ship "
                                             r"'cargo-nomoto2'"):
@@ -117,3 +110,72 @@ def test_a_bad_plant_target_is_refused_naming_the_key():
         build(Scenario.from_dict(doc), parts={"traffic": {"c1": obj}})
     with pytest.raises(InputError, match=r"parts\['traffic'\]\['c1'\] = str object"):
         build(Scenario.from_dict(doc), parts={"traffic": {"c1": "kvlcc2"}})
+
+
+def _renamed(plant, name, **params):
+    """A user's plant: ``plant``'s class and parameters (``params`` changed) under ``name``,
+    a name no ship file has."""
+    import dataclasses
+
+    return type(plant)(dataclasses.replace(plant.params.replace(**params), name=name)
+                       if params else dataclasses.replace(plant.params, name=name))
+
+
+def _head_on(ship, x=1000.0):
+    """A target ``x`` m ahead of the own KVLCC2 on the reciprocal course, 7 m/s."""
+    return wb.Target("t1", x=x, y=0.0, heading=math.pi, speed=7.0, ship=ship)
+
+
+def _same(a, b):
+    """Equal bit for bit, a NaN equal to a NaN."""
+    return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+
+
+def test_a_plant_under_an_unregistered_name_runs_as_the_registered_one():
+    """Reference: the run of the registry's KVLCC2 object as the target (a registered
+    name). A copy of it under a name no ship file has runs as a target (the limit that a
+    plant target be named as a registered ship is gone: the checks read the object), and
+    its tracks, traffic record (length, beam, outline) and the colav metrics (closest
+    approach, outline distance, time in the target's domain) equal the reference bit for
+    bit; the record and the document name the object."""
+    reg = wb.load_ship("kvlcc2")
+    mine = _renamed(reg, "my-tanker")
+    doc = _doc() | {"metrics": {"sets": ["basic", "colav"]}}
+    a = wb.run(Scenario.from_dict(doc), traffic=[_head_on(mine)], progress=False)
+    b = wb.run(Scenario.from_dict(doc), traffic=[_head_on(reg)], progress=False)
+    assert a.status == b.status == "ok"
+    for k in TRAFFIC_LOG_KEYS:
+        assert np.array_equal(a.log.series(f"traffic.t1.{k}"), b.log.series(f"traffic.t1.{k}"))
+    keys = [k for k in a.metrics if k.split(".")[0] in ("min_distance_m", "min_outline_distance_m",
+                                                        "time_in_domain_s")]
+    assert len(keys) == 6 and a.metrics["time_in_domain_s"] > 0.0  # an encounter was measured
+    assert _same(a.metrics, b.metrics)
+    assert (a.traffic[0]["ship"], b.traffic[0]["ship"]) == ("my-tanker", "kvlcc2")
+    assert _same({**a.traffic[0], "ship": "kvlcc2"}, b.traffic[0])
+    assert a.source.data["traffic"][0]["ship"] == "my-tanker"
+    # the scenario that ran, run again without the object: no ship of that name to integrate
+    with pytest.raises(InputError, match=r"traffic\[0\]\.ship = 'my-tanker' \(target 't1'\): "
+                                         r"no plant object given for it"):
+        wb.run(a.source, progress=False)
+    # a document naming a ship no file has, without the object: refused when it loads
+    with pytest.raises(ScenarioError, match=r"traffic\[0\]\.ship: ship 'my-tanker' is unknown"):
+        Scenario.from_dict(doc | {"traffic": [_head_on(mine).table()]})
+
+
+def test_the_traffic_checks_read_the_plant_object_not_a_ship_file():
+    """Invariant (the checks read the ship that runs): a target's speed limit is 3 x the
+    service speed of the object given (a copy of KVLCC2 with U0 = 2 m/s: at most 6 m/s,
+    where the KVLCC2 file allows 23.9 m/s), and its hull at t = 0 is the object's (1.5 L:
+    380 m ahead overlaps the own ship's hull, the 320 m KVLCC2 there does not)."""
+    reg = wb.load_ship("kvlcc2")
+    with pytest.raises(ScenarioError, match=r"traffic\[0\]\.speed = 7\.0 m/s: expected at "
+                                            r"most 6 m/s \(3 x the service speed of slow"):
+        wb.run(Scenario.from_dict(_doc()), traffic=[_head_on(_renamed(reg, "slow", U0=2.0))],
+               progress=False)
+    ok = wb.run(Scenario.from_dict(_doc() | {"scenario": {"name": "x", "duration": 0.2}}),
+                traffic=[_head_on(reg, 380.0)], progress=False)  # the registry's ship: apart
+    assert ok.status == "ok"
+    with pytest.raises(ScenarioError, match=r"traffic\[0\] \('t1'\) starts at x = 380\.0, "
+                                            r"y = 0\.0 m inside the own ship"):
+        wb.run(Scenario.from_dict(_doc()), progress=False,
+               traffic=[_head_on(_renamed(reg, "long", L=1.5 * reg.length), 380.0)])

@@ -32,7 +32,7 @@ from workbench.limits import check_size
 __all__ = ["SCENARIO_BOUNDS", "SPEED_FACTOR", "MAX_SPECTRAL_COMPONENTS", "MAX_SPECTRAL_CELLS",
            "MAX_STEEPNESS", "MAX_LEVER_ARM_M", "MAX_TARGETS", "MAX_POSITION_M",
            "MAX_TARGET_SPEED", "MAX_TARGET_SIZE_M", "YAW_RATE_FACTOR", "check_scenario_physics",
-           "ship_scale", "hulls_overlap"]
+           "ship_scale", "plant_scale", "hulls_overlap"]
 
 #: dotted key -> (low, high, unit, reason); angles in the TOML's degrees.
 SCENARIO_BOUNDS: dict[str, tuple[float, float, str, str]] = {
@@ -107,7 +107,8 @@ def _get(data: Mapping[str, Any], dotted: str) -> Any:
 
 
 def check_scenario_physics(src: str, data: Mapping[str, Any], error: Callable[[str], Exception],
-                           ship: Mapping[str, float] | None = None) -> None:
+                           ship: Mapping[str, float] | None = None,
+                           traffic: Mapping[str, Mapping[str, Any]] | None = None) -> None:
     """Refuse values outside their physical range (see the module docstring).
 
     Parameters
@@ -120,6 +121,10 @@ def check_scenario_physics(src: str, data: Mapping[str, Any], error: Callable[[s
         Makes the exception from a message (``ScenarioError``).
     ship : mapping, optional
         The ship's ``U0`` (m/s) and ``L`` (m) for the initial-state checks.
+    traffic : mapping, optional
+        By target name, the facts of a plant object given as that target's ship
+        (:attr:`workbench.sim.scenario.Scenario.traffic_info`: ``ship``, its name, and
+        :func:`plant_scale`), read instead of the ship file of that name.
 
     Raises
     ------
@@ -176,7 +181,7 @@ def check_scenario_physics(src: str, data: Mapping[str, Any], error: Callable[[s
                         f"{SPEED_FACTOR:g} x the service speed ({vmax:.4g} m/s), where the "
                         "ship's model holds")
     _check_initial(src, data, error, ship)
-    _check_traffic(src, data, error, ship)
+    _check_traffic(src, data, error, ship, traffic)
 
 
 #: [ship.initial] angle states (deg, deg/s in the file) and their range
@@ -246,8 +251,13 @@ def hulls_overlap(a: tuple[float, float, float, float, float],
 
 
 def _check_traffic(src: str, data: Mapping[str, Any], error: Callable[[str], Exception],
-                   ship: Mapping[str, float] | None) -> None:
-    """Target ships: count, positions, speeds, headings, sizes; no hull overlaps at t = 0."""
+                   ship: Mapping[str, float] | None,
+                   given: Mapping[str, Mapping[str, Any]] | None = None) -> None:
+    """Target ships: count, positions, speeds, headings, sizes; no hull overlaps at t = 0.
+
+    A full-plant target's service speed, length and beam are those of the plant object
+    given for it (``given``, by target name, when it names the table's ship), else of
+    the ship file of its name (:func:`ship_scale`)."""
     traffic = data.get("traffic") or []
     rnd = data.get("traffic_random")
     n = len(traffic) + (int(rnd["count"]) if rnd else 0)
@@ -295,7 +305,13 @@ def _check_traffic(src: str, data: Mapping[str, Any], error: Callable[[str], Exc
         if not -360.0 <= t["heading"] <= 360.0:
             raise error(f"{src}: {path}.heading = {t['heading']!r} deg: expected within "
                         "[-360, 360] deg (one turn either way)")
-        scale = None if t["ship"] == "kinematic" else ship_scale(t["ship"])
+        facts = (given or {}).get(t["name"])
+        if t["ship"] == "kinematic":
+            scale = None
+        elif facts is not None and facts.get("ship") == t["ship"]:
+            scale = {k: facts[k] for k in ("U0", "L", "B") if k in facts}
+        else:
+            scale = ship_scale(t["ship"])
         vmax = MAX_TARGET_SPEED if scale is None else min(MAX_TARGET_SPEED,
                                                           SPEED_FACTOR * scale["U0"])
         if t["speed"] > vmax:
@@ -320,6 +336,20 @@ def _check_traffic(src: str, data: Mapping[str, Any], error: Callable[[str], Exc
                                 f"y = {t['y']!r} m inside {other}: expected hulls apart at "
                                 "t = 0")
             hulls.append((f"{path} ({t['name']!r})", hull))
+
+
+def plant_scale(plant: Any) -> dict[str, float]:
+    """``U0`` (m/s), ``L`` and ``B`` (m) of a plant object: its service speed, length and
+    beam (:class:`plants.core.Plant`), the facts :func:`ship_scale` reads from a file.
+
+    Examples
+    --------
+    >>> from plants.registry import load_ship
+    >>> plant_scale(load_ship("kvlcc2"))["L"]
+    320.0
+    """
+    return {"U0": float(plant.service_speed), "L": float(plant.length),
+            "B": float(plant.beam)}
 
 
 def ship_scale(name: str, plant_info: Any = None) -> dict[str, float] | None:

@@ -123,17 +123,19 @@ def compose_scenario(scenario: Any, plant: Any, sensors: Any, actuators: Any, en
         doc["actuators"] = actuator_tables(actuators)
     if environment is not None:
         doc["environment"] = environment_tables(environment)
+    given_plants = None
     if traffic is not None:
-        from workbench.sim.traffic import traffic_tables
+        from workbench.sim.traffic import traffic_plants, traffic_tables
 
         doc["traffic"] = traffic_tables(traffic)
         doc.pop("traffic_random", None)
+        given_plants = traffic_plants(traffic)  # checked by their own facts, not by name
     changed = base is None or plant is not None or any(
         a is not None for a in (sensors, actuators, environment, reference, duration, tick,
                                 metrics, name, traffic))
     if not changed:
         return base
-    sc = Scenario.from_dict(doc, source, plant=plant_obj)
+    sc = Scenario.from_dict(doc, source, plant=plant_obj, traffic=given_plants)
     if base is not None:  # provenance: what replaced the file's tables (scenario.json)
         given = {"ship.name": doc["ship"]["name"] if plant is not None else None,
                  "scenario.duration": duration, "scenario.tick": tick, "scenario.name": name,

@@ -133,6 +133,7 @@ __all__ = [
     "list_scenarios",
     "scenario_path",
     "SCENARIO_DIR",
+    "traffic_facts",
     "validate_scenario",
 ]
 
@@ -508,7 +509,9 @@ def _check_multiple(src: str, key: str, seconds: float, tick: float) -> None:
 
 
 def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>",
-                      plant_info: tuple[str, tuple[str, ...]] | None = None) -> dict[str, Any]:
+                      plant_info: tuple[str, tuple[str, ...]] | None = None,
+                      traffic_info: Mapping[str, Mapping[str, Any]] | None = None
+                      ) -> dict[str, Any]:
     """Validate a raw scenario document and return the clean nested dict.
 
     Parameters
@@ -520,6 +523,11 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>",
     plant_info : (str, tuple of str), optional
         Family word and state names of a plant object that replaces the ship
         (then ``ship.name`` need not be a registered ship).
+    traffic_info : mapping, optional
+        By target name, the facts of a plant object given as that target's ship
+        (:func:`traffic_facts`): a ``[[traffic]]`` table of that name whose ``ship`` is
+        the object's name is checked against them, and its ship need not be a
+        registered one.
 
     Returns
     -------
@@ -611,7 +619,7 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>",
                 "with non-decreasing times"
             )
     if "traffic" in raw:
-        data["traffic"] = _check_traffic(src, raw["traffic"], data)
+        data["traffic"] = _check_traffic(src, raw["traffic"], data, traffic_info)
     if "tracker" in data and data["tracker"]["type"] not in TRACKER_TYPES:
         raise ScenarioError(f"{src}: tracker.type = {data['tracker']['type']!r}: expected one "
                             f"of {', '.join(repr(t) for t in TRACKER_TYPES)}")
@@ -651,7 +659,8 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>",
     _check_ship(src, data, plant_info)
     from workbench.physics_bounds import check_scenario_physics, ship_scale
 
-    check_scenario_physics(src, data, ScenarioError, ship_scale(data["ship"]["name"], plant_info))
+    check_scenario_physics(src, data, ScenarioError, ship_scale(data["ship"]["name"], plant_info),
+                           traffic_info)
     return data
 
 
@@ -667,8 +676,33 @@ def _check_traffic_ship(src: str, key: str, ship: str) -> None:
         raise ScenarioError(f"{src}: {key}: {exc} (or \"kinematic\")") from None
 
 
-def _check_traffic(src: str, raw: Any, data: dict[str, Any]) -> list[dict[str, Any]]:
-    """The ``[[traffic]]`` tables, each checked against :data:`TRAFFIC_SCHEMA`."""
+def traffic_facts(plants: Mapping[str, Any] | None) -> dict[str, dict[str, Any]] | None:
+    """The facts the scenario checks read of plant objects given as targets' ships.
+
+    Parameters
+    ----------
+    plants : mapping of str to Plant, or None
+        By target name (:func:`workbench.sim.traffic.traffic_plants`).
+
+    Returns
+    -------
+    dict or None
+        By target name: ``ship`` (the object's name, which its table records) and the
+        object's ``U0`` (m/s), ``L`` and ``B`` (m)
+        (:func:`workbench.physics_bounds.plant_scale`); None without objects.
+    """
+    if not plants:
+        return None
+    from workbench.physics_bounds import plant_scale
+
+    return {str(k): {"ship": str(p.name), **plant_scale(p)} for k, p in plants.items()}
+
+
+def _check_traffic(src: str, raw: Any, data: dict[str, Any],
+                   given: Mapping[str, Mapping[str, Any]] | None = None
+                   ) -> list[dict[str, Any]]:
+    """The ``[[traffic]]`` tables, each checked against :data:`TRAFFIC_SCHEMA`; a ship
+    given as a plant object (``given``, :func:`traffic_facts`) is not looked up."""
     if not isinstance(raw, list) or not all(isinstance(t, dict) for t in raw):
         raise ScenarioError(f"{src}: traffic = {raw!r}: expected a list of tables "
                             "([[traffic]] in TOML)")
@@ -686,7 +720,8 @@ def _check_traffic(src: str, raw: Any, data: dict[str, Any]) -> list[dict[str, A
             raise ScenarioError(f"{src}: {path}.name = {t['name']!r}: expected a name not "
                                 "used by another target")
         names.add(t["name"])
-        _check_traffic_ship(src, f"{path}.ship", t["ship"])
+        if (given or {}).get(t["name"], {}).get("ship") != t["ship"]:
+            _check_traffic_ship(src, f"{path}.ship", t["ship"])
         if t["ship"] == "kinematic":
             for key in ("length", "beam"):
                 if key not in t:
@@ -770,6 +805,9 @@ class Scenario:
         Dotted keys set by :meth:`with_overrides`.
     plant_info : (str, tuple of str) or None
         Family and state names of a plant object given in place of the ship.
+    traffic_info : dict or None
+        By target name, the facts of a plant object given as that target's ship
+        (:func:`traffic_facts`), which the traffic checks read instead of a ship file.
 
     Examples
     --------
@@ -788,10 +826,11 @@ class Scenario:
     source: Path | None = None
     overrides: dict[str, Any] = field(default_factory=dict)
     plant_info: tuple[str, tuple[str, ...]] | None = None
+    traffic_info: dict[str, dict[str, Any]] | None = None
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any], source: str = "<dict>",
-                  plant: Any = None) -> Scenario:
+                  plant: Any = None, traffic: Mapping[str, Any] | None = None) -> Scenario:
         """A scenario from a nested dict laid out as the TOML file, with the same validation.
 
         Parameters
@@ -804,6 +843,11 @@ class Scenario:
         plant : Plant, optional
             A plant object that will replace the ship (its family and state
             names are checked instead of the registry's).
+        traffic : mapping of str to Plant, optional
+            Plant objects that will be targets' ships, by target name
+            (:func:`workbench.sim.traffic.traffic_plants`): their tables record their
+            names, and their service speed, length and beam are checked instead of
+            a ship file's (:func:`traffic_facts`).
 
         Returns
         -------
@@ -838,10 +882,11 @@ class Scenario:
         raw = copy.deepcopy(dict(doc))
         if isinstance(raw.get("ship"), dict):
             raw["ship"].pop("_family", None)
-        data = validate_scenario(raw, source, info)
+        facts = traffic_facts(traffic)
+        data = validate_scenario(raw, source, info, facts)
         sc = data["scenario"]
         return cls(sc["name"], data["ship"]["_family"], sc["description"], data, None,
-                   plant_info=info)
+                   plant_info=info, traffic_info=facts)
 
     @property
     def duration(self) -> float:
@@ -884,9 +929,10 @@ class Scenario:
                 node = nxt
             node[parts[-1]] = value
         src = f"{self.source or self.name} (with overrides {dict(overrides)!r})"
-        data = validate_scenario(raw, src, self.plant_info)
+        data = validate_scenario(raw, src, self.plant_info, self.traffic_info)
         return Scenario(self.name, data["ship"]["_family"], self.description, data, self.source,
-                        {**self.overrides, **dict(overrides)}, self.plant_info)
+                        {**self.overrides, **dict(overrides)}, self.plant_info,
+                        self.traffic_info)
 
 
 def scenario_path(name_or_path: str | Path) -> Path:

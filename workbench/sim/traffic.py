@@ -99,12 +99,12 @@ class Target:
         Speed, m/s (>= 0).
     ship : str or plants.core.Plant
         A ship name of :func:`workbench.load_ship` (a full plant), ``"kinematic"``,
-        or a plant object (a ship with changed parameters, a model of one's own). The
-        table records the object's ``name`` (the document stays a file: its name must
-        be a registered ship's, whose file the scenario checks are made against); the
-        run integrates the object given, not the registry's ship of that name, and
-        the traffic record (length, beam, outline) is the object's. Anything else is
-        an InputError naming ``traffic[0].ship``.
+        or a plant object (a ship with changed parameters, a model of one's own, under
+        any name). The table records the object's ``name``; the scenario checks read
+        the object's service speed, length and beam (never a ship file of that name:
+        the name need not be a registered ship's); the run integrates the object
+        given, and the traffic record (length, beam, outline) is the object's.
+        Anything else is an InputError naming ``traffic[0].ship``.
     length, beam : float, optional
         m; required for a kinematic target, not allowed for a ship or a plant
         object (its own).
@@ -187,26 +187,14 @@ def _ship_object(obj: Any, argument: str) -> Any:
     ------
     InputError
         Naming ``argument``: what was given, and that a plant, a ship name or
-        ``"kinematic"`` was expected; or a plant whose ``name`` is no registered
-        ship's (the ``[[traffic]]`` table records it, and the scenario's checks read
-        that ship's file).
+        ``"kinematic"`` was expected.
     """
     from plants.core import check_plant
-    from plants.errors import UnknownShipError
-    from plants.registry import available_ships, ship_file
 
     try:
-        plant = check_plant(obj, argument)
+        return check_plant(obj, argument)
     except InputError as exc:
         raise InputError(f"{exc}, or a ship name (str) or \"kinematic\"") from None
-    try:
-        ship_file(plant.name)
-    except UnknownShipError:
-        raise InputError(f"{argument} = {type(plant).__name__} object named {plant.name!r}: "
-                         "expected a plant named as a registered ship (the [[traffic]] "
-                         "table records the name; for example a registry ship with changed "
-                         f"parameters); registered: {', '.join(available_ships())}") from None
-    return plant
 
 
 def _is_plant(obj: Any) -> bool:
@@ -479,8 +467,9 @@ def build_traffic(tables: Sequence[Mapping[str, Any]], scenario: Any, t: Array,
         Plant objects by target name (:func:`traffic_plants`): such a target
         integrates that object, used as given like the own ship's ``parts["plant"]``
         (a run keeps its state in the target's stepper, never on the object),
-        instead of :func:`plants.registry.load_ship` of its ``ship``; its
-        :class:`TargetInfo` (length, beam, outline) is the object's.
+        instead of :func:`plants.registry.load_ship` of its ``ship`` (which then need
+        not be a registered ship); its :class:`TargetInfo` (length, beam, outline) is
+        the object's.
 
     Returns
     -------
@@ -490,7 +479,8 @@ def build_traffic(tables: Sequence[Mapping[str, Any]], scenario: Any, t: Array,
     ------
     InputError
         A plant object for a name that is no full-plant target, or whose ``name``
-        is not the target's ``ship``.
+        is not the target's ``ship``; a target whose ``ship`` is no registered ship
+        and has no plant object.
     """
     from plants.registry import load_ship
     from workbench.sim.components import CONTROLLERS, resolve
@@ -522,7 +512,7 @@ def build_traffic(tables: Sequence[Mapping[str, Any]], scenario: Any, t: Array,
             out.append(KinematicTarget(info, ais, x0, y0, psi0, speed, tab.get("waypoints"), t))
             continue
         given = plants.get(name)
-        plant = given if given is not None else load_ship(tab["ship"])
+        plant = given if given is not None else _registry_ship(i, name, tab["ship"], load_ship)
         info = TargetInfo(name, tab["ship"], "plant", float(plant.length), float(plant.beam),
                           mmsi, tuple((float(a), float(b)) for a, b in np.asarray(
                               plant.outline(), dtype=float)))
@@ -566,6 +556,21 @@ def build_traffic(tables: Sequence[Mapping[str, Any]], scenario: Any, t: Array,
         tg.acting = "colav" in tab
         out.append(tg)
     return out
+
+
+def _registry_ship(index: int, name: str, ship: str, load: Any) -> Any:
+    """``load(ship)``, or an InputError naming ``traffic[index].ship`` when no ship of the
+    registry has that name (a plant object's name, the object not given)."""
+    from plants.errors import UnknownShipError
+
+    try:
+        return load(ship)
+    except UnknownShipError as exc:
+        raise InputError(f"traffic[{index}].ship = {ship!r} (target {name!r}): no plant "
+                         f"object given for it (parts['traffic'][{name!r}]) and {exc}; "
+                         "expected a registered ship, \"kinematic\", or the plant object "
+                         "(workbench.run(..., traffic=[workbench.Target(..., ship=plant)]))"
+                         ) from None
 
 
 #: argument names of the controllers' messages -> the ``[controller]`` key they come from

@@ -1,0 +1,124 @@
+"""The figures of docs/benchmarks.md come from one script (benchmarks/bench_page.py).
+
+Checked on the committed ``docs/bench.json`` without measuring anything: the page's
+``<!-- bench:NAME -->`` blocks are exactly what the script renders from that JSON and
+the committed study JSONs (never edited by hand), the JSON names the machine, the
+library versions, the load and the commit of every run, every ``workbench bench`` case
+was measured, and the page carries no timing outside a generated block. The verdicts
+are computed from the figures: a hand-made case on each side of a goal's bound checks
+the rule against the goal as stated.
+"""
+
+from __future__ import annotations
+
+import copy
+import importlib.util
+import json
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def page():
+    spec = importlib.util.spec_from_file_location("bench_page_script",
+                                                  ROOT / "benchmarks" / "bench_page.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["bench_page_script"] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def doc():
+    return json.loads((ROOT / "docs" / "bench.json").read_text())
+
+
+def test_page_blocks_are_rendered_from_the_json(page, doc) -> None:
+    text = (ROOT / "docs" / "benchmarks.md").read_text()
+    assert page.render_page(text, doc, page.read_studies()) == text
+    for name in page.blocks(doc, page.read_studies()):
+        assert text.count(f"<!-- bench:{name} -->") == 1, name
+        assert text.count(f"<!-- /bench:{name} -->") == 1, name
+
+
+def test_the_json_names_machine_versions_load_and_commit(doc) -> None:
+    assert doc["runs"], "no run recorded"
+    for run in doc["runs"]:
+        assert run["cpu"] and run["python"] and run["cores"] >= 1
+        for lib in ("numpy", "scipy", "casadi", "control"):
+            assert run["versions"].get(lib), lib
+        assert len(run["load_before"]) == 3 and len(run["load_after"]) == 3
+        assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", run["utc_start"])
+        assert re.fullmatch(r"[0-9a-f]{40}", run["git"]["commit"])
+    for case in doc["cases"]:
+        assert 0 <= case["run"] < len(doc["runs"]), case["name"]
+        assert case["name"] in doc["runs"][case["run"]]["cases"], case["name"]
+
+
+def test_every_bench_case_was_measured(doc) -> None:
+    from workbench.bench.cases import CASES
+
+    measured = {c["name"] for c in doc["cases"] if "error" not in c}
+    assert set(CASES) <= measured, sorted(set(CASES) - measured)
+
+
+def test_no_timing_outside_the_generated_blocks(page) -> None:
+    """Prose may state goals ("at most 2 ms"), never a measured time, ratio or load."""
+    text = (ROOT / "docs" / "benchmarks.md").read_text()
+    prose = re.sub(r"<!-- bench:([a-z-]+) -->.*?<!-- /bench:\1 -->", "", text, flags=re.S)
+    bad = [m.group(0) for m in re.finditer(
+        r"(?<!at most )\b\d+(\.\d+)?\s?(ms|us|ns)\b|\b\d+(\.\d+)?x\b|load average \d"
+        r"|Measured 20\d\d", prose)]
+    assert not bad, bad
+
+
+def _goal(page, doc, case: str, text: str) -> dict:
+    rows = [r for r in page.goal_rows(doc) if r["case"] == case and text in r["goal"]]
+    assert len(rows) == 1, (case, text)
+    return rows[0]
+
+
+def test_verdicts_follow_the_figures(page, doc) -> None:
+    """The goals as stated: tick <= 6x the RK4 step; rti-guarded median <= 2 ms with the
+    berthing targets (0.06 m, 2 deg, no contact); turning >= 10x shipmmg with both sides
+    within 0.1 % of their converged references."""
+    d = copy.deepcopy(doc)
+    cs = page.cases_by_name(d)
+    loop = cs["closed-loop-kvlcc2-10hz"]
+    loop["tick_over_rk4_step"], loop["status"] = 5.99, "ok"
+    assert _goal(page, d, "closed-loop-kvlcc2-10hz", "6x")["met"] is True
+    loop["tick_over_rk4_step"] = 6.01
+    assert _goal(page, d, "closed-loop-kvlcc2-10hz", "6x")["met"] is False
+    v = cs["nmpc-berthing"]["rti-guarded"]
+    v["solve_time_ms"]["median"], v["final_position_error_m"] = 1.9, 0.05
+    v["final_heading_error_deg"], v["contact"] = 1.0, False
+    assert _goal(page, d, "nmpc-berthing", "rti-guarded")["met"] is True
+    v["final_position_error_m"] = 0.061          # fast, but off the berth
+    assert _goal(page, d, "nmpc-berthing", "rti-guarded")["met"] is False
+    v["final_position_error_m"], v["solve_time_ms"]["median"] = 0.05, 2.1
+    assert _goal(page, d, "nmpc-berthing", "rti-guarded")["met"] is False
+    t = cs["turning-kvlcc2-default-1500s"]
+    t["ratio"], t["target_ratio"] = 10.5, 10.0
+    t["project_error_vs_h_over_16"] = {"advance_L": 9e-4, "tactical_diameter_L": 1e-5}
+    t["peer_error_vs_rtol_1e-9"] = {"advance_L": 1e-5, "tactical_diameter_L": 1e-5}
+    assert _goal(page, d, "turning-kvlcc2-default-1500s", "default path")["met"] is True
+    t["project_error_vs_h_over_16"]["advance_L"] = 1.1e-3  # fast, but not converged
+    assert _goal(page, d, "turning-kvlcc2-default-1500s", "default path")["met"] is False
+
+
+def test_committed_verdicts_agree_with_the_cases_own_targets(page, doc) -> None:
+    """Where a case judges its own target (``target_met``), the page's verdict on the
+    solve time agrees with it; a verdict met also needs the berthing targets."""
+    nmpc = page.cases_by_name(doc)["nmpc-berthing"]
+    for variant, text in (("rti-guarded", "rti-guarded"), ("ipopt", "(`ipopt`)"),
+                          ("ipopt-compiled-grid7", "grid7")):
+        row = _goal(page, doc, "nmpc-berthing", text)
+        if nmpc[variant]["target_met"] is False:
+            assert row["met"] is False, variant
+        if row["met"]:
+            assert nmpc[variant]["target_met"] and not nmpc[variant]["contact"], variant

@@ -553,15 +553,16 @@ def block_campaign(camp: Mapping[str, Any] | None) -> str:
            f"average {_load_str(camp['loadavg_before'])} before and "
            f"{_load_str(camp['loadavg_after'])} after ({camp.get('utc', '-')}).", "",
            "| executor | wall | per run | CPU per run in its worker | efficiency "
-           "`T_serial / (workers T)` | overhead per run | no-op worker, per run | metrics "
-           "identical to serial |", "|---|---|---|---|---|---|---|---|",
+           "`T_serial / (workers T)`, goal at least 85 % | overhead per run | no-op worker, "
+           "per run | metrics identical to serial |", "|---|---|---|---|---|---|---|---|",
            f"| serial | {_t(camp['serial_s'])} | {camp['serial_per_run_ms']:.3g} ms | "
            f"{camp['serial_cpu_per_run_ms']:.3g} ms | - | - | "
            f"{_g(camp.get('serial_framework_overhead_ms'))} ms | - |"]
     for mode, v in camp.items():
         if isinstance(v, dict) and "efficiency" in v:
             out.append(f"| `{mode}` | {_t(v['wall_s'])} | {v['wall_s'] / camp['runs'] * 1e3:.3g} "
-                       f"ms | {v['cpu_per_run_ms']:.3g} ms | {100 * v['efficiency']:.0f} % | "
+                       f"ms | {v['cpu_per_run_ms']:.3g} ms | {100 * v['efficiency']:.0f} %: "
+                       f"{_verdict(v['efficiency'] >= 0.85)} | "
                        f"{v['overhead_per_run_ms']:.3g} ms | "
                        f"{_g(v.get('framework_overhead_ms'))} ms | "
                        f"{'yes' if v['identical_metrics'] else '**no**'} |")

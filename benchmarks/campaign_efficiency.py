@@ -40,7 +40,11 @@ Usage::
 
     .venv/bin/python benchmarks/campaign_efficiency.py [--runs 200] [--workers 2]
         [--duration 10] [--repeat 3] [--vary KEY=SPEC ...] [--modes a,b,...]
-        [--no-noop] [--json]
+        [--no-noop] [--json] [--out docs/campaign_efficiency.json]
+
+``--out`` also writes the results with the machine (CPU, versions), the UTC time and
+the command to a JSON file, from which ``benchmarks/bench_page.py`` renders the
+campaign section of ``docs/benchmarks.md``.
 """
 
 from __future__ import annotations
@@ -104,6 +108,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-noop", action="store_true",
                     help="skip the no-op worker campaigns (framework overhead)")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--out", default="",
+                    help="also write the results, machine and command to this JSON file")
     args = ap.parse_args(argv)
     chosen = [m.strip() for m in args.modes.split(",") if m.strip()]
     bad = sorted(set(chosen) - set(MODES))
@@ -190,6 +196,18 @@ def main(argv: list[str] | None = None) -> int:
         }
     results["loadavg_before"] = load0
     results["loadavg_after"] = os.getloadavg()
+    if args.out:
+        from datetime import UTC, datetime
+
+        from workbench.jsonio import to_jsonable
+        from workbench.sim.save import machine_info
+
+        record = {**results, "machine": machine_info(),
+                  "utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+                  "command": "benchmarks/campaign_efficiency.py "
+                  + " ".join(sys.argv[1:] if argv is None else argv)}
+        Path(args.out).write_text(json.dumps(to_jsonable(record), indent=1,
+                                             allow_nan=False) + "\n")
     if args.json:
         json.dump(results, sys.stdout, indent=2)
         print()

@@ -24,8 +24,10 @@ sources and the KVLCC2's manoeuvring data); nothing here was tuned on the situat
 the scored seeds (no tuning seeds were needed: no parameter was chosen here).
 
 Writes ``<out>/colav_results.md``, ``<out>/colav_results.json`` (seeds, library
-versions, CPU, every figure) and ``<out>/img/colav_*.png``; with ``--readme`` also the
-``<!-- colav:results -->`` block of that README.
+versions, CPU, every figure), ``<out>/img/colav_*.png`` and the ``<!-- colav:KEY -->``
+blocks of ``<out>/colav.md`` (:func:`page_blocks`, from the JSON's summary only;
+``--render`` rewrites them from the committed JSON without running anything); with
+``--readme`` also the ``<!-- colav:results -->`` block of that README.
 
 Usage: ``python benchmarks/colav_study.py [--parts imazu,fidelity] [--workers 2]``.
 """
@@ -667,6 +669,8 @@ def report(res: dict[str, list[dict[str, Any]]], out: Path, n_random: int,
     (out / "colav_results.json").write_text(json.dumps(summary, indent=1, default=float))
     if readme is not None:
         update_readme(readme, readme_block(summary))
+    if (out / "colav.md").is_file():
+        update_page(out / "colav.md", page_blocks(summary))
 
 
 def readme_block(summary: dict[str, Any]) -> str:
@@ -698,6 +702,127 @@ def readme_block(summary: dict[str, Any]) -> str:
     return text
 
 
+def _span(values: list[float], scale: float = 1.0, nd: int = 0) -> str:
+    """``lo-hi`` of finite values (divided by ``scale``), ``nd`` decimals."""
+    v = [x / scale for x in values if math.isfinite(x)]
+    return f"{min(v):.{nd}f}-{max(v):.{nd}f}" if v else "-"
+
+
+def _imazu_bullet(name: str, s: dict[str, Any]) -> list[str]:
+    """One bullet of the page's findings: an algorithm on the 22 Imazu situations."""
+    v, rows = s["verdict"], s["rows"]
+    d = [r["min_distance_m"] for r in rows]
+    lost = [r["time_lost_s"] for r in rows if math.isfinite(r["time_lost_s"])]
+    dev = [r["route_deviation_max_m"] for r in rows]
+    far = [r["case"] for r in sorted(rows, key=lambda r: r["case"])
+           if r["route_deviation_max_m"] > 5000.0]
+    rules = ", ".join(f"{k} {a}/{b}" for k, (a, b) in v["rules"].items() if b)
+    text = (f"- **{name}, {v['runs']} Imazu situations** (MMG own ship and targets, tracker "
+            f"on AIS): {v['collisions']} collisions, {v['domain_violations']} runs with time in "
+            f"a ship domain, {v['stbd_to_stbd']} head-on targets passed starboard to starboard, "
+            f"least distance {v['min_distance_m']:.0f} m (case {v['min_distance_case']}; every "
+            f"situation between {min(d):.0f} and {max(d):.0f} m, target 926 m). All COLREG "
+            f"rules of the `colav` metric set kept in {v['colreg_compliant']} of {v['runs']}; "
+            f"per rule, kept in / applies in: Rule {rules}.")
+    broken = sorted(r["case"] for r in rows if r.get("colreg_rule8") is False
+                    or r.get("colreg_rule16") is False)
+    if broken:
+        under = [r for r in sorted(rows, key=lambda r: r["case"]) if r["case"] in broken
+                 and r["max_course_change_deg"] < 30.0]
+        over = [r["case"] for r in sorted(rows, key=lambda r: r["case"])
+                if r["case"] in broken and r["max_course_change_deg"] >= 30.0]
+        text += (" Rule 8 or 16 broken in cases " + ", ".join(map(str, broken)) + ": "
+                 + (("the largest course change under 30 deg in cases " + ", ".join(
+                     f"{r['case']} ({r['max_course_change_deg']:.1f} deg)" for r in under))
+                    if under else "no largest course change under 30 deg")
+                 + (("; 30 deg or more in cases " + ", ".join(map(str, over))) if over else "")
+                 + ".")
+    k17 = v["rules"].get("17", [0, 0])
+    if k17[1]:
+        text += f" Rule 17 kept in {k17[0]} of the {k17[1]} runs it applies in."
+    text += (f" Arrived within the run: {v['arrived']} of {v['runs']}"
+             + (f" (time lost {_span(lost)} s)" if lost else "")
+             + f"; route deviations {_span(dev, 1000.0, 1)} km"
+             + (f" (above 5 km in case{'s' if len(far) > 1 else ''} "
+                + ", ".join(map(str, far)) + ")" if far else "") + ".")
+    return [text]
+
+
+def page_blocks(summary: dict[str, Any]) -> dict[str, str]:
+    """The generated blocks of ``docs/colav.md`` (``<!-- colav:KEY -->``), from the summary
+    that ``colav_results.json`` holds: ``findings`` (Imazu, random traffic, both ships
+    acting, tick) and ``fidelity`` (the K-T model as predictor and as plant)."""
+    L: list[str] = []
+    st = summary.get("settings", {})
+    L.append(f"Settings: tick {st.get('scenario.tick', 0.5):g} s, path follower "
+             f"{st.get('controller.rate_hz', 2.0):g} Hz; CPU {summary.get('cpu', '?')}, "
+             "Python " + summary.get("versions", {}).get("python", "?") + ", " + ", ".join(
+                 f"{k} {v}" for k, v in summary.get("versions", {}).items() if k != "python")
+             + ".")
+    L.append("")
+    for algo, name in (("sbmpc", "SB-MPC"), ("vo", "VO")):
+        if summary.get(f"imazu_{algo}"):
+            L += _imazu_bullet(name, summary[f"imazu_{algo}"])
+    rnd = summary.get("random")
+    if rnd:
+        pm = {str(k): v for k, v in rnd["percentiles_m"].items()}
+        ais = st.get("random_ais", {})
+        seeds = st.get("random_seeds", [1, rnd["seeds"]])
+        L.append(f"- **Random traffic** (`kvlcc2-random-traffic`, seeds {seeds[0]}-{seeds[1]}: "
+                 f"{rnd['encounters']} encounters, AIS position noise "
+                 f"{ais.get('position_noise_m', 10.0):g} m and "
+                 f"{100 * ais.get('loss_probability', 0.3):.0f} % message loss"
+                 + ("; the study's previous run, not rerun" if summary.get(
+                     "random_from_previous_run") else "")
+                 + f"): {rnd['collisions']} collisions; minimum distance per encounter "
+                 f"{pm['0']:.0f} m at the least, 5th percentile {pm['5']:.0f} m, median "
+                 f"{pm['50']:.0f} m; {rnd['below_half_nm']} below 0.5 NM.")
+    rec = summary.get("reciprocal")
+    if rec:
+        L.append("- **Both ships acting** (`[[traffic]] colav`): " + "; ".join(
+            f"{r['label']}: {r['min_distance_m']:.0f} m, collision {fmt(r['collision'])}, "
+            f"{r['stbd_to_stbd']} head-on passed starboard to starboard" for r in rec) + ".")
+    tk = summary.get("tick")
+    if tk and summary.get("imazu_sbmpc"):
+        b = next(r for r in summary["imazu_sbmpc"]["rows"] if r["case"] == 1)
+        r = tk["tick_0.1"]
+        L.append(f"- **Tick**: case 1 with the scenarios' 0.1 s and 10 Hz: "
+                 f"{r['min_distance_m']:.0f} m against {b['min_distance_m']:.0f} m, paths "
+                 f"within {tk['path_difference_m']:.0f} m.")
+    blocks = {"findings": "\n".join(L)}
+    fid = summary.get("fidelity")
+    if fid:
+        out = []
+        for label in ("mmg-predictor", "kt-plant"):
+            rows = [r for r in fid if r["label"] == label]
+            if not rows:
+                continue
+            least = min(rows, key=lambda r: r["min_distance_m"])
+            close = [r["case"] for r in rows if r["min_distance_m"] < 0.5 * NM]
+            diff = [r["difference_m"] for r in rows]
+            out.append(
+                f"- `{label}` ({len(rows)} situations): minimum distance changed by "
+                f"{min(diff):+.0f} to {max(diff):+.0f} m (least {least['min_distance_m']:.0f} m, "
+                f"case {least['case']}; "
+                + (f"{len(close)} below 0.5 NM: cases " + ", ".join(map(str, close))
+                   if close else "none below 0.5 NM")
+                + f"; {sum(bool(r['collision']) for r in rows)} collisions), paths differing "
+                f"by {_span([r['path_difference_m'] for r in rows])} m.")
+        blocks["fidelity"] = "\n".join(out)
+    return blocks
+
+
+def update_page(path: Path, blocks: dict[str, str]) -> None:
+    """Replace each ``<!-- colav:KEY -->`` ... ``<!-- /colav:KEY -->`` block of ``path``."""
+    text = path.read_text()
+    for key, body in blocks.items():
+        a, b = f"<!-- colav:{key} -->", f"<!-- /colav:{key} -->"
+        if a in text and b in text:
+            i, j = text.index(a) + len(a), text.index(b)
+            text = text[:i] + "\n" + body + "\n" + text[j:]
+    path.write_text(text)
+
+
 def update_readme(path: Path, body: str) -> None:
     """Replace the text between ``<!-- colav:results -->`` and ``<!-- /colav:results -->``."""
     text = path.read_text()
@@ -722,9 +847,15 @@ def main(argv: list[str] | None = None) -> None:
                          "(labelled) when that part is not rerun")
     ap.add_argument("--readme", action="store_true",
                     help="also write the colav block of the repository's README.md")
+    ap.add_argument("--render", action="store_true",
+                    help="run nothing: write the colav.md blocks from <out>/colav_results.json")
     a = ap.parse_args(argv)
     parts = a.parts.split(",")
     out = Path(a.out)
+    if a.render:
+        update_page(out / "colav.md",
+                    page_blocks(json.loads((out / "colav_results.json").read_text())))
+        return
     raw_path = Path(a.raw) if a.raw else Path(tempfile.gettempdir()) / "colav_study_raw.json"
     done: dict[str, list[dict[str, Any]]] = {}
     if raw_path.exists():

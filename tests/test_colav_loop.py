@@ -81,9 +81,10 @@ def test_speed_factor_acts_on_the_propeller():
 def test_predictors_against_the_mmg_loop(offset_run):
     """K-T (with the factory's speed-loss and delay calibration) and full-plant
     predictions of the 30 deg offset from t = 10 s, against the run, 600 s ahead, within
-    the planning margin (400 m). Measured: full plant about 65 m, K-T about 345 m (the
-    K-T model keeps too much speed through the turn; with the first default margin, 300 m,
-    it failed, and the default was raised to cover it)."""
+    the planning margin (400 m). The measured errors of this run are in
+    docs/data/colav-prediction.json (benchmarks/colav_prediction.py; the K-T model keeps
+    too much speed through the turn; with the first default margin, 300 m, it failed, and
+    the default was raised to cover it)."""
     log = offset_run.log
     sc = _straight(620.0).with_overrides({"colav.type": "sbmpc"})
     layer = build(sc).controller.avoidance

@@ -72,6 +72,25 @@ def test_colav_page_blocks_are_the_render_of_the_study_json() -> None:
     _names_machine_and_versions(doc["cpu"], doc["versions"], ("numpy", "scipy", "casadi"))
 
 
+def test_colav_page_prose_holds_on_the_study_json() -> None:
+    """The verdicts docs/colav.md states in prose, beside the rendered figures, checked on
+    the committed JSON (invariants of the page): the MMG predictor keeps every situation
+    outside 0.5 NM without a collision, the K-T ship does not; Rule 17 is kept in no
+    stand-on run; only the target that breaks Rule 14 is passed starboard to starboard."""
+    doc = _json(DOCS / "colav_results.json")
+    nm = 0.5 * 1852.0
+    fid = doc["fidelity"]
+    mmg = [r for r in fid if r["label"] == "mmg-predictor"]
+    kt = [r for r in fid if r["label"] == "kt-plant"]
+    assert mmg and all(r["min_distance_m"] >= nm and not r["collision"] for r in mmg)
+    assert any(r["min_distance_m"] < nm for r in kt)
+    for algo in ("sbmpc", "vo"):
+        assert doc[f"imazu_{algo}"]["verdict"]["rules"]["17"][0] == 0, algo
+    sides = {r["label"]: r["stbd_to_stbd"] for r in doc["reciprocal"]}
+    assert sides == {"head-on, both SB-MPC": 0, "crossing, both SB-MPC": 0,
+                     "head-on, target turns to port": 1}
+
+
 def test_colav_prediction_block_is_the_render_of_its_json() -> None:
     script = _script("colav_prediction")
     doc = _json(DOCS / "data" / "colav-prediction.json")
@@ -156,3 +175,6 @@ def test_roll_json_keeps_the_heel_limit_and_its_baseline_does_not() -> None:
         c["roll_limit_deg"] - c["scenario"]["heel_max_deg"]["max"])
     assert all(b > a for a, b in zip(c["scenario"]["heel_max_deg"]["values"],
                                      c["full_rudder"]["heel_max_deg"]["values"], strict=True))
+    # the page's "price": the faster design works the rudder harder on the steady course
+    assert (c["scenario"]["rudder_steady_std_deg"]["median"]
+            > c["earlier_wn"]["rudder_steady_std_deg"]["median"])

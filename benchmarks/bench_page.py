@@ -216,10 +216,11 @@ def _g_sbmpc(c: Mapping[str, Any]) -> tuple[str, bool]:
 
 
 def _g_gym(c: Mapping[str, Any]) -> tuple[str, bool]:
-    fig = (f"env step {_t(c['project_s'])} against the loop's sample {_t(c['loop_sample_s'])}: "
-           f"{c['env_over_loop']:.3g}x wall ({c['cpu_env_over_loop']:.3g}x CPU); through "
-           f"`gymnasium.make` {c['make_over_loop']:.3g}x")
-    return fig, bool(c["env_over_loop"] <= 1.5)
+    fig = (f"env step {_t(c['project_s'])} against the loop's Python-path sample "
+           f"{_t(c['python_loop_sample_s'])}: {c['env_over_python_loop']:.3g}x wall "
+           f"({c['cpu_env_over_python_loop']:.3g}x CPU); against the scenario's own compiled "
+           f"loop {_t(c['loop_sample_s'])}: {c['env_over_loop']:.3g}x")
+    return fig, bool(c["env_over_python_loop"] <= 1.5)
 
 
 def _g_ekf(c: Mapping[str, Any]) -> tuple[str, bool]:
@@ -252,7 +253,8 @@ GOALS: tuple[tuple[str, str, Callable[[Mapping[str, Any]], tuple[str, bool]]], .
     ("turning-kvlcc2-kernel-1500s", "at least 10x shipmmg, both converged to 0.1 %", _g_kernel),
     ("cmaes-generation-lowspeed", "one CMA-ES generation at most 50 ms", _g_cmaes),
     ("sbmpc-decision", "one SB-MPC decision (K-T prediction) at most 2 ms", _g_sbmpc),
-    ("gym-step-kvlcc2-10hz", "an environment step at most 1.5x the loop's own sample", _g_gym),
+    ("gym-step-kvlcc2-10hz", "an environment step at most 1.5x a sample of the loop it drives (the "
+     "tick's Python path: an agent's action cannot enter the scenario's compiled tick)", _g_gym),
     ("gnss-ekf-replay", "the filter's replay at least 2x the public loop, estimates identical",
      _g_ekf),
 )
@@ -315,7 +317,7 @@ def block_machine(doc: Mapping[str, Any]) -> str:
 def _headline(c: Mapping[str, Any]) -> str:
     """The ratio a case is read by, from its own keys."""
     for key, label in (("tick_over_rk4_step", "tick / RK4 step"), ("ratio", "peer / project"),
-                       ("env_over_loop", "env step / loop sample"),
+                       ("env_over_python_loop", "env step / Python-path loop sample"),
                        ("decision_per_rk4_step", "decision / RK4 step"),
                        ("ratio_reference_over_project", "reference / project")):
         if key in c:
@@ -434,9 +436,12 @@ def block_gym(doc: Mapping[str, Any]) -> str:
     c = cases_by_name(doc).get("gym-step-kvlcc2-10hz")
     if not c or "error" in c:
         return "Not measured."
-    return (f"`{c['scenario']}`, {c['samples']} controller samples: loop per sample "
-            f"{_t(c['loop_sample_s'])}, env step {_t(c['project_s'])} ({c['env_over_loop']:.3g}x "
-            f"wall, {c['cpu_env_over_loop']:.3g}x CPU), through `gymnasium.make` "
+    return (f"`{c['scenario']}`, {c['samples']} controller samples: the scenario's own loop "
+            f"(compiled tick) per sample {_t(c['loop_sample_s'])}, the same loop on the tick's "
+            f"Python path (parts as objects) {_t(c['python_loop_sample_s'])}, env step "
+            f"{_t(c['project_s'])} ({c['env_over_python_loop']:.3g}x the Python path, "
+            f"{c['cpu_env_over_python_loop']:.3g}x CPU; {c['env_over_loop']:.3g}x the compiled "
+            f"loop, {c['cpu_env_over_loop']:.3g}x CPU), through `gymnasium.make` "
             f"{_t(c['make_step_s'])} ({c['make_over_loop']:.3g}x wall, "
             f"{c['cpu_make_over_loop']:.3g}x CPU); load {_load_str(c['load_avg'])}.")
 

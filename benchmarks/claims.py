@@ -52,6 +52,15 @@ Studies (``--studies``, default all):
   ``--dp-prs-few``.
 - ``turning``: 35 deg turning circles of ``kvlcc2`` and ``kvlcc2-r0-022``.
 - ``berthing``: ``esso-berthing-nmpc`` (IPOPT) on seeds 101-110.
+- ``los_tried``: the LOS fillets tried before the scenario's and rejected
+  (:data:`LOS_TRIED`), each on the seeds it was judged on (a record of those choices,
+  not held-out figures; ``--seeds`` does not apply).
+
+README blocks of other studies: :func:`study_blocks` renders the berthing schemes
+(``benchmarks/rti_berthing.py``, ``benchmarks/ipopt_berthing.py``) and the identified
+Esso Osaka set (``benchmarks/si_validation.py``) from their committed JSON
+(:data:`STUDY_JSONS`); ``--render-only`` rewrites ``claims.md`` and every README block
+from the committed JSON without running anything or writing a JSON.
 
 Cost: each study prints its runs, wall and CPU seconds (recorded with the machine
 and its load in ``docs/benchmarks.md``); the one-hour DP runs dominate. Studies
@@ -62,6 +71,7 @@ Usage::
 
     .venv/bin/python benchmarks/claims.py [--studies windup los ...] [--seeds 101-110]
         [--jobs 2] [--runs-cache runs.jsonl] [--json docs/claims.json] [--md docs/claims.md]
+    .venv/bin/python benchmarks/claims.py --render-only
 """
 
 from __future__ import annotations
@@ -338,6 +348,47 @@ def _los_derived(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
                                            for r in rows], 10.0),
             "cross_track_steady_rms_m": stats([r["cross_track_steady_rms_m"] for r in rows],
                                               0.05 * KVLCC2_L)}
+
+
+#: fillets of ``kvlcc2-los-gnss-ekf`` tried before the scenario's and rejected, each on the
+#: seeds it was judged on (records of those choices, not held-out claims): ``tuned`` (the
+#: tuned fillet, :data:`LOS_TUNED`) on seeds 101-110, where it was scored before the
+#: turning-test design; ``plain`` (``turn_rudder = 20``: lead = advance - transfer, radius =
+#: transfer, ramp = the run to 63 % of the steady yaw rate; the tuned rate limit kept) on
+#: seeds 101-102 against ``tuned`` there; ``derived-turning`` (:data:`LOS_DERIVED` with the
+#: feed-forward of the turning tests, ``feedforward = "turning"``) on seeds 1-4
+LOS_TRIED: dict[str, tuple[dict[str, Any], tuple[int, ...]]] = {
+    "tuned": (dict(LOS_TUNED), tuple(range(101, 111))),
+    "plain": ({"controller.turn_rudder": 20.0, "controller.min_turn_radius": 887.0},
+              (101, 102)),
+    "derived-turning": ({**LOS_DERIVED, "controller.feedforward": "turning"}, (1, 2, 3, 4)),
+}
+
+
+def study_los_tried(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
+    """The rejected fillets of :data:`LOS_TRIED` on the seeds each was judged on (``seeds``
+    is not used: these seeds are the record of the choices, not scored seeds)."""
+    del seeds
+    rows: dict[str, Any] = {}
+    md = ["## LOS fillets tried and rejected (`kvlcc2-los-gnss-ekf`)", "",
+          "Each on the seeds it was judged on before the scenario's fillet (from the turning "
+          "test, the ramp of its course curvature) was chosen; these are the record of those "
+          "choices, not held-out figures. Targets as in the LOS study: path deviation RMS "
+          "0.1 L = 32 m, rudder at its limit 10 % of the run.", "",
+          "| fillet | overrides | seeds | path deviation RMS (m) | rudder at limit (%) |",
+          "|---|---|---|---|---|"]
+    for name, (over, tried) in LOS_TRIED.items():
+        runs = _pool_map(_los_one, [(s, dict(over)) for s in tried], jobs)
+        rows[name] = {"overrides": dict(over), "seeds": list(tried), "runs": runs,
+                      **_los_scores(runs)}
+        d, r = rows[name]["path_deviation_rms_m"], rows[name]["rudder_saturated_pct"]
+        md.append(f"| {name} | " + ", ".join(
+            f"`{k} = {v:g}`" if isinstance(v, float) else f"`{k} = {v!r}`"
+            for k, v in over.items())
+                  + f" | {_seed_list(tried)} | {d['median']:.1f} ({d['min']:.1f}-"
+                  f"{d['max']:.1f}) | {r['median']:.1f} ({r['min']:.1f}-{r['max']:.1f}) |")
+    return {"scenario": LOS_SCENARIO, "seeds": [], "chosen_on": [], "rows": rows,
+            "markdown": md}
 
 
 # ---------------------------------------------------------------- wave filtering
@@ -694,7 +745,7 @@ def study_berthing(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
 
 STUDIES: dict[str, Callable[[Sequence[int], int], dict[str, Any]]] = {
     "turning": study_turning, "windup": study_windup, "los": study_los, "waves": study_waves,
-    "berthing": study_berthing, "dp": study_dp,
+    "berthing": study_berthing, "dp": study_dp, "los_tried": study_los_tried,
 }
 
 
@@ -792,7 +843,7 @@ def render(doc: Mapping[str, Any]) -> str:
                       f"- rudder saturated: {_fmt(d['rudder_saturated_pct'], '%')}",
                       f"- steady cross-track RMS: {_fmt(d['cross_track_steady_rms_m'], 'm')}",
                       ""]
-    for key in ("waves", "dp", "turning", "berthing"):
+    for key in ("los_tried", "waves", "dp", "turning", "berthing"):
         if key in st and "markdown" in st[key]:
             lines += st[key]["markdown"] + [""]
     return "\n".join(lines).rstrip() + "\n"
@@ -812,6 +863,111 @@ def _seed_list(seeds: Sequence[int]) -> str:
         else:
             parts.append([s, s])
     return ", ".join(f"{a}" if a == b else f"{a}-{b}" for a, b in parts)
+
+
+def _range_pct(st: Mapping[str, Any]) -> str:
+    return f"{st['min']:.1f}-{st['max']:.1f}"
+
+
+def _los_fillet_block(s: Mapping[str, Any], tried: Mapping[str, Any] | None) -> str:
+    """The README's account of the LOS fillet, its figures from the los study's design
+    (``maneuver_turn`` of the plant) and from the ``los_tried`` study when present."""
+    g, m, t, d = s["design"], s["maneuver"]["design"], s["tuned"], s["derived"]
+    tov = t["overrides"]
+    text = (
+        "The scenario's fillet is derived wholly from the ship's own turning test "
+        f"(`fillet_rudder_fraction = {g['fraction']:g}` of the rudder limit, "
+        f"`fillet_ramp = \"{s['fillet_ramp']}\"`; `maneuver_turn`, run on the plant that "
+        "runs): the arcs have the steady turning radius at that rudder "
+        f"({g['turn_radius']:.0f} m at {g['design_rudder_deg']:.2f} deg), each corner's "
+        "wheel-over lead comes from the navigator's wheel-over point `A - Tr / tan(theta)` "
+        "of the test (less the arc's tangent distance and the drift lead's course gain "
+        f"`beta_ss R`: {_nums(g['wheel_over_lead'])} m for the corners of "
+        f"{_nums(g['corners_deg'])} deg), the command turns no faster than the test's peak "
+        f"yaw rate (U/{g['min_turn_radius']:.0f} m), and the course rate handed to the "
+        "autopilot leads by the drift angle the turn builds up (`drift_lead = beta_ss R` = "
+        f"{g['drift_lead']:.0f} m, beta_ss = {g['drift_deg']:.1f} deg in the test): without "
+        "it the course lags the heading by up to that angle at the start of each turn and "
+        "the autopilot's proportional gain holds the rudder at its limit. The commanded rate "
+        "of turn builds up over the run in which the turning test's course curvature (not "
+        "its yaw rate) reaches 63 % of its steady value, cut to each arc's length (ramps "
+        f"{_nums(g['turn_rate_ramp'])} m): in the test at {m['design_rudder_deg']:g} deg (the "
+        "rudder of the `fillet_ramp = \"yaw\"` variant) this "
+        f"ship's yaw rate builds up in {m['turn_rate_ramp']:.0f} m but its course curvature, "
+        "with the drift angle and the speed loss, only in "
+        f"{_nums(m['course_ramp_m'])} m (starboard, port), and a ramp as fast as the yaw "
+        "rate (`fillet_ramp = \"yaw\"`, the default) leads the course the ship can fly (the "
+        "`fillet_ramp = \"yaw\"` figures in the block above). Its one constant "
+        f"({g['fraction']:g} of the limit) was chosen on seeds {_seed_list(s['chosen_on'])}, "
+        f"the design frozen before the scored seeds {_seed_list(s['seeds'])} were run.\n\n")
+    miss = sum(v > t["rudder_saturated_pct"]["target"]
+               for v in t["rudder_saturated_pct"]["values"])
+    text += (
+        f"It replaced a tuned fillet ({tov['controller.turn_radius']:.0f} m arcs, chosen as "
+        "the steady turning radius at 20 deg rudder; wheel-over lead "
+        f"{tov['controller.wheel_over_lead']:.0f} m and ramp "
+        f"{tov['controller.turn_rate_ramp']:.0f} m, chosen on seeds 1-3; rate limit "
+        f"U/{tov['controller.min_turn_radius']:.0f} m, chosen as the steady turning radius at "
+        "12 deg on seeds 11-13), which misses the saturation target on "
+        f"{miss} of the {t['rudder_saturated_pct']['n']} scored seeds (the `tuned` figures in "
+        "the block above)")
+    rows = (tried or {}).get("rows", {})
+    if "tuned" in rows:
+        tr = rows["tuned"]["rudder_saturated_pct"]
+        over = [r["seed"] for r in rows["tuned"]["runs"]
+                if 100 * r["rudder_saturated_fraction"] > tr["target"]]
+        text += (f"; on seeds {_seed_list(rows['tuned']['seeds'])}, where it was scored "
+                 f"before, its rudder is at its limit {_range_pct(tr)} % of the run, over "
+                 f"the target on {len(over)}"
+                 + (f" (seed{'s' if len(over) > 1 else ''} {_seed_list(over)})" if over
+                    else ""))
+    text += ". "
+    if "plain" in rows and "tuned" in rows:
+        p = rows["plain"]
+        same = [r for r in rows["tuned"]["runs"] if r["seed"] in p["seeds"]]
+        td = _los_scores(same)
+        text += (
+            "Deriving the fillet from the turning test with the plain construction "
+            "(`turn_rudder = 20`: lead = advance - transfer, radius = transfer, ramp = the "
+            "run to 63 % of the steady yaw rate; the tuned rate limit kept) was tried on "
+            f"seeds {_seed_list(p['seeds'])}: path deviation RMS "
+            f"{_range_pct(p['path_deviation_rms_m'])} m against "
+            f"{_range_pct(td['path_deviation_rms_m'])} m with the tuned fillet, rudder at its "
+            f"limit {_range_pct(p['rudder_saturated_pct'])} % against "
+            f"{_range_pct(td['rudder_saturated_pct'])} % of the run: the closed loop (course "
+            "autopilot with feed-forward, LOS observer) lags the command less than the "
+            "open-loop rudder step of a turning test, so that construction overstates the "
+            "lead; the key stays available. ")
+    mv = s["maneuver"]
+    both = mv["path_deviation_rms_m"]["met"] and mv["rudder_saturated_pct"]["met"]
+    text += (
+        "The turning-test fillet with the yaw-rate ramp at "
+        f"{mv['overrides']['controller.fillet_rudder_fraction']:g} of the limit (the fraction "
+        f"chosen on seeds {_seed_list(mv['chosen_on'])}) "
+        + ("meets both targets on every held-out seed" if both
+           else "does not meet both targets on every held-out seed")
+        + " (the figures in the block above).\n\n")
+    text += (
+        "`turn_design_rudder` (deg) derives the fillet from the course autopilot's own model "
+        "instead (`design_turn`): the steady turn of its linear Nomoto model at the design "
+        "rudder as radius and rate limit, the rate ramped in slowly enough that the inverse "
+        "model `(T r' + r) / K` stays within the limit, the wheel-over half the ramp plus the "
+        "command chain's lag (LOS observer, command filter, dead time) before the arc. At "
+        "2/3 of the limit its arcs are "
+        f"{d['turn_radius_m']:.0f} m (the derived figures in the block above: the linear "
+        "model under-states how tightly this ship turns)")
+    if "derived-turning" in rows:
+        dt = rows["derived-turning"]
+        text += (
+            "; with the turning tests' curvature instead (`feedforward = \"turning\"`) the "
+            f"path deviation RMS is {_range_pct(dt['path_deviation_rms_m'])} m and the rudder "
+            f"is at its limit {_range_pct(dt['rudder_saturated_pct'])} % of the run (seeds "
+            f"{_seed_list(dt['seeds'])}, where it was tried; "
+            + " and ".join(f"{w} target {'met' if dt[k]['met'] else 'NOT met'}"
+                           for w, k in (("deviation", "path_deviation_rms_m"),
+                                        ("saturation", "rudder_saturated_pct")))
+            + ")")
+    return text + "."
 
 
 def readme_blocks(doc: Mapping[str, Any]) -> dict[str, str]:
@@ -872,6 +1028,8 @@ def readme_blocks(doc: Mapping[str, Any]) -> dict[str, str]:
                 f"on {100 * dd['met_fraction']:.0f} %"
                 + ("" if dd["met"] else "; NOT met: the model's steady radius at that rudder, "
                    f"{s['derived']['turn_radius_m']:.0f} m, cuts the corners") + ").")
+        if {"design", "tuned", "maneuver", "derived"} <= set(s):
+            out["los-fillet"] = _los_fillet_block(s, st.get("los_tried"))
     if "windup" in st:
         parts = []
         for case, c in st["windup"]["cases"].items():
@@ -965,6 +1123,166 @@ def readme_blocks(doc: Mapping[str, Any]) -> dict[str, str]:
     return out
 
 
+#: the committed JSON of other study scripts whose figures README blocks carry (rendered by
+#: :func:`study_blocks`, checked by ``tests/test_claims.py``), relative to the repository:
+#: ``benchmarks/rti_berthing.py`` (the SQP of up to 3 QPs; the guarded real-time scheme on
+#: seeds 1-10 and 201-210), ``benchmarks/ipopt_berthing.py`` and
+#: ``benchmarks/si_validation.py``
+STUDY_JSONS = {"rti": "docs/rti_berthing.json", "guarded": "docs/rti_berthing_guarded.json",
+               "guarded_held_out": "docs/rti_berthing_guarded_201_210.json",
+               "ipopt": "docs/ipopt_berthing.json", "si": "docs/data/si-validation.json"}
+
+
+def _berth_row(label: str, runs: Sequence[Mapping[str, Any]], seeds_text: str, work: str,
+               cpu: str, machine_text: str) -> str:
+    """One row of the berthing table: targets met, the worst seed's margins (target less
+    figure, m / deg; the least clearance to the quay, m), work and solve CPU per sample."""
+    from benchmarks.berthing_study import TARGETS, targets_met
+
+    met = sum(bool(r["targets_met"]) if "targets_met" in r else targets_met(r["status"], r)
+              for r in runs)
+    pos = min(runs, key=lambda r: TARGETS["final_position_error_m"]
+              - r["final_position_error_m"])
+    hdg = min(runs, key=lambda r: TARGETS["final_heading_error_deg"]
+              - r["final_heading_error_deg"])
+    clr = min(runs, key=lambda r: r["min_quay_clearance_m"])
+    stops = sum(int(r["fallback_stop"]) for r in runs)
+    return (f"| {label} | {seeds_text} | {met} of {len(runs)}; contact in "
+            f"{sum(bool(r['contact']) for r in runs)}, safe stops {stops} | "
+            f"{TARGETS['final_position_error_m'] - pos['final_position_error_m']:+.4f} m "
+            f"(seed {pos['seed']}) / "
+            f"{TARGETS['final_heading_error_deg'] - hdg['final_heading_error_deg']:+.2f} deg "
+            f"(seed {hdg['seed']}) / {clr['min_quay_clearance_m']:+.3f} m (seed {clr['seed']})"
+            f" | {work} | {cpu} | {machine_text} |")
+
+
+def _held_out_text(doc: Mapping[str, Any]) -> str:
+    """The seeds of an ``rti_berthing.py`` JSON and whether any setting was chosen on them."""
+    chosen = doc["chosen_on"]
+    on = {int(s) for v in (chosen.values() if isinstance(chosen, Mapping) else [chosen])
+          for s in v}
+    inside = sorted(on & set(doc["seeds"]))
+    return (f"{_seed_list(doc['seeds'])} ("
+            + (f"`rti_tolerance` chosen on {_seed_list(inside)}" if inside else "held out")
+            + ")")
+
+
+def _rti_machine(*docs: Mapping[str, Any]) -> str:
+    """The machine of ``rti_berthing.py`` JSON documents as recorded: CPU, CPU count, runs at
+    a time, the 1-min load average at their starts and ends."""
+    ms = [d["machine"] for d in docs]
+    loads = [v for m in ms for v in (m["load_average_start"][0], m["load_average_end"][0])]
+    return (" / ".join(sorted({f"{m['cpu']}, {m['cpu_count']} CPUs shared, {m['jobs']} at a "
+                               "time" for m in ms}))
+            + f", load {_span(loads, 1)}")
+
+
+def _span(values: Sequence[float], nd: int) -> str:
+    """``min-max`` of ``values`` to ``nd`` decimals (one figure when they agree)."""
+    lo, hi = f"{min(values):.{nd}f}", f"{max(values):.{nd}f}"
+    return lo if lo == hi else f"{lo}-{hi}"
+
+
+def study_blocks(root: Path = ROOT) -> dict[str, str]:
+    """README blocks from the committed JSON of other study scripts (:data:`STUDY_JSONS`).
+
+    ``berthing-schemes``: the berthing NMPC's schemes against the berthing targets, per
+    scheme its seeds, the worst seed's margins, the work and solve CPU per warm sample and
+    the machine as its script recorded it; ``berthing-summary``: the guarded real-time
+    scheme's verdict and the IPOPT solve-time goal's; ``si``: the identified Esso Osaka set
+    against the published one on held-out records.
+    """
+    from benchmarks.berthing_study import TARGETS
+
+    docs = {k: json.loads((root / p).read_text()) for k, p in STUDY_JSONS.items()}
+    out: dict[str, str] = {}
+    rti, ipopt = docs["rti"], docs["ipopt"]
+    guarded = [docs["guarded"], docs["guarded_held_out"]]
+    ip_rows = {v: [r for r in ipopt["runs"] if r["variant"] == v] for v in ipopt["variants"]}
+    ip_load = [r["load_average_1min"] for r in ipopt["runs"]]
+    ip_machine = (f"{ipopt['cpu_count']} CPUs shared, {ipopt['jobs']} at a time, load "
+                  f"{min(ip_load):.1f}-{max(ip_load):.1f}")
+    lines = [
+        "Targets: final position within "
+        f"{TARGETS['final_position_error_m']:g} m, heading within "
+        f"{TARGETS['final_heading_error_deg']:g} deg, no contact, no safe stop. Margins: the "
+        "target less the worst seed's figure (> 0: met) and the least clearance to the quay. "
+        "Work: per warm sample (the cold first solve and re-initialisations left out), median "
+        "over the run, range over the seeds; solve CPU: the solving thread, ms, range over the "
+        "seeds of each run's median and p95 (machine figures; these scripts record the CPU "
+        "count and the load, not the library versions).", "",
+        "| scheme | seeds | targets met | worst-seed margin: position / heading / clearance "
+        "| work per warm sample | solve CPU median; p95 (ms) | machine |",
+        "|---|---|---|---|---|---|---|"]
+    for v, rows in ip_rows.items():
+        over = ipopt["variants"][v]
+        label = ("IPOPT, `compiled = true` (`ipopt_berthing.py`, variant `" + v + "`"
+                 + "".join(f"; `{k.split('.', 1)[1]} = {val}`" for k, val in over.items())
+                 + ")")
+        lines.append(_berth_row(
+            label, rows, f"{_seed_list(ipopt['seeds'])} (held out; variants chosen on "
+            f"{_seed_list(ipopt['chosen_on'])})" if ipopt.get("held_out")
+            else _seed_list(ipopt["seeds"]),
+            f"iterations {_span([r['iterations_median'] for r in rows], 1)} (cap "
+            f"{rows[0]['max_iter']}); inexact plans used "
+            f"{_span([r['inexact_solves_accepted'] for r in rows], 0)} per run",
+            f"{_span([r['solve_cpu_ms_warm_median'] for r in rows], 1)}; "
+            f"{_span([r['solve_cpu_ms_warm_p95'] for r in rows], 1)}", ip_machine))
+    lines.append(_berth_row(
+        f"SQP, up to {rti['rti_steps']} QPs per sample beyond `rti_tolerance = "
+        f"{rti['rti_tolerance']:g}` (`solver = \"rti\"`, the scenario's `rti_*` keys; "
+        "`rti_berthing.py`)", rti["runs"], _held_out_text(rti),
+        f"QPs {_span([r['qps_per_sample_median'] for r in rti['runs']], 0)} (mean "
+        f"{_span([r['qps_per_sample_mean'] for r in rti['runs']], 2)})",
+        f"{_span([r['solve_cpu_ms_warm_median'] for r in rti['runs']], 2)}; not recorded",
+        _rti_machine(rti)))
+    for g in guarded:
+        lines.append(_berth_row(
+            "guarded real-time (`GUARDED_REALTIME`; `rti_berthing.py ... "
+            "--reject-early-stopped`)", g["runs"], _held_out_text(g),
+            f"QPs {_span([r['qps_per_sample_median'] for r in g['runs']], 0)} (mean "
+            f"{_span([r['qps_per_sample_mean'] for r in g['runs']], 2)})",
+            f"{_span([r['solve_cpu_ms_warm_median'] for r in g['runs']], 2)}; "
+            f"{_span([r['solve_cpu_ms_warm_p95'] for r in g['runs']], 2)}", _rti_machine(g)))
+    out["berthing-schemes"] = "\n".join(lines)
+
+    from benchmarks.berthing_study import targets_met
+
+    g_runs = [r for g in guarded for r in g["runs"]]
+    worst = min(g_runs, key=lambda r: TARGETS["final_position_error_m"]
+                - r["final_position_error_m"])
+    goal = 2.0  # ms: the median solve goal of the real-time schemes (rti_berthing.py)
+    slow = max(g_runs, key=lambda r: r["solve_cpu_ms_warm_median"])
+    p95 = [r["solve_cpu_ms_warm_p95"] for rows in ip_rows.values() for r in rows]
+    ip_goal = 20.0  # ms: the p95 solve goal of IPOPT (ipopt_berthing.py)
+    out["berthing-summary"] = (
+        "The guarded real-time scheme meets the targets on "
+        f"{sum(targets_met(r['status'], r) for r in g_runs)} of {len(g_runs)} seeds ("
+        + " and ".join(_seed_list(g["seeds"]) for g in guarded)
+        + f"), contact in {sum(bool(r['contact']) for r in g_runs)}, safe stops "
+        f"{sum(int(r['fallback_stop']) for r in g_runs)}, worst-seed position "
+        f"margin {TARGETS['final_position_error_m'] - worst['final_position_error_m']:+.4f} m "
+        f"(seed {worst['seed']}); its median warm solve CPU is at most "
+        f"{slow['solve_cpu_ms_warm_median']:.2f} ms (seed {slow['seed']}; goal {goal:g} ms, "
+        f"met on {sum(r['solve_cpu_ms_warm_median'] <= goal for r in g_runs)} of "
+        f"{len(g_runs)}; {_rti_machine(*guarded)}). IPOPT's warm solve CPU p95 is "
+        f"{_span(p95, 1)} ms over its variants and seeds: its real-time goal of at most "
+        f"{ip_goal:g} ms is "
+        + ("met." if max(p95) <= ip_goal else "NOT met."))
+
+    si = docs["si"]
+    a, b = si["regimes"]["all"], si["regimes"]["berthing"]
+    out["si"] = (
+        f"the identified set `{si['ship']}` has {a['ratio_of_sums']:.2f} x the published "
+        f"set's summed validation error over {a['windows']} windows of its validation records "
+        f"(median per-window ratio {a['median_ratio']:.2f}, {a['windows_worse']} windows "
+        f"worse); berthing {b['ratio_of_sums']:.2f} x over {b['windows']} overlapping windows "
+        f"(target {si['berthing_target']:g} x: "
+        + ("met" if b["ratio_of_sums"] <= si["berthing_target"] else "NOT met")
+        + f"; {si['cpu']}); per regime and per window in `docs/system_identification.md`")
+    return out
+
+
 def update_readme(path: Path, blocks: Mapping[str, str]) -> None:
     """Replace the text between ``<!-- claims:NAME -->`` and ``<!-- /claims:NAME -->``."""
     if not path.is_file():
@@ -1023,7 +1341,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="summarise the runs in --runs-cache, run nothing")
     ap.add_argument("--json", default=str(ROOT / "docs" / "claims.json"))
     ap.add_argument("--md", default=str(ROOT / "docs" / "claims.md"))
+    ap.add_argument("--render-only", action="store_true",
+                    help="rewrite --md and the README blocks from the committed --json and "
+                    "the other studies' JSON (STUDY_JSONS); run nothing, write no JSON")
     a = ap.parse_args(argv)
+    if a.render_only:
+        doc = json.loads(Path(a.json).read_text())
+        Path(a.md).write_text(render(doc))
+        if a.readme:
+            update_readme(Path(a.readme), {**readme_blocks(doc), **study_blocks()})
+        return 0
     global RUNS_CACHE, CACHED_ONLY, LOS_ROWS
     LOS_ROWS = tuple(r for r in a.los_rows.split(",") if r)
     RUNS_CACHE = Path(a.runs_cache) if a.runs_cache else None
@@ -1053,7 +1380,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     path.write_text(json.dumps(doc, indent=1) + "\n")
     Path(a.md).write_text(render(doc))
     if a.readme:
-        update_readme(Path(a.readme), readme_blocks(doc))
+        update_readme(Path(a.readme), {**readme_blocks(doc), **study_blocks()})
     for name in a.studies:
         if name not in STUDIES:
             ap.error(f"unknown study {name!r}; known: {', '.join(STUDIES)}")
@@ -1066,8 +1393,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         path.write_text(json.dumps(doc, indent=1) + "\n")
         Path(a.md).write_text(render(doc))
         if a.readme:
-            update_readme(Path(a.readme), readme_blocks(doc))
+            update_readme(Path(a.readme), {**readme_blocks(doc), **study_blocks()})
         runs = len(res.get("runs", ())) or sum(
+            len(r["runs"]) for r in res.get("rows", {}).values()) or sum(
             c["settle_s"]["n"] for c in res.get("cases", {}).values() if "settle_s" in c)
         print(f"{name}: done, {runs} runs in {time.perf_counter() - wall:.0f} s wall, "
               f"{_cpu_s() - cpu:.0f} s CPU on {a.jobs} process(es)", flush=True)

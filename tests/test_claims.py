@@ -78,3 +78,56 @@ def test_the_json_names_the_machine_and_the_solver_versions(doc) -> None:
     assert m["cpu"] and m["python"]
     for lib in ("numpy", "scipy", "casadi", "ipopt"):
         assert m["versions"].get(lib), lib
+
+
+def _block(readme: str, name: str) -> str:
+    a, b = f"<!-- claims:{name} -->", f"<!-- /claims:{name} -->"
+    assert a in readme and b in readme, name
+    return readme[readme.index(a) + len(a):readme.index(b)]
+
+
+def test_readme_blocks_of_the_other_studies_are_rendered_from_their_json(claims) -> None:
+    """The README's blocks from the committed JSON of the berthing and identification
+    study scripts (``claims.STUDY_JSONS``) are exactly the render (never edited by hand),
+    and each JSON names its machine (CPU count; the CPU where the script records it)."""
+    readme = (ROOT / "README.md").read_text()
+    blocks = claims.study_blocks(ROOT)
+    assert {"berthing-schemes", "berthing-summary", "si"} <= set(blocks)
+    for name, body in blocks.items():
+        assert _block(readme, name).strip() == body.strip(), name
+    for key, path in claims.STUDY_JSONS.items():
+        doc = json.loads((ROOT / path).read_text())
+        m = doc.get("machine", doc)
+        assert m["cpu_count"] >= 1, key
+        if key.startswith(("rti", "guarded")):
+            assert m["cpu"] and m["jobs"] >= 1 and len(m["load_average_start"]) == 3, key
+
+
+def test_berthing_row_margins_are_the_worst_seed_against_the_targets(claims) -> None:
+    """Hand-computed on two made-up runs against the targets 0.06 m and 2 deg: the worst
+    position 0.05 m (seed 2) leaves +0.0100 m, the worst heading 1.5 deg (seed 1) +0.50
+    deg, the least clearance 0.010 m (seed 2); the run with contact misses the targets."""
+    runs = [{"seed": 1, "status": "ok", "final_position_error_m": 0.03,
+             "final_heading_error_deg": 1.5, "min_quay_clearance_m": 0.02, "contact": False,
+             "fallback_stop": 0},
+            {"seed": 2, "status": "ok", "final_position_error_m": 0.05,
+             "final_heading_error_deg": 0.5, "min_quay_clearance_m": 0.01, "contact": True,
+             "fallback_stop": 1}]
+    row = claims._berth_row("x", runs, "1-2", "w", "c", "m")
+    assert "| 1 of 2; contact in 1, safe stops 1 |" in row
+    assert "+0.0100 m (seed 2) / +0.50 deg (seed 1) / +0.010 m (seed 2)" in row
+
+
+def test_los_tried_runs_are_on_the_seeds_each_fillet_was_judged_on(claims, doc) -> None:
+    """The rejected LOS fillets (study ``los_tried``) are scored on the seeds listed in
+    ``claims.LOS_TRIED`` with those overrides, every run ok, and none of them on the los
+    study's scored seeds (they are records of choices, not held-out claims)."""
+    st = doc["studies"]["los_tried"]
+    assert set(st["rows"]) == set(claims.LOS_TRIED)
+    scored = set(doc["studies"]["los"]["seeds"])
+    for name, (over, seeds) in claims.LOS_TRIED.items():
+        row = st["rows"][name]
+        assert row["overrides"] == over and row["seeds"] == list(seeds), name
+        assert [r["seed"] for r in row["runs"]] == list(seeds), name
+        assert all(r["status"] == "ok" for r in row["runs"]), name
+        assert not set(seeds) & scored, name

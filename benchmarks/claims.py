@@ -55,6 +55,8 @@ Studies (``--studies``, default all):
 - ``los_tried``: the LOS fillets tried before the scenario's and rejected
   (:data:`LOS_TRIED`), each on the seeds it was judged on (a record of those choices,
   not held-out figures; ``--seeds`` does not apply).
+- ``requirements``: the README's table of every requirement item on every built-in ship
+  (``workbench requirements --table``; no seed).
 
 README blocks of other studies: :func:`study_blocks` renders the berthing schemes
 (``benchmarks/rti_berthing.py``, ``benchmarks/ipopt_berthing.py``) and the identified
@@ -715,6 +717,20 @@ def study_turning(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
     return {"cases": out, "markdown": md, "seeds": [], "chosen_on": []}
 
 
+# ---------------------------------------------------------------- requirements table
+def study_requirements(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
+    """The README's comparison table: every item of the requirement lists on every built-in
+    ship (``workbench requirements --table``; deterministic, no seed; the ``simulator``
+    rows time the simulator on this machine)."""
+    del seeds, jobs
+    from plants.registry import available_ships
+    from workbench.design.requirements.checker import comparison_table
+
+    ships = list(available_ships())
+    return {"ships": ships, "table_markdown": comparison_table(ships), "seeds": [],
+            "chosen_on": []}
+
+
 # ---------------------------------------------------------------- berthing (slow)
 BERTH_KEYS = ("final_position_error_m", "final_heading_error_deg", "min_quay_clearance_m")
 
@@ -746,6 +762,7 @@ def study_berthing(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
 STUDIES: dict[str, Callable[[Sequence[int], int], dict[str, Any]]] = {
     "turning": study_turning, "windup": study_windup, "los": study_los, "waves": study_waves,
     "berthing": study_berthing, "dp": study_dp, "los_tried": study_los_tried,
+    "requirements": study_requirements,
 }
 
 
@@ -1111,6 +1128,8 @@ def readme_blocks(doc: Mapping[str, Any]) -> dict[str, str]:
             "full-scale resistance the propeller turns slower at self-propulsion, so the "
             "rudder sees less of its slipstream (speed loss in the turn "
             f"{a['speed_loss']:.2f} vs {b['speed_loss']:.2f}).")
+    if "requirements" in st:
+        out["requirements"] = st["requirements"]["table_markdown"].rstrip("\n")
     if "berthing" in st:
         b = st["berthing"]
         pos, hd = b["final_position_error_m"], b["final_heading_error_deg"]

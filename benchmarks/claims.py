@@ -826,9 +826,13 @@ def render(doc: Mapping[str, Any]) -> str:
                 "were run.", ""]
         if "tuned" in s:
             d = s["tuned"]
-            lines += ["The tuned fillet it replaced (615 m arcs, lead 525 m, ramp 200 m, rate "
-                      "limit U/887 m; chosen on seeds 1-3 and 11-13; overrides of the scenario's "
-                      "fillet keys), same seeds:", "",
+            tov = d["overrides"]
+            lines += ["The tuned fillet it replaced "
+                      f"({tov['controller.turn_radius']:.0f} m arcs, lead "
+                      f"{tov['controller.wheel_over_lead']:.0f} m, ramp "
+                      f"{tov['controller.turn_rate_ramp']:.0f} m, rate limit "
+                      f"U/{tov['controller.min_turn_radius']:.0f} m; chosen on seeds 1-3 and "
+                      "11-13; overrides of the scenario's fillet keys), same seeds:", "",
                       f"- path deviation RMS: {_fmt(d['path_deviation_rms_m'], 'm')}",
                       f"- rudder saturated: {_fmt(d['rudder_saturated_pct'], '%')}",
                       f"- steady cross-track RMS: {_fmt(d['cross_track_steady_rms_m'], 'm')}",

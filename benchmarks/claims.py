@@ -55,6 +55,8 @@ Studies (``--studies``, default all):
 - ``los_tried``: the LOS fillets tried before the scenario's and rejected
   (:data:`LOS_TRIED`), each on the seeds it was judged on (a record of those choices,
   not held-out figures; ``--seeds`` does not apply).
+- ``berthing_rti1``: ``esso-berthing-nmpc`` with the real-time iteration proper
+  (``rti_steps = 1``) on seeds 101-110.
 - ``requirements``: the README's table of every requirement item on every built-in ship
   (``workbench requirements --table``; no seed).
 
@@ -759,10 +761,49 @@ def study_berthing(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
             "contacts": contacts, "markdown": md}
 
 
+#: the real-time iteration proper: one Gauss-Newton QP per sample over the scenario's own
+#: settings (``solver = "rti"``, ``rti_steps = 1``; nothing of it chosen on a seed)
+BERTH_RTI1 = {"controller.solver": "rti", "controller.rti_steps": 1}
+
+
+def _berth_rti1_one(seed: int) -> dict[str, Any]:
+    res = engine.run(load_scenario("esso-berthing-nmpc").with_overrides(BERTH_RTI1), seed=seed)
+    m = res.metrics
+    return {"seed": seed, "status": res.status, "contact": bool(m.get("contact", True)),
+            "fallback_stop": int(m.get("fallback_stop", 0)),
+            **{k: float(m.get(k, math.nan)) for k in BERTH_KEYS}}
+
+
+def study_berthing_rti1(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
+    """``esso-berthing-nmpc`` with the real-time iteration proper (:data:`BERTH_RTI1`)."""
+    from benchmarks.berthing_study import targets_met
+
+    rows = _pool_map(_berth_rti1_one, list(seeds), jobs)
+    seeds = [r["seed"] for r in rows]
+    pos = stats([r["final_position_error_m"] for r in rows], 0.06)
+    hd = stats([r["final_heading_error_deg"] for r in rows], 2.0)
+    clear = stats([r["min_quay_clearance_m"] for r in rows], 0.0, sense="min")
+    met = sum(targets_met(r["status"], r) for r in rows)
+    contacts = sum(r["contact"] for r in rows)
+    md = ["## Berthing NMPC, real-time iteration proper (`esso-berthing-nmpc`, "
+          "`rti_steps = 1`)", "",
+          f"Seeds {', '.join(map(str, seeds))} (chosen on none). One Gauss-Newton QP per "
+          "sample over the scenario's settings. Targets: final position within 0.02 L = "
+          "0.06 m, heading within 2 deg, no contact, no safe stop.", "",
+          f"- targets met on {met} of {len(rows)} seeds; contact in {contacts}",
+          f"- final position error: {_fmt(pos, 'm', 4)}",
+          f"- final heading error: {_fmt(hd, 'deg', 2)}",
+          f"- least clearance to the quay: {_fmt(clear, 'm', 4)}"]
+    return {"scenario": "esso-berthing-nmpc", "overrides": dict(BERTH_RTI1),
+            "seeds": list(seeds), "chosen_on": [], "runs": rows, "targets_met": met,
+            "final_position_error_m": pos, "final_heading_error_deg": hd,
+            "min_quay_clearance_m": clear, "contacts": contacts, "markdown": md}
+
+
 STUDIES: dict[str, Callable[[Sequence[int], int], dict[str, Any]]] = {
     "turning": study_turning, "windup": study_windup, "los": study_los, "waves": study_waves,
     "berthing": study_berthing, "dp": study_dp, "los_tried": study_los_tried,
-    "requirements": study_requirements,
+    "requirements": study_requirements, "berthing_rti1": study_berthing_rti1,
 }
 
 
@@ -771,10 +812,10 @@ def _fmt(st: Mapping[str, Any], unit: str, nd: int = 1) -> str:
     s = (f"median {st['median']:.{nd}f} {unit}, range {st['min']:.{nd}f}-{st['max']:.{nd}f}, "
          f"p90 {st['p90']:.{nd}f} (n = {st['n']})")
     if "target" in st:
-        word = "met" if st["met"] else "**NOT met**"
-        s += (f"; target {'<=' if st['sense'] == 'max' else '>='} {st['target']:.{nd}f}: {word} "
-              f"on {100 * st['met_fraction']:.0f} % of the seeds, worst-seed margin "
-              f"{st['margin']:+.{nd}f}")
+        frac = f"{100 * st['met_fraction']:.0f} % of the seeds"
+        word = f"met on {frac}" if st["met"] else f"**NOT met** (met on {frac})"
+        s += (f"; target {'<=' if st['sense'] == 'max' else '>='} {st['target']:.{nd}f}: {word}"
+              f", worst-seed margin {st['margin']:+.{nd}f}")
     return s
 
 
@@ -864,7 +905,7 @@ def render(doc: Mapping[str, Any]) -> str:
                       f"- rudder saturated: {_fmt(d['rudder_saturated_pct'], '%')}",
                       f"- steady cross-track RMS: {_fmt(d['cross_track_steady_rms_m'], 'm')}",
                       ""]
-    for key in ("los_tried", "waves", "dp", "turning", "berthing"):
+    for key in ("los_tried", "waves", "dp", "turning", "berthing", "berthing_rti1"):
         if key in st and "markdown" in st[key]:
             lines += st[key]["markdown"] + [""]
     return "\n".join(lines).rstrip() + "\n"
@@ -1132,6 +1173,17 @@ def readme_blocks(doc: Mapping[str, Any]) -> dict[str, str]:
             "full-scale resistance the propeller turns slower at self-propulsion, so the "
             "rudder sees less of its slipstream (speed loss in the turn "
             f"{a['speed_loss']:.2f} vs {b['speed_loss']:.2f}).")
+    if "berthing_rti1" in st:
+        b = st["berthing_rti1"]
+        pos, hd, cl = (b["final_position_error_m"], b["final_heading_error_deg"],
+                       b["min_quay_clearance_m"])
+        out["berthing-rti1"] = (
+            "The real-time iteration proper (`rti_steps = 1`, one QP per sample) on held-out "
+            f"seeds {_seed_list(b['seeds'])} ({b['machine']['cpu']}): targets met on "
+            f"{b['targets_met']} of {len(b['runs'])}, contact in {b['contacts']}; final "
+            f"position error {pos['min']:.4f}-{pos['max']:.4f} m (median {pos['median']:.4f} m; "
+            f"worst-seed margin {pos['margin']:+.4f} m), heading {hd['min']:.2f}-"
+            f"{hd['max']:.2f} deg, least clearance to the quay {cl['min']:+.4f} m.")
     if "requirements" in st:
         out["requirements"] = st["requirements"]["table_markdown"].rstrip("\n")
     if "berthing" in st:

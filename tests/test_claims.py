@@ -19,7 +19,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 #: scored seeds per closed-loop study: the target is 10 for each (see claims.py)
-MIN_SEEDS = {"windup": 10, "los": 10, "waves": 10, "dp": 10, "berthing": 10}
+MIN_SEEDS = {"windup": 10, "los": 10, "waves": 10, "dp": 10, "berthing": 10,
+             "berthing_rti1": 10}
 
 
 @pytest.fixture(scope="module")

@@ -138,6 +138,9 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     if held_out:
         doc["held_out"] = True
+    from workbench.sim.results import machine_info
+
+    doc["machine"] = machine_info()  # the CPU and the versions the figures were measured with
     (out / f"{args.page}.json").write_text(json.dumps(doc, indent=2) + "\n")
     md = [f"# IPOPT berthing on seeds {args.seeds}: variants of its settings", "",
           f"`python benchmarks/ipopt_berthing.py --seeds {args.seeds} --jobs {args.jobs} "

@@ -58,6 +58,7 @@ from benchmarks.berthing_study import (  # noqa: E402
     warm_cpu_figures,
 )
 from benchmarks.claims import parse_seeds  # noqa: E402 - the seed ranges as the claims script reads them
+from workbench.sim.results import machine_info  # noqa: E402
 
 
 def one(seed: int, steps: int, compiled: bool = False,
@@ -198,7 +199,9 @@ def main(argv: list[str] | None = None) -> int:
            "contacts": sum(r["contact"] for r in rows),
            "machine": {"cpu": platform.processor() or platform.machine(),
                        "cpu_count": os.cpu_count(), "load_average_start": load0,
-                       "load_average_end": load1, "jobs": args.jobs}}
+                       "load_average_end": load1, "jobs": args.jobs,
+                       # the CPU model and the versions the figures were measured with
+                       "info": machine_info()}}
     out = Path(args.out)
     stem = "rti_berthing" if args.condensing == "none" else "rti_berthing_condensed"
     cond_text = ' and `condensing = "full"`' if args.condensing == "full" else ""
@@ -208,8 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.slack_blocking != "none":
         stem = "rti_berthing_slack_blocked"
         cond_text += f" and `slack_blocking = \"{args.slack_blocking}\"`"
-    chosen = ("The tolerance was chosen on seeds 3, 4 and 6 (1 cm met the targets on 8 of "
-              "10, not on 4 and 6).")
+    chosen = "The tolerance was chosen on seeds 3, 4 and 6."
     if args.approach_tolerance is not None or args.fused_check:
         stem = "rti_berthing_realtime"
         doc["chosen_on"] = {"rti_tolerance": [3, 4, 6],
@@ -219,7 +221,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.fused_check:
             cond_text += " and `rti_fused_check = true`"
         chosen += (" The approach tolerance and the fused check were chosen on seeds 11-20 "
-                   "(approach tolerance 1 m against 0.01 m and none; docs/benchmarks.md), "
+                   "(against 0.01 m and none: docs/rti_realtime_selection.md), "
                    "so seeds 1-10 are held out for them.")
     if args.reject_early_stopped:
         stem = "rti_berthing_guarded"

@@ -263,15 +263,13 @@ def test_real_time_iteration_falls_short_as_documented(rti1_runs):
     """RTI proper (one QP per sample), seeds 1-3: short of the targets, as the README
     and the scenario file say.
 
-    Measured: final position error 0.045 / 0.026 / 0.050 m, heading 0.33 / 0.72 / 0.90
-    deg, and on seed 3 the hull touches the quay (min clearance -0.03 m): the keep-out
-    enters the QP linearised, one SQP step per sample leaves the plan-plant mismatch
-    uncorrected, and after contact the re-initialising IPOPT solves are infeasible.
-    The outcome is also sensitive to rounding: changing only the summation order of
-    the RK4 step in the prediction model moved seed 1 from 0.054 to 0.19 m, and
-    round-off changes of the plant's formulas moved it back to 0.045 m. This
-    test fails when the real-time iteration meets the targets on all three seeds,
-    so that the documentation is updated with it.
+    Why it falls short: the keep-out enters the QP linearised, one SQP step per sample
+    leaves the plan-plant mismatch uncorrected, and after contact the re-initialising
+    IPOPT solves are infeasible; the outcome is also sensitive to rounding-level changes
+    of the prediction model. Its figures on held-out seeds 101-110 are the README's
+    ``claims:berthing-rti1`` block (``docs/claims.json``). This test fails when the
+    real-time iteration meets the targets on all three seeds, so that the documentation
+    is updated with it.
     """
     meets = []
     for seed, r in rti1_runs.items():

@@ -21,43 +21,14 @@ Bounds come from the design requirement, not from a recorded run:
 The fillet of ``kvlcc2-los-gnss-ekf`` is derived wholly from the plant's turning test
 at 0.65 of the rudder limit with the commanded rate of turn built up over the run of the
 test's COURSE curvature (``fillet_rudder_fraction = 0.65``, ``fillet_ramp = "course"``;
-``maneuver_turn``: radius 534 m, ramps 419/839/559/280 m, each the arc's length, since the
-course curvature reaches 63 % only after 916-970 m; the fraction chosen on seeds 1-4 and
-21-30, worst of those 14 seeds 6.8 %, 26.7 m, 8.1 m; design frozen before seeds 501-510
-were run). Held-out distribution (``benchmarks/claims.py``, study ``los``,
-``docs/claims.md``), seeds 501-510: saturation 4.6-7.9 % (margin +2.1 points), deviation
-23.6-26.7 m (margin +5.3 m), steady cross-track 4.4-8.9 m: every target met on every seed.
-
-The tuned fillet it replaced (radius 615 m, wheel-over lead 525 m, ramp 200 m, rate
-limit U/887 m; seeds 1-3 and 11-13; the claims row ``tuned``), scored before on seeds
-101-110: rudder at its limit 7.8-10.7 %, median 8.4 %: the target NOT met on every seed
-(9 of 10; seed 107 at 10.7 %, margin -0.7 points); path deviation RMS 24.3-29.7 m
-(margin +2.3 m); steady cross-track RMS 6.3-8.9 m. Seeds 200-209: 7.4-10.2 %, seed 200
-at 10.2 %; seeds 301-310: 7.3-9.3 %, deviation 23.8-29.3 m; seeds 501-510: 7.6-10.7 %
-(seed 510 at 10.7 %, NOT met), deviation 24.2-27.7 m. Other derivations from the ship's
-data scored against it:
-
-- from the turning test (``turn_rudder = 20``, lead = advance - transfer) with the
-  turning tests' feed-forward (``feedforward = "turning"``, ``min_turn_rudder = 12``):
-  seeds 200-209 saturation 10.4-13.1 %, deviation 61.8-77.2 m;
-- from the course autopilot's own model (``turn_design_rudder = 23.33``, 2/3 of the
-  limit; ``design_turn``: radius and rate limit 1068 m, ramp 689 m, lead 452 m; no
-  seed, the linear rather than the turning model chosen on seeds 1-4): seeds 101-110
-  saturation 4.3-7.5 % (target met, margin +2.5 points) but path deviation RMS
-  56.5-59.7 m and steady cross-track RMS 16.3-24.8 m (targets NOT met); seeds
-  200-209 saturation 3.4-5.7 %, deviation 55.3-61.4 m, steady 15.1-22.2 m. Its arcs
-  alone lie 40 m RMS from the polyline (the linear model under-states how tightly the
-  ship turns). Its test below pins that level;
-- the whole fillet from the plant's turning test with the ramp of the test's YAW RATE
-  (``fillet_rudder_fraction = 0.625``, ``fillet_ramp = "yaw"``, ``maneuver_turn``:
-  steady radius 550 m at 21.9 deg, wheel-over leads 421/563/481/348 m from the
-  navigator's WOP construction less the drift lead's course gain, ramp 278 m, rate limit
-  U/854 m, drift lead 146 m; the fraction chosen on seeds 1-4, design frozen before seeds
-  301-310 were run): seeds 301-310 saturation 7.8-10.2 % (seed 301 at 10.16 %, NOT met),
-  deviation 27.6-33.3 m (seed 306 at 33.3 m, NOT met), steady cross-track 5.6-9.3 m;
-  seeds 101-110 deviation 26.8-36.0 m (101, 102, 105, 108 NOT met), saturation
-  7.9-9.3 %; seeds 501-510 saturation 7.6-9.6 %, deviation 25.9-32.7 m (507 and 508 NOT
-  met). Its test below is on seed 301.
+``maneuver_turn``; the fraction chosen on seeds 1-4 and 21-30, the design frozen before
+the held-out seeds 501-510 were run). Its held-out distribution, and those of the
+fillets it was compared with (the tuned fillet it replaced, the turning-test fillet with
+the yaw-rate ramp, the one from the course autopilot's own model, the plain
+``turn_rudder = 20`` construction), each on the seeds it was judged on, are written by
+``benchmarks/claims.py`` (studies ``los`` and ``los_tried``) to ``docs/claims.json``
+and ``docs/claims.md``. The tests below pin the scenario at its targets on fixed seeds
+and the alternatives at the level the study shows for them.
 """
 
 from __future__ import annotations

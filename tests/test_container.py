@@ -270,9 +270,9 @@ def test_linearisation_names_roll_and_nomoto_keeps_the_yaw_gain(ship: Container4
 def test_roll_limited_heading_change_keeps_heel_under_the_is_code_limit() -> None:
     """Target: heel under 10 deg (IMO 2008 IS Code, heel on account of turning) in the
     90 deg heading change of ``container-heading-roll``, on seeds 1-3 (the seeds set
-    only the sensor noise), with at least 2 deg margin (measured 2.44-2.62 deg).
-    Baseline: the same autopilot with the ship's full 35 deg rudder heels at least
-    2 deg more (measured 10.33-10.77 deg, beyond the limit)."""
+    only the sensor noise), with at least 2 deg margin. Baseline: the same autopilot with
+    the ship's full 35 deg rudder heels at least 2 deg more, beyond the limit (the
+    measured heels, seeds 101-110: docs/roll.md, from docs/data/roll-figures.json)."""
     import copy
 
     import workbench as wb

@@ -56,37 +56,11 @@ def _seeds(spec: str) -> list[int]:
     return list(range(int(a), int(b or a) + 1))
 
 
-def bang_bang_turn(plant: Any, change: float, rudder: float, h: float = 0.05,
-                   duration: float = 200.0) -> tuple[float, float]:
-    """Rest-to-rest bang-bang heading change from the straight run: arrival time (s) and
-    peak heel up to it (deg); bisection on the step of the switch to opposite rudder."""
-    from workbench.dynamics.kernel import TrajectoryKernel
-
-    x0, u0 = plant.straight_run(plant.service_speed)
-    kern = TrajectoryKernel(plant, chunk=400)
-    ipsi, ir, iphi = (plant.state_index(k) for k in ("psi", "r", "phi"))
-    n = int(round(duration / h))
-
-    def arrival(k: int) -> tuple[int, np.ndarray]:
-        u = np.tile(u0, (n, 1))
-        u[:k, 0], u[k:, 0] = rudder, -rudder
-        x = kern.simulate(x0, u, h)
-        return k + int(np.flatnonzero(x[k:, ir] <= 0.0)[0]), x
-
-    lo, hi = 1, n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        j, x = arrival(mid)
-        lo, hi = (mid, hi) if x[j, ipsi] < change else (lo, mid)
-    j, x = arrival(hi)
-    return j * h, math.degrees(float(np.max(np.abs(x[: j + 1, iphi]))))
-
-
 def design() -> dict[str, Any]:
     """The figures without a closed loop (see the module docstring)."""
     from plants.registry import load_ship
     from workbench.design.linearize import linearize_report, steady_turn
-    from workbench.design.maneuvers import turning_circle
+    from workbench.design.maneuvers import bang_bang_heading_change, turning_circle
     from workbench.design.nomoto import nomoto_source
     from workbench.sim.scenario import load_scenario
 
@@ -105,7 +79,7 @@ def design() -> dict[str, Any]:
     x = dict(zip(ship.state_names, op.x, strict=True))
     K, T, _ = nomoto_source(ship)(0.05)
     ctl = load_scenario(SCENARIO).data["controller"]
-    t_bb, heel_bb = bang_bang_turn(ship, math.radians(40.0), math.radians(ctl["limit"]))
+    t_bb, heel_bb = bang_bang_heading_change(ship, math.radians(40.0), math.radians(ctl["limit"]))
     return {"linearize_speed_mps": float(rep["speed"]),
             "roll_mode": {"re": z.real, "im": z.imag, "period_s": 2 * math.pi / z.imag,
                           "damping_ratio": -z.real / abs(z)},

@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from controllers.pid import PIDGains, integrator_step
+from workbench.design.maneuvers import bang_bang_heading_change
 from workbench.sim import engine
 from workbench.sim.scenario import load_scenario
 
@@ -105,37 +106,6 @@ def test_cargo_40deg_step_settles_within_3T(step_deg: float) -> None:
 X_REF3 = 7.224687667723961
 
 
-def bang_bang_turn(plant: Any, change: float, rudder: float, h: float = 0.05,
-                   duration: float = 200.0) -> tuple[float, float]:
-    """Rest-to-rest bang-bang heading change of ``plant`` from its straight run, s and deg.
-
-    Full ``rudder`` (rad) to starboard, then full opposite rudder from the switch step that
-    brings the yaw rate to 0 at ``change`` (rad) (bisection on the switch step, held inputs
-    of step ``h`` s over ``duration`` s, the plant's own steering gear); returns the arrival
-    time (s) and the peak heel up to it (deg).
-    """
-    from workbench.dynamics.kernel import TrajectoryKernel
-
-    x0, u0 = plant.straight_run(plant.service_speed)
-    kern = TrajectoryKernel(plant, chunk=400)
-    ipsi, ir, iphi = (plant.state_index(k) for k in ("psi", "r", "phi"))
-    n = int(round(duration / h))
-
-    def arrival(k: int) -> tuple[int, np.ndarray]:
-        u = np.tile(u0, (n, 1))
-        u[:k, 0], u[k:, 0] = rudder, -rudder
-        x = kern.simulate(x0, u, h)
-        return k + int(np.flatnonzero(x[k:, ir] <= 0.0)[0]), x
-
-    lo, hi = 1, n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        j, x = arrival(mid)
-        lo, hi = (mid, hi) if x[j, ipsi] < change else (lo, mid)
-    j, x = arrival(hi)
-    return j * h, math.degrees(float(np.max(np.abs(x[: j + 1, iphi]))))
-
-
 def test_container_design_bandwidth_is_the_rudder_limited_turn() -> None:
     """The container autopilot's design (scenario comments): K, T are the ship's Nomoto fit
     at 0.05 rad/s and wn = 7.225 / t_bb, t_bb the bang-bang 40 deg turn at the 15 deg
@@ -150,7 +120,7 @@ def test_container_design_bandwidth_is_the_rudder_limited_turn() -> None:
     plant = load_ship("container")
     K, T, _ = nomoto_source(plant)(0.05)
     assert (sec["K"], sec["T"]) == (pytest.approx(K, rel=1e-3), pytest.approx(T, rel=1e-3))
-    t_bb, heel = bang_bang_turn(plant, math.radians(40.0), math.radians(sec["limit"]))
+    t_bb, heel = bang_bang_heading_change(plant, math.radians(40.0), math.radians(sec["limit"]))
     assert t_bb == pytest.approx(83.1, abs=0.2)
     assert heel < 10.0  # the turn itself keeps the IS Code heel limit
     assert t_bb < 3.0 * sec["T"]
@@ -173,3 +143,18 @@ def test_container_40deg_step_settles_within_3T() -> None:
     # the scenario's heel limit (IMO IS Code, [metrics] roll_limit = 10 deg) is kept
     assert res.metrics["roll_max_deg"] + res.metrics["roll_margin_deg"] == pytest.approx(10.0)
     assert res.metrics["roll_margin_deg"] > 0.0
+
+
+def test_bang_bang_heading_change_refuses_bad_input_naming_it() -> None:
+    """Every input is checked where it enters: a non-positive change or rudder, a string,
+    and a run too short for the yaw rate to come back are InputErrors naming the
+    argument."""
+    from plants.errors import InputError
+    from plants.registry import load_ship
+
+    plant = load_ship("container")
+    for kw, name in (({"change": -0.1}, "change"), ({"rudder": 0.0}, "rudder"),
+                     ({"h": "0.05"}, "h"), ({"duration": 5.0}, "duration")):
+        args = {"change": math.radians(40.0), "rudder": math.radians(15.0), **kw}
+        with pytest.raises(InputError, match=name):
+            bang_bang_heading_change(plant, **args)

@@ -45,6 +45,7 @@ __all__ = [
     "imo_verdicts",
     "RateLimitedRudder",
     "forget_steps",
+    "bang_bang_heading_change",
 ]
 
 Array = NDArray[np.float64]
@@ -866,3 +867,80 @@ def imo_criteria(plant: Plant, speed: float | None = None) -> list[dict[str, Any
         rows.append({"criterion": "crash stop: track reach", "value": math.nan, "limit": 15.0,
                      "unit": "L", "verdict": "n/a", "note": "the plant has no propeller"})
     return rows
+
+
+def bang_bang_heading_change(plant: Plant, change: float, rudder: float, h: float = 0.05,
+                             duration: float = 200.0) -> tuple[float, float]:
+    """The fastest rest-to-rest heading change at a rudder limit: the bang-bang turn.
+
+    From the plant's straight run at its service speed: full ``rudder`` to starboard,
+    then full opposite rudder from the switch step that brings the yaw rate back to 0
+    once the heading has changed by ``change`` (bisection on the switch step; inputs
+    held over steps of ``h``, the plant's own steering gear). It bounds how fast any
+    autopilot with that rudder limit can turn the ship (the design rule of a heading
+    reference model's bandwidth).
+
+    Parameters
+    ----------
+    plant : Plant
+        A plant with ``psi`` and ``r`` states and the rudder as its first input; a
+        ``phi`` state (roll), if present, gives the peak heel.
+    change : float
+        Heading change, rad (> 0).
+    rudder : float
+        Rudder limit, rad (> 0).
+    h : float
+        Step of the held inputs, s.
+    duration : float
+        Longest run simulated, s.
+
+    Returns
+    -------
+    time : float
+        Arrival time, s: the step at which the yaw rate returns to 0.
+    heel : float
+        Peak heel up to the arrival, deg (``nan`` without a ``phi`` state).
+
+    Raises
+    ------
+    InputError
+        A non-positive or non-finite argument, a plant without ``psi``/``r``, or a
+        change the turn does not reach within ``duration``.
+    """
+    from workbench.dynamics.kernel import TrajectoryKernel
+
+    check_plant(plant, "plant")
+    change = check_positive("change", change, "rad")
+    rudder = check_positive("rudder", rudder, "rad")
+    h = check_positive("h", h)
+    duration = check_positive("duration", duration)
+    names = list(plant.state_names)
+    for s in ("psi", "r"):
+        if s not in names:
+            raise InputError(f"plant {plant.name!r} has no state {s!r}: expected the "
+                             "heading and yaw-rate states")
+    x0, u0 = plant.straight_run(plant.service_speed)
+    kern = TrajectoryKernel(plant, chunk=400)
+    ipsi, ir = plant.state_index("psi"), plant.state_index("r")
+    iphi = plant.state_index("phi") if "phi" in names else None
+    n = int(round(duration / h))
+
+    def arrival(k: int) -> tuple[int, Array]:
+        u = np.tile(u0, (n, 1))
+        u[:k, 0], u[k:, 0] = rudder, -rudder
+        x = kern.simulate(x0, u, h)
+        back = np.flatnonzero(x[k:, ir] <= 0.0)
+        if back.size == 0:
+            raise InputError(f"duration = {duration!r} s: the yaw rate does not return to 0 "
+                             f"after the switch at {k * h:g} s; expected a longer run")
+        return k + int(back[0]), x
+
+    lo, hi = 1, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        j, x = arrival(mid)
+        lo, hi = (mid, hi) if x[j, ipsi] < change else (lo, mid)
+    j, x = arrival(hi)
+    heel = (math.degrees(float(np.max(np.abs(x[: j + 1, iphi])))) if iphi is not None
+            else float("nan"))
+    return j * h, heel

@@ -12,25 +12,19 @@ the rule against the goal as stated.
 from __future__ import annotations
 
 import copy
-import importlib.util
 import json
 import re
-import sys
 from pathlib import Path
 
 import pytest
+from benchmark_scripts import load
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
 def page():
-    spec = importlib.util.spec_from_file_location("bench_page_script",
-                                                  ROOT / "benchmarks" / "bench_page.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["bench_page_script"] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    return load("bench_page")
 
 
 @pytest.fixture(scope="module")

@@ -4,25 +4,19 @@ on small hand-made inputs whose figures are counted by hand (no closed loop)."""
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from benchmark_scripts import load
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
 def study():
-    spec = importlib.util.spec_from_file_location("berthing_study_script",
-                                                  ROOT / "benchmarks" / "berthing_study.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["berthing_study_script"] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    return load("berthing_study")
 
 
 class _Log:

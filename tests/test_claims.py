@@ -9,12 +9,11 @@ least the pinned count, and the JSON names the machine and the solver versions.
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import pytest
+from benchmark_scripts import load
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -25,12 +24,7 @@ MIN_SEEDS = {"windup": 10, "los": 10, "waves": 10, "dp": 10, "berthing": 10,
 
 @pytest.fixture(scope="module")
 def claims():
-    spec = importlib.util.spec_from_file_location("claims_script", ROOT / "benchmarks" /
-                                                  "claims.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["claims_script"] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    return load("claims")
 
 
 @pytest.fixture(scope="module")

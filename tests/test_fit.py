@@ -9,7 +9,6 @@ committed identified set is checked by the independent replay tool.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import re
@@ -19,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from benchmark_scripts import load
 
 from plants.errors import InputError
 from plants.registry import DATA_DIR, available_ships, load_ship
@@ -193,14 +193,6 @@ MEDIAN_LEVEL = 0.66
 BERTHING_LEVEL = 0.8
 
 
-def _script(name: str):
-    """A module of benchmarks/ (the offline scripts of the committed set)."""
-    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def _split_by_rule(names: set[str]) -> set[str]:
     """The documented split rule, applied to record names (independent of the file):
     per type, the last complete run of each test day (not a cut, not a part ``_N``, with
@@ -249,7 +241,7 @@ def test_committed_set_is_registered_with_disjoint_split():
         kind = later.split("_")[0]
         assert any(when(later) > when(v) for v in va_names if v.startswith(kind))
     # the script that made the set holds the same lists
-    fit_si = _script("fit_esso_si")
+    fit_si = load("fit_esso_si")
     assert {Path(v).stem for v in fit_si.VALIDATION} == set(doc["fit"]["validation_records"])
     assert fit_si.SPLIT_RULE == doc["fit"]["split_rule"]
 
@@ -264,7 +256,7 @@ def test_committed_set_stores_its_settings_and_bounds():
 
     doc = tomllib.loads(SI.read_text())
     f, par = doc["fit"], doc["parameters"]
-    st = _script("fit_esso_si").SETTINGS
+    st = load("fit_esso_si").SETTINGS
     assert (f["method"], f["window_duration_s"], f["window_stride_s"],
             f["max_windows_per_record"], f["weights"], f["prior"], f["spread"], f["popsize"],
             f["generations"], f["sigma0"], f["gauss_newton_iterations"], f["seed"],
@@ -322,7 +314,7 @@ def test_committed_set_halves_validation_error_by_replay():
     # honest levels of the median and the berthing regime (targets: see the docstring)
     assert rep["all"]["median_ratio"] <= MEDIAN_LEVEL
     assert rep["berthing"]["ratio_of_sums"] <= BERTHING_LEVEL
-    val = _script("si_validation")
+    val = load("si_validation")
     text = (ROOT / "docs" / "system_identification.md").read_text()
     assert val.section(rep, rows, "esso-osaka-3m-si", "esso-osaka-3m", doc) in text
 
@@ -359,7 +351,7 @@ def test_berthing_refit_validation_by_replay():
     assert regime_report(rows)["berthing"]["ratio_of_sums"] <= 1.02
     rep = regime_report(stored)
     text = (ROOT / "docs" / "system_identification.md").read_text()
-    assert _script("fit_esso_si_berthing").section(rep, path.stem, f, stored) in text
+    assert load("fit_esso_si_berthing").section(rep, path.stem, f, stored) in text
     assert set(f["standard_errors"]) == set(f["free"]) - set(f["on_bound"])
 
 

@@ -12,34 +12,16 @@ printed figure is computed.
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 import tomllib
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 import pytest
+from benchmark_scripts import load
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
-
-
-def _script(name: str) -> ModuleType:
-    """``benchmarks/<name>.py`` imported as a module (its ``main`` is not run)."""
-    key = f"generated_docs_{name}"
-    if key in sys.modules:
-        return sys.modules[key]
-    bench = str(ROOT / "benchmarks")
-    if bench not in sys.path:
-        sys.path.insert(0, bench)  # the scripts import their siblings by name
-    spec = importlib.util.spec_from_file_location(key, ROOT / "benchmarks" / f"{name}.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[key] = mod
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _block(text: str, start: str, end: str) -> str:
@@ -61,7 +43,7 @@ def _names_machine_and_versions(cpu: str | None, versions: dict[str, Any],
 
 # ------------------------------------------------------------------ collision avoidance
 def test_colav_page_blocks_are_the_render_of_the_study_json() -> None:
-    study = _script("colav_study")
+    study = load("colav_study")
     doc = _json(DOCS / "colav_results.json")
     page = (DOCS / "colav.md").read_text()
     blocks = study.page_blocks(doc)
@@ -92,7 +74,7 @@ def test_colav_page_prose_holds_on_the_study_json() -> None:
 
 
 def test_colav_prediction_block_is_the_render_of_its_json() -> None:
-    script = _script("colav_prediction")
+    script = load("colav_prediction")
     doc = _json(DOCS / "data" / "colav-prediction.json")
     inside = _block((DOCS / "colav.md").read_text(), "<!-- colav:prediction -->",
                     "<!-- /colav:prediction -->")
@@ -113,7 +95,7 @@ def test_colav_prediction_json_is_inside_the_planning_margin() -> None:
 
 # ---------------------------------------------------------------- system identification
 def test_si_validation_section_is_the_render_of_its_json() -> None:
-    sv = _script("si_validation")
+    sv = load("si_validation")
     from plants.registry import DATA_DIR
 
     doc = _json(DOCS / "data" / "si-validation.json")
@@ -125,7 +107,7 @@ def test_si_validation_section_is_the_render_of_its_json() -> None:
 
 
 def test_si_berthing_section_is_the_render_of_its_json() -> None:
-    sb = _script("fit_esso_si_berthing")
+    sb = load("fit_esso_si_berthing")
     doc = _json(DOCS / "data" / "si-berthing.json")
     fit_doc = tomllib.loads((DOCS / "data" / "esso-osaka-3m-si-berthing.toml").read_text())
     text = (DOCS / "system_identification.md").read_text()
@@ -153,7 +135,7 @@ def test_api_page_examples_print_what_they_compute() -> None:
 
 # ----------------------------------------------------------------------------- roll
 def test_roll_page_blocks_are_the_render_of_their_json() -> None:
-    script = _script("roll_figures")
+    script = load("roll_figures")
     doc = _json(DOCS / "data" / "roll-figures.json")
     page = (DOCS / "roll.md").read_text()
     blocks = script.blocks(doc)

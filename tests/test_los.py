@@ -245,14 +245,9 @@ def test_fillet_arcs_that_do_not_fit_are_refused():
 def _los_tuned_row() -> dict:
     """The tuned fillet's overrides: the row ``tuned`` of the claims study (the fillet
     kvlcc2-los-gnss-ekf had before the one from the turning test)."""
-    import importlib.util
-    from pathlib import Path
+    from benchmark_scripts import load
 
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "claims.py"
-    spec = importlib.util.spec_from_file_location("claims_script_los", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return dict(mod.LOS_TUNED)
+    return dict(load("claims").LOS_TUNED)
 
 
 def test_tuned_turn_radius_is_the_ships_turning_radius_at_20_deg():

@@ -68,16 +68,11 @@ def test_tuned_min_turn_radius_is_the_ships_turning_radius_at_12_deg() -> None:
     turning-test one) limits the command's rate of turn to U/887 m: half the steady
     turning diameter of the MMG KVLCC2 at 12 deg rudder from the service speed
     (turning-circle test, workbench.design.maneuvers), within 1 %."""
-    import importlib.util
-    from pathlib import Path
+    from benchmark_scripts import load
 
     from plants.registry import load_ship
     from workbench.design.maneuvers import turning_circle
 
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "claims.py"
-    spec = importlib.util.spec_from_file_location("claims_script_los_rate", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    R = float(mod.LOS_TUNED["controller.min_turn_radius"])
+    R = float(load("claims").LOS_TUNED["controller.min_turn_radius"])
     tc = turning_circle(load_ship("kvlcc2"), math.radians(12.0))
     assert R == pytest.approx(0.5 * tc.metrics["steady_diameter_m"], rel=0.01)

@@ -170,7 +170,8 @@ class HeadingPID(Controller):
         return {"delta": sat}
 
     def restore(self, z: float, hold: bool, t: float, psi: float, e: float, command: float,
-                r_filtered: float | None, e_filtered: float | None) -> None:
+                r_filtered: float | None, e_filtered: float | None, *,
+                interval: float | None = None) -> None:
         """Set the memory of the last sample (a loop that ran this law elsewhere, the
         workbench's compiled tick, leaves the state it reached).
 
@@ -186,10 +187,17 @@ class HeadingPID(Controller):
             Its heading (rad), heading error (filtered, rad) and command (rad).
         r_filtered, e_filtered : float or None
             The low-pass states (rad/s, rad; None: no sample yet or no filter).
+        interval : float, optional
+            The last interval between samples the low-pass ran over, s (its factor is
+            kept for the next interval of that length; None: none yet).
         """
         self.z, self._hold, self._t = float(z), bool(hold), float(t)
         self._psi, self._e, self._cmd = float(psi), float(e), float(command)
         self._rf, self._ef = r_filtered, e_filtered
+        if interval is None:
+            self._a_dt, self._a = math.nan, math.nan
+        else:
+            self._a_dt, self._a = float(interval), -math.expm1(-float(interval) / self.Tf)
 
     def diagnostics(self) -> dict[str, float]:
         """Heading error e (rad) and integrator state (rad s)."""

@@ -45,7 +45,6 @@ from typing import Any
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import expm
 
 from observers.gnss_ekf import euler_expressions
 from observers.kalman import joseph_expressions
@@ -59,6 +58,7 @@ from workbench.sim.compiled_tick import (
     initial_accumulator,
     initial_estimate,
     quantise_sx,
+    replaced,
     split_accumulator,
     wrap_sx,
 )
@@ -91,9 +91,9 @@ _STATE = (("xg", 5), ("Pg", 25), ("xh", 3), ("Ph", 9), ("run_g", 1), ("run_h", 1
           ("run_r", 1), ("gated_g", 1), ("gated_h", 1), ("bad", 1), ("nis_g", 1),
           ("nis_h", 1), ("nis_r", 1), ("los_a", 1), ("los_w", 1), ("los_xi", 1),
           ("lim", 1), ("z", 1), ("hold", 1), ("cmd", 1), ("seg_prev", 1), ("drift", 1))
-#: extra outputs per tick after the state: the controller's diagnostics of tick k and
-#: the readings of tick k + 1
-_EXTRA = CTL_DIAG + ("z_gx", "z_gy", "z_h", "z_r")
+#: extra outputs per tick after the state: the controller's diagnostics of tick k, the
+#: readings of tick k + 1 and the GNSS EKF's residual there (``GNSSEKF._residual``)
+_EXTRA = CTL_DIAG + ("z_gx", "z_gy", "z_h", "z_r", "res_gx", "res_gy")
 
 
 def _pymin(a: Any, b: Any) -> Any:
@@ -200,7 +200,7 @@ def _observe(xk: Any, S: dict[str, Any], I: dict[str, Any], P: dict[str, Any],  
     N["bad"] = bad
     N["xg"], N["Pg"] = xg, ca.reshape(Pg.T, 25, 1)
     N["xh"], N["Ph"] = xh, ca.reshape(Ph.T, 9, 1)
-    return N, (z_gx, z_gy, z_h, z_r)
+    return N, (z_gx, z_gy, z_h, z_r, res[0], res[1])
 
 
 def _control(S: dict[str, Any], I: dict[str, Any], P: dict[str, Any]  # noqa: E741
@@ -371,13 +371,18 @@ def not_covered(cl: Any) -> str | None:
     str or None
     """
     from controllers.autopilot import CourseAutopilot
-    from controllers.los import LOSGuidance, LOSObserver, PathFollower
+    from controllers.los import (
+        FilletWaypointManager,
+        LOSGuidance,
+        LOSObserver,
+        PathFollower,
+        WaypointManager,
+    )
+    from controllers.pid import PIDGains
     from observers.gnss_ekf import GNSSEKF, GNSSHeadingObserver
     from observers.heading_ekf import HeadingEKF
-    from observers.kalman import gate_of
+    from observers.kalman import InnovationGate, gate_of
 
-    if cl.parts.get("controller") is not None or cl.parts.get("observer") is not None:
-        return "a controller or observer given as an object"
     ctl, obs = cl.controller, cl.observer
     if type(ctl) is not PathFollower:
         return f"controller {cl.controller_type!r}"
@@ -387,11 +392,27 @@ def not_covered(cl: Any) -> str | None:
         return "a guidance law other than LOS with its LOS observer"
     ap = ctl.autopilot
     if type(ap) is not CourseAutopilot or ap.reference is not None or \
-            ap.rate_rudder is not None or tuple(ap.commands) != ("delta",):
+            ap.rate_rudder is not None or tuple(ap.commands) != ("delta",) or \
+            tuple(ctl.commands) != ("delta",):
         return "an autopilot other than the course autopilot without a reference model"
     if type(obs) is not GNSSHeadingObserver or type(obs.gnss) is not GNSSEKF or \
             type(obs.heading) is not HeadingEKF or obs.heading.input_name != "delta":
         return f"observer {cl.observer_type!r}"
+    if type(ctl.wpm) not in (WaypointManager, FilletWaypointManager) or \
+            type(ap.gains) is not PIDGains:
+        return "a waypoint manager or autopilot gains of another type"
+    gates = (gate_of(obs.gnss), gate_of(obs.heading))
+    if any(type(g) is not InnovationGate for g in gates):
+        return "an innovation gate of another type"
+    if gates[0] is gates[1]:
+        return "one innovation gate shared by the two filters"
+    why = replaced((("controller", ctl), ("waypoint manager", ctl.wpm),
+                    ("guidance", ctl.guidance), ("LOS observer", ctl.observer),
+                    ("autopilot", ap), ("autopilot gains", ap.gains), ("observer", obs),
+                    ("GNSS EKF", obs.gnss), ("heading EKF", obs.heading),
+                    ("GNSS EKF gate", gates[0]), ("heading EKF gate", gates[1])))
+    if why is not None:
+        return why
     if cl.obs_period != 1 or cl.ctl_period != 1:
         return "an observer or controller slower than the tick"
     if max(1, math.ceil(cl.tick / obs.gnss.h - 1e-9)) != 1:
@@ -431,27 +452,6 @@ def prepare(cl: Any) -> bool:
     return _compiled(cl.plant, *actuator_layout(cl)) is not None
 
 
-def _heading_discrete(he: Any, dt: float) -> tuple[Array, Array, Array]:
-    """The heading EKF's exact discretisation over ``dt`` (its ``predict``'s matrices:
-    Van Loan's method on the same matrices, the same scipy calls)."""
-    A = np.array([[0.0, 1.0, 0.0], [0.0, -1.0 / he.T, 0.0], [0.0, 0.0, 0.0]])
-    B = np.array([0.0, he.K / he.T, 0.0])
-    Qc = np.diag([0.0, he.q_r, he.q_b])
-    n = 3
-    Mx = np.zeros((2 * n, 2 * n))
-    Mx[:n, :n] = -A
-    Mx[:n, n:] = Qc
-    Mx[n:, n:] = A.T
-    E = expm(Mx * dt)
-    Ad = E[n:, n:].T
-    Qd = Ad @ E[:n, n:]
-    Mb = np.zeros((n + 1, n + 1))
-    Mb[:n, :n] = A
-    Mb[:n, n] = B
-    Bd = expm(Mb * dt)[:n, n]
-    return Ad, Bd, 0.5 * (Qd + Qd.T)
-
-
 def _params(cl: Any) -> Array:
     from observers.kalman import gate_of
 
@@ -480,10 +480,10 @@ def _params(cl: Any) -> Array:
             "drift_on": float(ctl.drift_lead is not None),
             "drift_c": ctl.drift_lead if ctl.drift_lead is not None else 0.0}
     out = [float(vals[k]) for k in _PARAMS]
-    Ad, Bd, Qd = _heading_discrete(he, cl.obs_period * cl.tick)
-    Hg = np.zeros((2, 5))
-    Hg[0, 0] = Hg[1, 1] = 1.0
-    for arr in (Ad, Bd, Qd, Hg, g.Rd, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 1.0])):
+    # the filters' own matrices: the heading EKF's discretisation over the observer
+    # period as its predict computes (and caches) it, the measurement matrices
+    Ad, Bd, Qd = he._discrete(cl.obs_period * cl.tick)
+    for arr in (Ad, Bd, Qd, g._H, g.Rd, he._H["heading"], he._H["rot"]):
         out += np.asarray(arr, dtype=float).reshape(-1).tolist()
     out += actuator_params(cl.actuators)
     return np.array(out, dtype=float)
@@ -569,10 +569,10 @@ def run(cl: Any, log: Any, limits: tuple[Array, Array]) -> tuple[str, str] | Non
     f, f0 = fns
     ctl, obs = cl.controller, cl.observer
     obs.reset(initial_estimate(cl))
-    from observers.kalman import gate_of
-
-    for part in (obs.gnss, obs.heading):
-        gate_of(part).reset()
+    for part in (obs, obs.gnss, obs.heading):  # as the engine's Python path resets them
+        gate = getattr(part, "innovation_gate", None)
+        if gate is not None:
+            gate.reset()
     ctl.reset()
     lo, hi = limits
     if not ((cl.x0 >= lo) & (cl.x0 <= hi)).all():
@@ -650,7 +650,7 @@ def run(cl: Any, log: Any, limits: tuple[Array, Array]) -> tuple[str, str] | Non
     # the observer's state at tick k: row0, then row k - 1
     obs_rows = np.vstack((row0[None, :], out[:n]))
     _fill_log(cl, log, lay, out, obs_rows, X)
-    _leave_parts(cl, lay, out[-1], obs_rows)
+    _leave_parts(cl, lay, out, obs_rows, inp[:, col["dt"]].tolist())
     log.n_valid = N
     return "ok", ""
 
@@ -696,13 +696,16 @@ def _fill_log(cl: Any, log: Any, lay: _Layout, out: Array, obs_rows: Array, X: A
     log.U_cmd[: n + 1] = out[:, nx + nu: nx + 2 * nu]
 
 
-def _leave_parts(cl: Any, lay: _Layout, last: Array, obs_rows: Array) -> None:
-    """Leave the actuators and the filters' public state as after the last tick (the
-    waypoint manager ran in Python and is so already)."""
+def _leave_parts(cl: Any, lay: _Layout, out: Array, obs_rows: Array, dts: list[float]
+                 ) -> None:
+    """Leave the actuators, the filters, their gates and the path follower's parts in the
+    state the Python path leaves them in after the last tick (the waypoint manager ran in
+    Python and is so already)."""
     from observers.kalman import gate_of
 
-    nx, nu = lay.nx, lay.nu
-    sl = lay.slots
+    nx, nu, n = lay.nx, lay.nu, cl.n
+    sl, ex = lay.slots, lay.extra
+    last = out[-1]
     cl.actuators.a = last[nx: nx + nu].copy()
     g, he = cl.observer.gnss, cl.observer.heading
     fin = obs_rows[-1]
@@ -710,5 +713,51 @@ def _leave_parts(cl: Any, lay: _Layout, last: Array, obs_rows: Array) -> None:
     g.P = fin[sl["Pg"]].reshape(5, 5).copy()
     he.x = fin[sl["xh"]].copy()
     he.P = fin[sl["Ph"]].reshape(3, 3).copy()
-    gate_of(g).gated = int(fin[sl["gated_g"].start])
-    gate_of(he).gated = int(fin[sl["gated_h"].start])
+    # every update's NIS, the last one's, the GNSS residual; the gates' counts, the runs
+    # of drops per channel and the channel of the last update
+    ticks = {s.channel: np.array([q[0] for q in s.delivery_ticks(n)], dtype=np.int64)
+             for s in cl.sensors}
+    nis = {ch: obs_rows[ticks[ch], sl[slot].start].tolist()
+           for ch, slot in (("gnss", "nis_g"), ("heading", "nis_h"), ("rot", "nis_r"))}
+    g.nis_log = nis["gnss"]
+    if nis["gnss"]:
+        g._last_nis = nis["gnss"][-1]
+        g._residual = obs_rows[ticks["gnss"][-1], [ex["res_gx"], ex["res_gy"]]].copy()
+    he.nis_log = {"heading": nis["heading"], "rot": nis["rot"]}
+    he._last = {f"nis_{ch}": nis[ch][-1] if nis[ch] else math.nan for ch in ("heading", "rot")}
+    for part, gated, channels in ((g, "gated_g", (("gnss", "run_g"),)),
+                                  (he, "gated_h", (("heading", "run_h"), ("rot", "run_r")))):
+        gate = gate_of(part)
+        gate.gated = int(fin[sl[gated].start])
+        # the channels in the order of their first update (heading before rot in a tick)
+        seen = sorted((int(ticks[ch][0]), i, ch, run) for i, (ch, run) in enumerate(channels)
+                      if len(ticks[ch]))
+        for _k, _i, ch, run in seen:
+            gate._runs[ch] = int(fin[sl[run].start])
+        if seen:
+            gate.channel = max((int(ticks[ch][-1]), i, ch) for _k, i, ch, _r in seen)[2]
+    # the path follower, its LOS observer and autopilot at the last controller sample
+    ctl = cl.controller
+    lo_, ap = ctl.observer, ctl.autopilot
+    t_last = float(n * cl.tick)
+    diag = dict(zip(CTL_DIAG, last[[ex[name] for name in CTL_DIAG]].tolist(), strict=True))
+    ctl._t_last = t_last
+    ctl._obs_started = True
+    ctl._diag = diag
+    ap_keys = (*ap._diag_names, "error", "integral", "delta_unsat", "delta_ff")
+    ctl._ap_names = {k: "ap_" + k for k in ap_keys}
+    if ctl.min_turn_radius is not None:
+        ctl._limited = float(last[sl["lim"].start])
+    if ctl.drift_lead is not None:
+        ctl._drift = float(last[sl["drift"].start])
+    lo_.angle = float(last[sl["los_a"].start])
+    lo_.rate = float(last[sl["los_w"].start])
+    lo_._xi = float(last[sl["los_xi"].start])
+    moved = [dt for dt in dts[1:] if dt > 0.0]  # the observer's steps after its start
+    if moved:
+        lo_._a_key, lo_._a = (moved[-1], lo_.T_f), 1.0 - math.exp(-moved[-1] / lo_.T_f)
+    ap._z = float(last[sl["z"].start])
+    ap._hold = bool(last[sl["hold"].start])
+    ap._t_last = t_last
+    ap._cmd = float(last[sl["cmd"].start])
+    ap._diag = {k: diag["ap_" + k] for k in ap_keys}

@@ -13,9 +13,10 @@ Covered (:func:`not_covered` names the first feature that is not, and the engine
 then runs its ordinary path):
 
 - controller: the built-in ``heading-pid`` (:class:`controllers.heading_pid.HeadingPID`,
-  built by the scenario's factory; any gains, filter, band, tracking time, rate);
-- observer: the built-in ``direct`` (:class:`observers.direct.DirectObserver`) at the
-  base tick (``rate_hz`` = 1 / tick);
+  built by the scenario's factory or handed in as an object; any gains, filter, band,
+  tracking time, rate);
+- observer: the built-in ``direct`` (:class:`observers.direct.DirectObserver`, built or
+  handed in) at the base tick (``rate_hz`` = 1 / tick), estimating ``psi`` and ``r``;
 - sensors: the built-in ``heading`` and ``rot`` (both required, no latency) are read
   in the compiled tick; ``gnss``, ``log`` and ``wind`` (what the direct observer
   estimates from them, ``x``, ``y``, ``u``, is logged but never read by the heading
@@ -24,7 +25,16 @@ then runs its ordinary path):
 - actuators: the built-in ones (dead time, saturation, lag, rate limit, any input);
 - no waves, no target ships, a heading reference (``ref.psi_d``).
 
-Not covered: objects given as parts (``wb.run(sc, controller=obj)``, HILS taps, an
+Parts handed in as objects (``wb.run(sc, controller=obj, observer=obj)``,
+``engine.build(sc, parts=...)``) are covered when each is exactly the built-in class
+(``type(obj) is HeadingPID``, its gains a :class:`~controllers.pid.PIDGains`) and
+carries no attribute of its own over one of its class's (:func:`overridden`: a
+method or property replaced on the instance, class data such as ``measurements``
+replaced): the run resets them as the ordinary path does, so a part that ran before
+starts from the same state, and leaves them in the state that path leaves.
+
+Not covered: user objects (a subclass of a built-in class, another class, a built-in
+instance with a method replaced on it, HILS taps, an
 :class:`~workbench.sim.engine.ExternalPolicy`), other controllers and observers (LOS,
 the EKFs: :mod:`workbench.sim.compiled_los` covers the LOS + GNSS/heading EKF
 loop, DP), a heading or rate-of-turn latency, an observer slower than the tick,
@@ -41,6 +51,7 @@ run again on the ordinary path, which stops it with its own diagnostic.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections.abc import Mapping
@@ -57,8 +68,8 @@ from workbench.sim.sensors import GnssSensor, HeadingSensor, LogSensor, RotSenso
 from workbench.sim.series import forward_fill
 
 __all__ = ["CHUNK", "actuator_layout", "actuator_params", "actuators_sx", "initial_accumulator",
-           "initial_estimate", "not_covered", "prepare", "quantise_sx", "run", "split_accumulator",
-           "wrap_sx"]
+           "initial_estimate", "not_covered", "overridden", "prepare", "quantise_sx", "replaced",
+           "run", "split_accumulator", "wrap_sx"]
 
 Array = NDArray[np.float64]
 
@@ -248,6 +259,54 @@ def _build_chunk(plant: Plant, dead: tuple[int, ...], i_delta: int, ipsi: int, i
     return None if compiled is f else compiled
 
 
+#: attributes the covered classes' constructors set over their class's default (their
+#: values are checked by the coverage tests)
+_OWN_OVER_CLASS = frozenset({"commands", "outputs"})
+
+
+def overridden(obj: Any) -> str | None:
+    """The first attribute of ``obj``'s own ``__dict__`` that stands over an attribute
+    of its class (a method or property replaced on the instance, ``pid.step = f``, or
+    class data replaced, ``obs.measurements = (...)``), or None.
+
+    The compiled ticks write out the class's law; an instance that replaces part of it
+    takes the ordinary path. Not counted: ``commands`` and ``outputs`` (set by the
+    constructors, their values checked where they matter) and a dataclass's fields.
+
+    Parameters
+    ----------
+    obj : object
+        A part of the loop (controller, observer, or one of theirs).
+
+    Returns
+    -------
+    str or None
+        The attribute's name.
+    """
+    try:
+        own = vars(obj)
+    except TypeError:  # no instance dictionary: nothing can stand over the class
+        return None
+    mro = type(obj).__mro__
+    fields = {f.name for f in dataclasses.fields(obj)} if dataclasses.is_dataclass(obj) else ()
+    for name in own:
+        if name in _OWN_OVER_CLASS or name in fields:
+            continue
+        if any(name in vars(c) for c in mro):
+            return name
+    return None
+
+
+def replaced(parts: Any) -> str | None:
+    """Why parts of a loop take the ordinary path: the first ``(role, obj)`` of ``parts``
+    with an attribute over its class's (:func:`overridden`), as a reason; None: none."""
+    for role, obj in parts:
+        name = overridden(obj)
+        if name is not None:
+            return f"{role} with {name!r} replaced on the instance"
+    return None
+
+
 def not_covered(cl: Any) -> str | None:
     """The first feature of a built loop the compiled tick does not cover, or None.
 
@@ -260,14 +319,19 @@ def not_covered(cl: Any) -> str | None:
     str or None
     """
     from controllers.heading_pid import HeadingPID
+    from controllers.pid import PIDGains
     from observers.direct import DirectObserver
 
-    if cl.parts.get("controller") is not None or cl.parts.get("observer") is not None:
-        return "a controller or observer given as an object"
     if type(cl.controller) is not HeadingPID:
         return f"controller {cl.controller_type!r}"
     if type(cl.observer) is not DirectObserver or cl.obs_period != 1:
         return f"observer {cl.observer_type!r} (or not at the base tick)"
+    if type(cl.controller.gains) is not PIDGains:
+        return "controller gains of another type than PIDGains"
+    why = replaced((("controller", cl.controller), ("controller gains", cl.controller.gains),
+                    ("observer", cl.observer)))
+    if why is not None:
+        return why
     if type(cl.actuators) is not Actuators:
         return "actuators of another type"
     if cl.traffic_runtime is not None or cl.env.waves is not None:
@@ -290,8 +354,8 @@ def not_covered(cl: Any) -> str | None:
             return f"sensor {s.channel!r}"
     if GnssSensor in kinds and kinds.index(GnssSensor) > kinds.index(HeadingSensor):
         return "a GNSS reading queued after the heading"
-    if not set(cl.observer.outputs) <= {"x", "y", "psi", "u", "r"}:
-        return "observer outputs beyond x, y, psi, u, r"
+    if not {"psi", "r"} <= set(cl.observer.outputs) <= {"x", "y", "psi", "u", "r"}:
+        return "observer outputs not psi, r and some of x, y, u"
     if tuple(cl.controller.commands) != ("delta",):
         return "controller commands other than delta"
     return None
@@ -495,8 +559,11 @@ def _leave_parts(cl: Any, last: Array, s0: int, per_tick: Mapping[str, Array],
     cl.actuators.a = last[nx: nx + nu]
     cl.observer.reset({**start, **{name: float(arr[-1]) for name, arr in per_tick.items()}})
     filtered = pid.Tf > 0.0
+    # the low-pass factor was last computed for the last positive interval between samples
+    steps = [b - a for a, b in zip(tc[:-1], tc[1:], strict=True) if b - a > 0.0]
     pid.restore(z=S["z"], hold=bool(S["hold"]), t=tc[-1],
                 psi=float(per_tick["psi"][int(kc[-1])]), e=S["e"],
                 command=float(last[nx + nu + plant.input_index("delta")]),
                 r_filtered=S["rf"] if filtered else None,
-                e_filtered=S["ef"] if filtered else None)
+                e_filtered=S["ef"] if filtered else None,
+                interval=steps[-1] if filtered and steps else None)

@@ -703,7 +703,10 @@ def ticks(cl: ClosedLoop, log: RunLog) -> Any:
     see :func:`~workbench.sim.compiled_tick.not_covered`), the ticks run in compiled
     chunks instead, with the same logs (``ClosedLoop.tick_path`` names the path taken);
     the LOS path follower on the GNSS/heading EKF runs one compiled call per tick
-    (:mod:`workbench.sim.compiled_los`, with the same logs).
+    (:mod:`workbench.sim.compiled_los`, with the same logs). Built-in parts handed in as
+    objects take the compiled path too when they are exactly the built-in classes with
+    nothing replaced on the instance (the modules' ``not_covered``), with the logs and
+    the parts' end state of the object path.
     """
     plant, n, h = cl.plant, cl.n, cl.tick
     X, Uc, Ua, W = log.X, log.U_cmd, log.U_act, cl.env.W
@@ -715,7 +718,7 @@ def ticks(cl: ClosedLoop, log: RunLog) -> Any:
     external = isinstance(controller, ExternalPolicy)
     own_obs = cl.parts.get("observer") is None and _builtin(observer)
     own_ctl = cl.parts.get("controller") is None and _builtin(controller) and not external
-    if own_obs and own_ctl:  # many ticks per call in compiled code, when it covers the loop
+    if not external:  # compiled code, when it covers the loop (built-in parts, built or given)
         from workbench.sim import compiled_los, compiled_tick
 
         done = compiled_tick.run(cl, log, _state_limits(plant))

@@ -2,8 +2,9 @@
 
 Side by side in one process: the scenario's ordinary run (:func:`workbench.sim.engine.execute`,
 its tick loop's wall time per controller sample), the same loop with its parts handed in
-as objects (the Python path of the tick, the one the environment's loop takes: an
-agent's action cannot enter the compiled tick of the scenario's own controller), and the
+as objects, the controller as an instance of a user class (the Python path of the tick,
+the one the environment's loop takes: an agent's action cannot enter the compiled tick
+of the scenario's own controller, which built-in objects would take), and the
 same scenario as a :class:`workbench.gym.ScenarioEnv` (wall time per :meth:`step`, the
 action a constant array, so the policy costs nothing), each the best of ``repeat``
 interleaved episodes; also through ``gymnasium.make`` (its wrappers included). Wall and
@@ -14,6 +15,7 @@ to the scenario's own, compiled, loop is reported beside it.
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 import time
@@ -22,6 +24,15 @@ from typing import Any
 import numpy as np
 
 __all__ = ["gym_step_case"]
+
+
+def _user_object(part: Any) -> Any:
+    """``part`` as an instance of a subclass of its class (same state, same law): a
+    user's object, which keeps the tick's Python path (the compiled ticks take the
+    built-in classes themselves only)."""
+    user = copy.copy(part)
+    user.__class__ = type(type(part).__name__, (type(part),), {"__module__": __name__})
+    return user
 
 
 def gym_step_case(scenario: str = "kvlcc2-heading-autopilot", duration: float = 600.0,
@@ -69,7 +80,8 @@ def gym_step_case(scenario: str = "kvlcc2-heading-autopilot", duration: float = 
         for key in ("loop", "python"):
             cl = build(sc)
             if key == "python":  # the same parts as objects: the tick's Python path
-                cl = build(sc, parts={"plant": cl.plant, "controller": cl.controller,
+                cl = build(sc, parts={"plant": cl.plant,
+                                      "controller": _user_object(cl.controller),
                                       "observer": cl.observer})
             log = new_log(cl)
             Stepper(cl.plant)  # compiled outside the timed loop, as execute does
@@ -77,6 +89,8 @@ def gym_step_case(scenario: str = "kvlcc2-heading-autopilot", duration: float = 
             for _ in ticks(cl, log):  # the scenario's own controller: runs to the end
                 raise AssertionError("the tick loop yielded to an ordinary controller")
             wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            if cl.tick_path != ("objects" if key == "python" else "compiled"):
+                raise AssertionError(f"the {key} loop took the tick's {cl.tick_path} path")
             samples = len(range(0, cl.n + 1, cl.ctl_period))
             best[key] = min(best[key], wall / samples)
             best[key + "_cpu"] = min(best[key + "_cpu"], cpu / samples)

@@ -3,8 +3,10 @@ the log of the Python path.
 
 Same arithmetic in the same order (the heading EKF's prediction too: plain sums in
 Python, the same sums in C), so the invariant is identity: every logged array bit for
-bit and every metric, on the scenario's loop through a wheel-over, its arc and a switch.
-The tests also pin which path a run takes and that a run the compiled tick cannot
+bit, every metric and the parts' state after the run, on the scenario's loop through a
+wheel-over, its arc and a switch, with the parts built by the scenario's factories or
+handed in as objects. The tests also pin which path a run takes (user objects keep the
+Python path, and their law is the one run) and that a run the compiled tick cannot
 finish is the Python path's.
 """
 
@@ -13,6 +15,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
 import pytest
 
 from workbench.sim import compiled_los, compiled_tick, engine
@@ -32,6 +35,71 @@ def _python_run(sc: Any, monkeypatch: pytest.MonkeyPatch) -> tuple[Any, Any]:
         m.setattr(compiled_los, "run", lambda *args: None)
         cl = build(sc)
         return cl, engine.execute(cl)
+
+
+def part_state(obj: Any, path: str = "", seen: set[int] | None = None) -> list[tuple[str, Any]]:
+    """Every value reachable from a part's attributes, by path: floats by their hex form,
+    arrays by dtype, shape and bytes, mappings with their key order (what two runs must
+    leave equal)."""
+    seen = set() if seen is None else seen
+    if isinstance(obj, float):
+        return [(path, obj.hex())]
+    if isinstance(obj, np.ndarray):
+        return [(path, (obj.dtype.str, obj.shape, obj.tobytes()))]
+    if obj is None or isinstance(obj, bool | int | str):
+        return [(path, (type(obj).__name__, obj))]
+    if id(obj) in seen:
+        return [(path, "<seen>")]
+    seen.add(id(obj))
+    if isinstance(obj, dict):
+        out: list[tuple[str, Any]] = [(path, ("dict", list(obj)))]
+        for k, v in obj.items():
+            out += part_state(v, f"{path}[{k!r}]", seen)
+        return out
+    if isinstance(obj, list | tuple):
+        out = [(path, (type(obj).__name__, len(obj)))]
+        for i, v in enumerate(obj):
+            out += part_state(v, f"{path}[{i}]", seen)
+        return out
+    attrs = dict(vars(obj)) if hasattr(obj, "__dict__") else {}
+    for c in type(obj).__mro__:
+        for name in getattr(c, "__slots__", ()):
+            attrs[name] = getattr(obj, name)
+    out = [(path, ("object", type(obj).__qualname__, sorted(attrs)))]
+    for name in sorted(attrs):
+        out += part_state(attrs[name], f"{path}.{name}", seen)
+    return out
+
+
+def _same_state(a: Any, b: Any) -> None:
+    sa, sb = part_state(a), part_state(b)
+    assert [p for p, _ in sa] == [p for p, _ in sb]
+    for (path, va), (_, vb) in zip(sa, sb, strict=True):
+        assert va == vb, path
+
+
+def _identical(fast: Any, slow: Any) -> None:
+    a, b = fast.log, slow.log
+    assert fast.status == slow.status and fast.message == slow.message
+    assert a.n_valid == b.n_valid
+    for arr_a, arr_b in ((a.X, b.X), (a.U_cmd, b.U_cmd), (a.U_act, b.U_act)):
+        assert arr_a[: a.n_valid].tobytes() == arr_b[: b.n_valid].tobytes()
+    assert list(a.data) == list(b.data)  # same series, created in the same order
+    for key in a.data:  # every series, NaN pattern included
+        assert a.data[key][: a.n_valid].tobytes() == b.data[key][: b.n_valid].tobytes(), key
+    assert a.held_ticks == b.held_ticks
+    for key, val in fast.metrics.items():
+        other = slow.metrics[key]
+        assert val == other or (isinstance(val, float) and math.isnan(val)
+                                and math.isnan(other)), key
+
+
+def _as_objects(sc: Any, **replace: Any) -> Any:
+    """The loop of ``sc`` with its plant, controller and observer handed in as objects
+    (those of another build of ``sc``, or ``replace``'s)."""
+    other = build(sc)
+    return build(sc, parts={"plant": other.plant, "controller": other.controller,
+                            "observer": other.observer, **replace})
 
 
 def _fillet(sc: Any, over: dict[str, Any]) -> Any:
@@ -96,18 +164,92 @@ def test_compiled_equals_python_path_bit_for_bit(monkeypatch: pytest.MonkeyPatch
         assert obs.innovation_gate.gated == ref_obs.innovation_gate.gated
     assert cl.controller.wpm.k == ref_cl.controller.wpm.k == 1
     assert cl.actuators.a.tobytes() == ref_cl.actuators.a.tobytes()
+    # every attribute of the parts (the follower's LOS observer, rate limit, drift lead
+    # and autopilot, the filters' NIS logs, residual and gates)
+    for part, ref_part in ((cl.controller, ref_cl.controller), (cl.observer, ref_cl.observer),
+                           (cl.actuators, ref_cl.actuators)):
+        _same_state(part, ref_part)
+
+
+def test_builtin_objects_take_the_compiled_tick_with_the_object_paths_results(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Invariant: the bench case's loop (``closed-loop-kvlcc2-los-gnss-ekf-objects``: the
+    scenario's plant, path follower and GNSS/heading EKF handed in as objects; here the
+    120 s through a wheel-over, its arc and a switch) runs compiled and gives the object
+    path's log, metrics and the parts' end state bit for bit. The objects had run a loop
+    before: both paths reset them, so they start alike."""
+    sc = _scenario()
+    used = build(sc)
+    engine.execute(used)  # parts that carry the state of an earlier run
+    cl = _as_objects(sc, controller=used.controller, observer=used.observer)
+    assert compiled_los.not_covered(cl) is None
+    res = engine.execute(cl)
+    with monkeypatch.context() as m:
+        m.setattr(compiled_los, "run", lambda *args: None)
+        ref_cl = _as_objects(sc)
+        ref = engine.execute(ref_cl)
+    assert cl.tick_path == "compiled" and ref_cl.tick_path == "objects"
+    assert res.status == ref.status == "ok" and res.metrics["controller_held_samples"] == 0
+    a, b = res.log, ref.log
+    assert a.n_valid == b.n_valid and a.series("diag.switched").sum() == 1.0
+    for arr_a, arr_b in ((a.X, b.X), (a.U_cmd, b.U_cmd), (a.U_act, b.U_act)):
+        assert arr_a.tobytes() == arr_b.tobytes()
+    assert list(a.data) == list(b.data)
+    for key in a.data:
+        assert a.data[key].tobytes() == b.data[key].tobytes(), key
+    assert a.held_ticks == b.held_ticks
+    for key, val in res.metrics.items():
+        other = ref.metrics[key]
+        assert val == other or (isinstance(val, float) and math.isnan(val)
+                                and math.isnan(other)), key
+    # the state compared below is a run's (the filters updated, the LOS observer stepped)
+    assert cl.observer.gnss.nis_log and math.isfinite(cl.controller.observer._a)
+    for part, ref_part in ((cl.controller, ref_cl.controller), (cl.observer, ref_cl.observer),
+                           (cl.actuators, ref_cl.actuators)):
+        _same_state(part, ref_part)
+
+
+def test_user_objects_keep_the_python_path_and_their_law() -> None:
+    """A path follower whose autopilot has ``step`` replaced on the instance (a nested
+    part) takes the object path, and its law is the one run: the rudder commanded
+    amidships throughout (the built-in autopilot steers into the turn); a subclass of the
+    observer and a gate shared by the two filters are refused too, each named."""
+    from observers.gnss_ekf import GNSSHeadingObserver
+
+    sc = _scenario(**{"scenario.duration": 20.0})
+    follower = build(sc).controller
+    follower.autopilot.step = lambda t, estimate, reference: {"delta": 0.0}
+    cl = _as_objects(sc, controller=follower)
+    assert compiled_los.not_covered(cl) == "autopilot with 'step' replaced on the instance"
+    res = engine.execute(cl)
+    assert cl.tick_path == "objects" and res.status == "ok"
+    i = cl.plant.input_index("delta")
+    assert not res.log.U_cmd[:, i].any()
+    assert engine.execute(build(sc)).log.U_cmd[:, i].any()
+
+    class Mine(GNSSHeadingObserver):
+        """A user's subclass (same law)."""
+
+    base = build(sc).observer
+    assert compiled_los.not_covered(_as_objects(sc, observer=Mine(base.gnss, base.heading))) \
+        == "observer 'Mine'"
+    # [observer] gate_probability gives both filters one gate: its count of drops is both
+    # filters' (the compiled tick counts them per filter), so the Python path runs it
+    shared = build(sc.with_overrides({"observer.gate_probability": 0.999}))
+    assert compiled_los.not_covered(shared) == "one innovation gate shared by the two filters"
 
 
 def test_uncovered_loops_take_the_python_paths() -> None:
-    """The compiled LOS tick only for the built-in parts it covers, each refusal named."""
+    """The compiled LOS tick only for the built-in parts it covers (built or handed in as
+    objects), each refusal named."""
     sc = load_scenario("kvlcc2-los-gnss-ekf").with_overrides({"scenario.duration": 2.0})
     base = build(sc)
     assert compiled_los.not_covered(base) is None
     assert compiled_tick.not_covered(base) == "controller 'los'"
     objs = build(sc, parts={"controller": base.controller})
-    assert compiled_los.not_covered(objs) == "a controller or observer given as an object"
+    assert compiled_los.not_covered(objs) is None
     engine.execute(objs)
-    assert objs.tick_path == "objects"
+    assert objs.tick_path == "compiled"
     late = build(sc.with_overrides({"sensors.gnss.latency": 0.2}))
     assert compiled_los.not_covered(late) == "a gnss latency or wave-frequency motion"
     engine.execute(late)

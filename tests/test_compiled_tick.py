@@ -1,12 +1,14 @@
 """The compiled tick (:mod:`workbench.sim.compiled_tick`) gives the log of the Python path.
 
 The built-in heading loop (heading and rate-of-turn sensors, direct observer, heading
-PID, actuators, RK4) runs many ticks per call in generated C; the same parts handed
-over as objects run on the engine's object path, one Python call per part and tick.
-Same arithmetic in the same order, so the invariant is identity: every logged array
-bit for bit (NaN where NaN) and every metric (the module states the one exception, a
-negative zero selected by a branch, which these runs do not meet). The tests also pin
-which path a run takes.
+PID, actuators, RK4) runs many ticks per call in generated C, whether the scenario's
+factories built the parts or they were handed in as objects; the same parts on the
+engine's object path (the compiled tick held off) run one Python call per part and
+tick. Same arithmetic in the same order, so the invariant is identity: every logged
+array bit for bit (NaN where NaN), every metric (the module states the one exception, a
+negative zero selected by a branch, which these runs do not meet) and the parts' state
+after the run. The tests also pin which path a run takes: user objects (a subclass, a
+method replaced on the instance) keep the object path, and their law is the one run.
 """
 
 from __future__ import annotations
@@ -14,22 +16,81 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
 import pytest
 
-from workbench.sim import compiled_tick, engine
+from controllers.heading_pid import HeadingPID
+from workbench.sim import compiled_los, compiled_tick, engine
 from workbench.sim.engine import build
 from workbench.sim.scenario import load_scenario
+
+
+def _as_objects(sc: Any, **replace: Any) -> Any:
+    """The loop of ``sc`` with its plant, controller and observer handed in as objects
+    (those of another build of ``sc``, or ``replace``'s)."""
+    other = build(sc)
+    parts = {"plant": other.plant, "controller": other.controller,
+             "observer": other.observer, **replace}
+    return build(sc, parts=parts)
+
+
+def _object_path(sc: Any) -> tuple[Any, Any]:
+    """``sc`` with its parts as objects on the engine's object path (compiled held off)."""
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(compiled_tick, "run", lambda *args: None)
+        m.setattr(compiled_los, "run", lambda *args: None)
+        cl = _as_objects(sc)
+        res = engine.execute(cl)
+    assert cl.tick_path == "objects"
+    return cl, res
 
 
 def _runs(scenario: str, overrides: dict[str, Any]) -> tuple[Any, Any]:
     sc = load_scenario(scenario).with_overrides(overrides)
     cl = build(sc)
     fast = engine.execute(cl)
-    other = build(sc)
-    slow = engine.execute(build(sc, parts={"plant": other.plant,
-                                           "controller": other.controller,
-                                           "observer": other.observer}))
-    return (cl, fast), slow
+    return (cl, fast), _object_path(sc)[1]
+
+
+def part_state(obj: Any, path: str = "", seen: set[int] | None = None) -> list[tuple[str, Any]]:
+    """Every value reachable from a part's attributes, by path: floats by their hex form,
+    arrays by dtype, shape and bytes, mappings with their key order (what two runs must
+    leave equal)."""
+    seen = set() if seen is None else seen
+    if isinstance(obj, float):
+        return [(path, obj.hex())]
+    if isinstance(obj, np.ndarray):
+        return [(path, (obj.dtype.str, obj.shape, obj.tobytes()))]
+    if obj is None or isinstance(obj, bool | int | str):
+        return [(path, (type(obj).__name__, obj))]
+    if id(obj) in seen:
+        return [(path, "<seen>")]
+    seen.add(id(obj))
+    if isinstance(obj, dict):
+        out: list[tuple[str, Any]] = [(path, ("dict", list(obj)))]
+        for k, v in obj.items():
+            out += part_state(v, f"{path}[{k!r}]", seen)
+        return out
+    if isinstance(obj, list | tuple):
+        out = [(path, (type(obj).__name__, len(obj)))]
+        for i, v in enumerate(obj):
+            out += part_state(v, f"{path}[{i}]", seen)
+        return out
+    attrs = dict(vars(obj)) if hasattr(obj, "__dict__") else {}
+    for c in type(obj).__mro__:
+        for name in getattr(c, "__slots__", ()):
+            attrs[name] = getattr(obj, name)
+    out = [(path, ("object", type(obj).__qualname__, sorted(attrs)))]
+    for name in sorted(attrs):
+        out += part_state(attrs[name], f"{path}.{name}", seen)
+    return out
+
+
+def _same_state(a: Any, b: Any) -> None:
+    sa, sb = part_state(a), part_state(b)
+    assert [p for p, _ in sa] == [p for p, _ in sb]
+    for (path, va), (_, vb) in zip(sa, sb, strict=True):
+        assert va == vb, path
 
 
 def _identical(fast: Any, slow: Any) -> None:
@@ -71,16 +132,80 @@ def test_compiled_equals_objects_path(scenario: str, overrides: dict[str, Any]) 
     _identical(fast, slow)
 
 
+def test_builtin_objects_take_the_compiled_tick_with_the_object_paths_results() -> None:
+    """Invariant: the bench case's loop (``closed-loop-kvlcc2-10hz-objects``: the
+    scenario's plant, heading PID and direct observer handed in as objects, 60 s) runs
+    compiled and gives the object path's log, metrics and the parts' end state (the
+    PID's integrator, hold, filter states and factor, last sample; the observer's
+    estimate; the actuators) bit for bit. The objects had run a loop before: both paths
+    reset them, so they start alike."""
+    sc = load_scenario("kvlcc2-heading-autopilot").with_overrides({"scenario.duration": 60.0})
+    used = build(sc)
+    engine.execute(used)  # parts that carry the state of an earlier run
+    cl = _as_objects(sc, controller=used.controller, observer=used.observer)
+    assert compiled_tick.not_covered(cl) is None
+    res = engine.execute(cl)
+    assert cl.tick_path == "compiled" and res.status == "ok"
+    ref_cl, ref = _object_path(sc)
+    _identical(res, ref)
+    assert cl.controller._rf is not None and math.isfinite(cl.controller._a_dt)  # filtered
+    for part, ref_part in ((cl.controller, ref_cl.controller), (cl.observer, ref_cl.observer),
+                           (cl.actuators, ref_cl.actuators)):
+        _same_state(part, ref_part)
+
+
+class _Amidships(HeadingPID):
+    """A user's subclass of the built-in PID: its own law, the rudder amidships."""
+
+    def step(self, t: float, estimate: Any, reference: Any) -> dict[str, float]:
+        self.samples = getattr(self, "samples", 0) + 1
+        return {"delta": 0.0}
+
+
+def test_user_objects_keep_the_object_path_and_their_law() -> None:
+    """A subclass of the built-in PID and a built-in PID with ``step`` replaced on the
+    instance take the object path (named by ``not_covered``), and the law they run is
+    theirs: the rudder commanded amidships at every one of the 101 samples of 10 s at
+    10 Hz (the built-in law would turn the ship)."""
+    sc = load_scenario("kvlcc2-heading-autopilot").with_overrides({"scenario.duration": 10.0})
+    base = build(sc)
+    sub = _Amidships.__new__(_Amidships)
+    sub.__dict__.update(vars(base.controller))
+    calls: list[float] = []
+
+    def amidships(t: float, estimate: Any, reference: Any) -> dict[str, float]:
+        calls.append(t)
+        return {"delta": 0.0}
+
+    patched = build(sc).controller
+    patched.step = amidships
+    i = base.plant.input_index("delta")
+    for obj, reason in ((sub, "controller '_Amidships'"),
+                        (patched, "controller with 'step' replaced on the instance")):
+        cl = _as_objects(sc, controller=obj)
+        assert compiled_tick.not_covered(cl) == reason
+        res = engine.execute(cl)
+        assert cl.tick_path == "objects" and res.status == "ok"
+        assert not res.log.U_cmd[:, i].any()
+    assert len(calls) == 101 and cl.controller is not patched  # the run's own copy
+    assert engine.execute(build(sc)).log.U_cmd[:, i].any()  # the built-in law steers
+    # class data replaced on the instance (the channels it reads): refused alike
+    obs = build(sc).observer
+    obs.measurements = ("heading",)
+    assert compiled_tick.not_covered(_as_objects(sc, observer=obs)) == \
+        "observer with 'measurements' replaced on the instance"
+
+
 def test_user_objects_and_uncovered_parts_take_the_python_paths() -> None:
-    """The compiled path only for the built-in parts it covers: objects given as parts
-    take the object path, the LOS/EKF and DP loops the Python fast path (each named by
+    """The compiled path only for the built-in parts it covers: a built-in object given
+    as a part takes it too, the LOS/EKF and DP loops the Python fast path (each named by
     :func:`~workbench.sim.compiled_tick.not_covered`)."""
     sc = load_scenario("cargo-nomoto2-heading").with_overrides({"scenario.duration": 5.0})
     base = build(sc)
     objs = build(sc, parts={"controller": base.controller})
+    assert compiled_tick.not_covered(objs) is None
     engine.execute(objs)
-    assert objs.tick_path == "objects"
-    assert compiled_tick.not_covered(objs) == "a controller or observer given as an object"
+    assert objs.tick_path == "compiled"
     for name, reason, path in (
             # the LOS/EKF loop has its own compiled tick (workbench.sim.compiled_los)
             ("kvlcc2-los-gnss-ekf", "controller 'los'", "compiled"),

@@ -98,8 +98,9 @@ def test_every_path_starts_the_observer_from_the_plants_initial_estimate(
         scenario: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """Definition of ``Plant.initial_estimate``: the navigation states of the initial
     state by name, and for a plant without a ``u`` state (the Nomoto cargo ship)
-    ``u = U0`` (its ``nav``) and ``v = 0``. Invariant: the compiled tick and the
-    engine's object path reset the observer with exactly that."""
+    ``u = U0`` (its ``nav``) and ``v = 0``. Invariant: the compiled tick (with the
+    scenario's observer or the built-in one handed in) and the engine's object path (a
+    user's subclass handed in) reset the observer with exactly that."""
     from observers.direct import DirectObserver
 
     sc = load_scenario(scenario).with_overrides({"scenario.duration": 1.0})
@@ -119,9 +120,15 @@ def test_every_path_starts_the_observer_from_the_plants_initial_estimate(
         reset(self, initial)
 
     monkeypatch.setattr(DirectObserver, "reset", recording)
-    other = build(sc)
-    objects = build(sc, parts={"observer": other.observer})
-    for loop, path in ((cl, "compiled"), (objects, "objects")):
+
+    class Mine(DirectObserver):
+        """A user's subclass (same law)."""
+
+    given = build(sc, parts={"observer": build(sc).observer})
+    mine = Mine()
+    mine.__dict__.update(vars(build(sc).observer))
+    objects = build(sc, parts={"observer": mine})
+    for loop, path in ((cl, "compiled"), (given, "compiled"), (objects, "objects")):
         seen.clear()
         execute(loop)
         assert loop.tick_path == path

@@ -312,6 +312,29 @@ class _NomotoPID(Controller):
         """Reference-model output, error (rad), integrator (rad s), unsaturated command."""
         return dict(self._diag)
 
+    def restore(self, z: float, hold: bool, t: float, command: float,
+                diagnostics: Mapping[str, float]) -> None:
+        """Set the memory of the last sample a loop that ran this law elsewhere (the
+        workbench's compiled tick, without a reference model) reached.
+
+        Parameters
+        ----------
+        z : float
+            Integrator, rad s.
+        hold : bool
+            Integrator hold.
+        t : float
+            Time of the last sample, s.
+        command : float
+            The (filtered) command, rad.
+        diagnostics : mapping
+            The sample's diagnostics (:meth:`diagnostics`: the reference values, error,
+            integral, unsaturated command, feed-forward).
+        """
+        self._z, self._hold, self._t_last = float(z), bool(hold), float(t)
+        self._cmd = float(command)
+        self._diag = dict(diagnostics)
+
 
 class HeadingAutopilot(_NomotoPID):
     """Heading PID autopilot on a first-order Nomoto model.

@@ -623,6 +623,24 @@ class LOSObserver:
         self.rate = max(-self.rate_max, min(self.rate_max, w))
         return self.angle, self.rate
 
+    def restore(self, angle: float, rate: float, xi: float, h: float | None) -> None:
+        """Set the state a loop that ran this observer elsewhere (the workbench's compiled
+        tick) reached, as :meth:`step` would have left it.
+
+        Parameters
+        ----------
+        angle, rate : float
+            Smoothed angle (rad) and its rate (rad/s).
+        xi : float
+            State of the derivative filter, rad.
+        h : float or None
+            The last step's length, s (its filter factor is kept for the next step of
+            that length; None: no step since the reset, the factor stays).
+        """
+        self.angle, self.rate, self._xi = float(angle), float(rate), float(xi)
+        if h is not None:
+            self._a_key, self._a = (float(h), self.T_f), 1.0 - math.exp(-float(h) / self.T_f)
+
 
 class PathFollower(Controller):
     """Waypoint path following: guidance law + LOS observer + Nomoto autopilot.
@@ -866,6 +884,31 @@ class PathFollower(Controller):
             if self.propeller is not None:
                 out = {**out, self.propeller[0]: self.propeller[1] * self._colav_hold[1]}
         return out
+
+    def restore(self, t: float, diagnostics: Mapping[str, float], limited: float | None,
+                drift: float | None) -> None:
+        """Set the memory of the last sample a loop that ran this law elsewhere (the
+        workbench's compiled tick) reached; the waypoint manager, guidance, LOS observer
+        and autopilot keep theirs (restore the autopilot first: its diagnostics' names
+        are taken from it).
+
+        Parameters
+        ----------
+        t : float
+            Time of the last sample, s.
+        diagnostics : mapping
+            Its diagnostics (:meth:`diagnostics`).
+        limited : float or None
+            The rate-limited command, rad (None: no ``min_turn_radius``).
+        drift : float or None
+            The drift angle the command asked for, rad (None: no ``drift_lead``).
+        """
+        self._t_last = float(t)
+        self._obs_started = self.observer is not None
+        self._diag = dict(diagnostics)
+        self._ap_names = {k: "ap_" + k for k in self.autopilot.diagnostics()}
+        self._limited = None if limited is None else float(limited)
+        self._drift = None if drift is None else float(drift)
 
     def _rate_limited(self, ref: dict[str, float], key: str, rate_key: str,
                       estimate: Mapping[str, float], h: float) -> dict[str, float]:

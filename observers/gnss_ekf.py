@@ -248,6 +248,29 @@ class GNSSEKF(Observer):
         """``x``, ``y`` (m), ``sog`` (m/s), ``cog`` (rad), ``course_rate`` (rad/s)."""
         return dict(zip(self.state_names, self.x.tolist(), strict=True))
 
+    def restore(self, x: ArrayLike, P: ArrayLike, nis: list[float],
+                residual: ArrayLike | None) -> None:
+        """Set the state a loop that ran this filter elsewhere (the workbench's compiled
+        tick) reached, as :meth:`predict` and :meth:`update` would have left it.
+
+        Parameters
+        ----------
+        x : array_like, shape (5,)
+            State (m, m, m/s, rad, rad/s).
+        P : array_like, shape (5, 5)
+            Covariance.
+        nis : list of float
+            The NIS of every fix since the reset, in order (:attr:`nis_log`).
+        residual : array_like, shape (2,), or None
+            The last fix's innovation, m (None: no fix).
+        """
+        self.x = np.array(x, dtype=float)
+        self.P = np.array(P, dtype=float)
+        self.nis_log = list(nis)
+        self._last_nis = self.nis_log[-1] if self.nis_log else math.nan
+        self._residual = (np.full(2, math.nan) if residual is None
+                          else np.array(residual, dtype=float))
+
     def replay(self, t: ArrayLike, px: ArrayLike, py: ArrayLike,
                every: int = 1) -> tuple[Array, Array]:
         """SOG (m/s) and COG (rad) after each sample of a recorded replay, bit for bit

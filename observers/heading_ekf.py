@@ -85,6 +85,11 @@ class HeadingEKF(Observer):
         self._H = {"heading": np.array([[1.0, 0.0, 0.0]]), "rot": np.array([[0.0, 1.0, 1.0]])}
         self.reset({})
 
+    def discrete(self, dt: float) -> tuple[Array, Array, Array]:
+        """The exact discretisation over ``dt`` s that :meth:`predict` uses, ``Ad``,
+        ``Bd``, ``Qd`` (computed once per ``dt``, kept for the next call)."""
+        return self._discrete(dt)
+
     def _discrete(self, dt: float) -> tuple[Array, Array, Array]:
         key = round(dt, 12)
         if key not in self._cache:
@@ -162,6 +167,25 @@ class HeadingEKF(Observer):
         """``psi`` (rad), ``r`` (rad/s), ``gyro_bias`` (rad/s)."""
         psi, r, b = self.x.tolist()
         return {"psi": psi, "r": r, "gyro_bias": b}
+
+    def restore(self, x: ArrayLike, P: ArrayLike, nis: Mapping[str, list[float]]) -> None:
+        """Set the state a loop that ran this filter elsewhere (the workbench's compiled
+        tick) reached, as :meth:`predict` and :meth:`update` would have left it.
+
+        Parameters
+        ----------
+        x : array_like, shape (3,)
+            State (rad, rad/s, rad/s).
+        P : array_like, shape (3, 3)
+            Covariance.
+        nis : mapping
+            The NIS of every ``heading`` and ``rot`` update since the reset, in order
+            (:attr:`nis_log`).
+        """
+        self.x = np.array(x, dtype=float)
+        self.P = np.array(P, dtype=float)
+        self.nis_log = {ch: list(nis[ch]) for ch in ("heading", "rot")}
+        self._last = {f"nis_{ch}": v[-1] if v else math.nan for ch, v in self.nis_log.items()}
 
     def diagnostics(self) -> dict[str, float]:
         """Last NIS per channel and the heading standard deviation (rad)."""

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import threading
+from collections.abc import Mapping
 from typing import Any
 
 import casadi as ca
@@ -187,6 +188,25 @@ class InnovationGate:
         self.rejected_singular = 0
         self.reinitialised = 0
         self._runs.clear()
+
+    def restore(self, gated: int, runs: Mapping[str, int], channel: str | None) -> None:
+        """Set the counts a loop that ran its filter elsewhere (the workbench's compiled
+        tick) reached from a reset, as :meth:`accept` would have left them.
+
+        Parameters
+        ----------
+        gated : int
+            Measurements dropped.
+        runs : mapping
+            Drops in a row per channel, the channels in the order of their first
+            measurement.
+        channel : str or None
+            The channel of the last measurement (None: none, the channel stays).
+        """
+        self.gated = int(gated)
+        self._runs = {str(ch): int(v) for ch, v in runs.items()}
+        if channel is not None:
+            self.channel = channel
 
     def diagnostics(self) -> dict[str, float]:
         """``meas_rejected_nonfinite``, ``meas_gated``, ``meas_rejected_singular`` and

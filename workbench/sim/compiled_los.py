@@ -480,10 +480,12 @@ def _params(cl: Any) -> Array:
             "drift_on": float(ctl.drift_lead is not None),
             "drift_c": ctl.drift_lead if ctl.drift_lead is not None else 0.0}
     out = [float(vals[k]) for k in _PARAMS]
-    # the filters' own matrices: the heading EKF's discretisation over the observer
-    # period as its predict computes (and caches) it, the measurement matrices
-    Ad, Bd, Qd = he._discrete(cl.obs_period * cl.tick)
-    for arr in (Ad, Bd, Qd, g._H, g.Rd, he._H["heading"], he._H["rot"]):
+    # the heading EKF's discretisation over the observer period, as its predict computes
+    # (and keeps) it
+    Ad, Bd, Qd = he.discrete(cl.obs_period * cl.tick)
+    Hg = np.zeros((2, 5))
+    Hg[0, 0] = Hg[1, 1] = 1.0
+    for arr in (Ad, Bd, Qd, Hg, g.Rd, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 1.0])):
         out += np.asarray(arr, dtype=float).reshape(-1).tolist()
     out += actuator_params(cl.actuators)
     return np.array(out, dtype=float)
@@ -709,55 +711,34 @@ def _leave_parts(cl: Any, lay: _Layout, out: Array, obs_rows: Array, dts: list[f
     cl.actuators.a = last[nx: nx + nu].copy()
     g, he = cl.observer.gnss, cl.observer.heading
     fin = obs_rows[-1]
-    g.x = fin[sl["xg"]].copy()
-    g.P = fin[sl["Pg"]].reshape(5, 5).copy()
-    he.x = fin[sl["xh"]].copy()
-    he.P = fin[sl["Ph"]].reshape(3, 3).copy()
-    # every update's NIS, the last one's, the GNSS residual; the gates' counts, the runs
-    # of drops per channel and the channel of the last update
+    # every update's NIS, the GNSS residual of the last fix; the gates' drops, the runs of
+    # drops per channel and the channel of the last update
     ticks = {s.channel: np.array([q[0] for q in s.delivery_ticks(n)], dtype=np.int64)
              for s in cl.sensors}
     nis = {ch: obs_rows[ticks[ch], sl[slot].start].tolist()
            for ch, slot in (("gnss", "nis_g"), ("heading", "nis_h"), ("rot", "nis_r"))}
-    g.nis_log = nis["gnss"]
-    if nis["gnss"]:
-        g._last_nis = nis["gnss"][-1]
-        g._residual = obs_rows[ticks["gnss"][-1], [ex["res_gx"], ex["res_gy"]]].copy()
-    he.nis_log = {"heading": nis["heading"], "rot": nis["rot"]}
-    he._last = {f"nis_{ch}": nis[ch][-1] if nis[ch] else math.nan for ch in ("heading", "rot")}
+    res = obs_rows[ticks["gnss"][-1], [ex["res_gx"], ex["res_gy"]]] if nis["gnss"] else None
+    g.restore(fin[sl["xg"]], fin[sl["Pg"]].reshape(5, 5), nis["gnss"], res)
+    he.restore(fin[sl["xh"]], fin[sl["Ph"]].reshape(3, 3), nis)
     for part, gated, channels in ((g, "gated_g", (("gnss", "run_g"),)),
                                   (he, "gated_h", (("heading", "run_h"), ("rot", "run_r")))):
-        gate = gate_of(part)
-        gate.gated = int(fin[sl[gated].start])
         # the channels in the order of their first update (heading before rot in a tick)
         seen = sorted((int(ticks[ch][0]), i, ch, run) for i, (ch, run) in enumerate(channels)
                       if len(ticks[ch]))
-        for _k, _i, ch, run in seen:
-            gate._runs[ch] = int(fin[sl[run].start])
-        if seen:
-            gate.channel = max((int(ticks[ch][-1]), i, ch) for _k, i, ch, _r in seen)[2]
+        last_ch = max((int(ticks[ch][-1]), i, ch) for _k, i, ch, _r in seen)[2] if seen \
+            else None
+        gate_of(part).restore(int(fin[sl[gated].start]),
+                              {ch: int(fin[sl[run].start]) for _k, _i, ch, run in seen}, last_ch)
     # the path follower, its LOS observer and autopilot at the last controller sample
     ctl = cl.controller
-    lo_, ap = ctl.observer, ctl.autopilot
     t_last = float(n * cl.tick)
     diag = dict(zip(CTL_DIAG, last[[ex[name] for name in CTL_DIAG]].tolist(), strict=True))
-    ctl._t_last = t_last
-    ctl._obs_started = True
-    ctl._diag = diag
-    ap_keys = (*ap._diag_names, "error", "integral", "delta_unsat", "delta_ff")
-    ctl._ap_names = {k: "ap_" + k for k in ap_keys}
-    if ctl.min_turn_radius is not None:
-        ctl._limited = float(last[sl["lim"].start])
-    if ctl.drift_lead is not None:
-        ctl._drift = float(last[sl["drift"].start])
-    lo_.angle = float(last[sl["los_a"].start])
-    lo_.rate = float(last[sl["los_w"].start])
-    lo_._xi = float(last[sl["los_xi"].start])
-    moved = [dt for dt in dts[1:] if dt > 0.0]  # the observer's steps after its start
-    if moved:
-        lo_._a_key, lo_._a = (moved[-1], lo_.T_f), 1.0 - math.exp(-moved[-1] / lo_.T_f)
-    ap._z = float(last[sl["z"].start])
-    ap._hold = bool(last[sl["hold"].start])
-    ap._t_last = t_last
-    ap._cmd = float(last[sl["cmd"].start])
-    ap._diag = {k: diag["ap_" + k] for k in ap_keys}
+    moved = [dt for dt in dts[1:] if dt > 0.0]  # the LOS observer's steps after its start
+    ctl.observer.restore(float(last[sl["los_a"].start]), float(last[sl["los_w"].start]),
+                         float(last[sl["los_xi"].start]), moved[-1] if moved else None)
+    ctl.autopilot.restore(float(last[sl["z"].start]), bool(last[sl["hold"].start]), t_last,
+                          float(last[sl["cmd"].start]),
+                          {k[3:]: v for k, v in diag.items() if k.startswith("ap_")})
+    ctl.restore(t_last, diag,
+                float(last[sl["lim"].start]) if ctl.min_turn_radius is not None else None,
+                float(last[sl["drift"].start]) if ctl.drift_lead is not None else None)

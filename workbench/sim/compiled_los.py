@@ -10,20 +10,33 @@ the tick from the controller sample on: guidance law, LOS observer, rate limit,
 autopilot, actuators and the RK4 step of tick ``k``, then the readings, the two filters'
 predictions and their gated Joseph updates of tick ``k + 1``. Between two calls Python
 asks the scenario's own waypoint manager (``PathFollower.wpm.update``, its public
-method, whatever its class: legs, fillet arcs, wheel-over) for the path angle, the
+method: legs, fillet arcs, wheel-over) for the path angle, the
 along- and cross-track distances at the new estimate, so the path logic is never
 written twice. Sensor noise is what each sensor drew from the run's generator at build;
 the wind gusts are the environment's disturbance series.
 
 Covered (:func:`not_covered` names the first feature that is not): the built-in
 ``los`` path follower (:class:`controllers.los.PathFollower`) with the proportional LOS
-law, its LOS observer, any waypoint manager, with or without ``min_turn_radius``, a
+law, its LOS observer, a :class:`~controllers.los.WaypointManager` or
+:class:`~controllers.los.FilletWaypointManager`, with or without ``min_turn_radius``, a
 :class:`~controllers.autopilot.CourseAutopilot` without a reference model or a turning
 feed-forward map, no avoidance layer; the ``gnss-heading-ekf`` observer
 (:class:`observers.gnss_ekf.GNSSHeadingObserver`: :class:`~observers.gnss_ekf.GNSSEKF` and
-:class:`~observers.heading_ekf.HeadingEKF`) at the tick, as is the controller; exactly
-the ``gnss``, ``heading`` and ``rot`` sensors, without latency or waves; the built-in
-actuators; no waves, no target ships.
+:class:`~observers.heading_ekf.HeadingEKF`, each with its own innovation gate) at the
+tick, as is the controller; exactly the ``gnss``, ``heading`` and ``rot`` sensors,
+without latency or waves; the built-in actuators; no waves, no target ships. The
+parts may be built by the scenario's factories or handed in as objects: each of them
+and of theirs exactly the built-in class, nothing replaced on the instance
+(:func:`workbench.sim.compiled_tick.overridden`). The run resets them as the Python
+path does and leaves them (:meth:`~controllers.los.PathFollower.restore` and the other
+parts' ``restore``) in the state that path leaves.
+
+Not covered: user objects (a subclass, another class, a method replaced on an instance,
+nested parts too; HILS taps, an :class:`~workbench.sim.engine.ExternalPolicy`), other
+guidance laws (ILOS, ALOS), autopilots and observers, one innovation gate shared by the
+two filters (``[observer] gate_probability``: its count of drops is both filters'), a
+controller or observer slower than the tick, a sensor latency, waves, traffic, and a
+machine without a C compiler (``WORKBENCH_NO_COMPILE``).
 
 Exactness: the same operations in the same order as the Python parts (every branch an
 ``if_else``; the heading EKF's prediction is written as plain sums in

@@ -66,8 +66,8 @@ Esso Osaka set (``benchmarks/si_validation.py``) from their committed JSON
 (:data:`STUDY_JSONS`); ``--render-only`` rewrites ``claims.md`` and every README block
 from the committed JSON without running anything or writing a JSON.
 
-Cost: each study prints its runs, wall and CPU seconds (recorded with the machine
-and its load in ``docs/benchmarks.md``); the one-hour DP runs dominate. Studies
+Cost: each study prints its runs, wall and CPU seconds (printed only, not recorded in
+the JSON); the one-hour DP runs dominate. Studies
 run on ``--jobs`` processes; ``--runs-cache FILE`` keeps every finished run so an
 interrupted invocation resumes, and ``--merge`` combines invocations run apart.
 

@@ -1247,9 +1247,19 @@ def _rti_machine(*docs: Mapping[str, Any]) -> str:
     a time, the 1-min load average at their starts and ends."""
     ms = [d["machine"] for d in docs]
     loads = [v for m in ms for v in (m["load_average_start"][0], m["load_average_end"][0])]
-    return (" / ".join(sorted({f"{m['cpu']}, {m['cpu_count']} CPUs shared, {m['jobs']} at a "
-                               "time" for m in ms}))
+    return (" / ".join(sorted({f"{_cpu_versions(m.get('info')) or m['cpu']}, "
+                               f"{m['cpu_count']} CPUs shared, {m['jobs']} at a time"
+                               for m in ms}))
             + f", load {_span(loads, 1)}")
+
+
+def _cpu_versions(info: Mapping[str, Any] | None) -> str:
+    """``CPU model (casadi X, IPOPT Y)`` of a :func:`machine_info` record ('' without one:
+    the scripts' older JSON recorded neither)."""
+    if not info:
+        return ""
+    v = info.get("versions", {})
+    return f"{info['cpu']} (casadi {v.get('casadi')}, IPOPT {v.get('ipopt')})"
 
 
 def _span(values: Sequence[float], nd: int) -> str:
@@ -1275,7 +1285,9 @@ def study_blocks(root: Path = ROOT) -> dict[str, str]:
     guarded = [docs["guarded"], docs["guarded_held_out"]]
     ip_rows = {v: [r for r in ipopt["runs"] if r["variant"] == v] for v in ipopt["variants"]}
     ip_load = [r["load_average_1min"] for r in ipopt["runs"]]
-    ip_machine = (f"{ipopt['cpu_count']} CPUs shared, {ipopt['jobs']} at a time, load "
+    ip_cpu = _cpu_versions(ipopt.get("machine"))
+    ip_machine = ((f"{ip_cpu}, " if ip_cpu else "")
+                  + f"{ipopt['cpu_count']} CPUs shared, {ipopt['jobs']} at a time, load "
                   f"{min(ip_load):.1f}-{max(ip_load):.1f}")
     lines = [
         "Targets: final position within "
@@ -1284,8 +1296,8 @@ def study_blocks(root: Path = ROOT) -> dict[str, str]:
         "target less the worst seed's figure (> 0: met) and the least clearance to the quay. "
         "Work: per warm sample (the cold first solve and re-initialisations left out), median "
         "over the run, range over the seeds; solve CPU: the solving thread, ms, range over the "
-        "seeds of each run's median and p95 (machine figures; these scripts record the CPU "
-        "count and the load, not the library versions).", "",
+        "seeds of each run's median and p95 (machine figures, with the CPU, the CPU count, "
+        "the load and, where the script recorded them, the library versions).", "",
         "| scheme | seeds | targets met | worst-seed margin: position / heading / clearance "
         "| work per warm sample | solve CPU median; p95 (ms) | machine |",
         "|---|---|---|---|---|---|---|"]

@@ -84,7 +84,9 @@ def _block(readme: str, name: str) -> str:
 def test_readme_blocks_of_the_other_studies_are_rendered_from_their_json(claims) -> None:
     """The README's blocks from the committed JSON of the berthing and identification
     study scripts (``claims.STUDY_JSONS``) are exactly the render (never edited by hand),
-    and each JSON names its machine (CPU count; the CPU where the script records it)."""
+    and each JSON names its machine (CPU count; the CPU where the script records it; the
+    CPU model and the versions for the guarded real-time and IPOPT studies, repeated with
+    ``machine_info``)."""
     readme = (ROOT / "README.md").read_text()
     blocks = claims.study_blocks(ROOT)
     assert {"berthing-schemes", "berthing-summary", "si"} <= set(blocks)
@@ -92,10 +94,15 @@ def test_readme_blocks_of_the_other_studies_are_rendered_from_their_json(claims)
         assert _block(readme, name).strip() == body.strip(), name
     for key, path in claims.STUDY_JSONS.items():
         doc = json.loads((ROOT / path).read_text())
-        m = doc.get("machine", doc)
+        m = doc["machine"] if "cpu_count" in doc.get("machine", {}) else doc
         assert m["cpu_count"] >= 1, key
         if key.startswith(("rti", "guarded")):
             assert m["cpu"] and m["jobs"] >= 1 and len(m["load_average_start"]) == 3, key
+        info = {"guarded": m.get("info"), "guarded_held_out": m.get("info"),
+                "ipopt": doc.get("machine")}.get(key)
+        if key in ("guarded", "guarded_held_out", "ipopt"):
+            assert info and info["cpu"] and info["versions"]["casadi"], key
+            assert info["versions"]["ipopt"], key
 
 
 def test_berthing_row_margins_are_the_worst_seed_against_the_targets(claims) -> None:

@@ -60,6 +60,29 @@ from benchmarks.berthing_study import (  # noqa: E402
 from benchmarks.claims import parse_seeds  # noqa: E402 - the seed ranges as the claims script reads them
 from workbench.sim.results import machine_info  # noqa: E402
 
+#: the schemes built on this one, each with its own page written by this script (the
+#: figures are there and in the README's berthing table, never typed here)
+SCHEMES = (
+    "The schemes built on this one, each scored on its own page by this script with the "
+    "flags named there (the README's `claims:berthing-schemes` table sets this scheme, "
+    "the guarded one and IPOPT side by side):",
+    "",
+    "- `condensing = \"full\"`: each QP condensed to the controls and solved dense "
+    "([rti_berthing_condensed.md](rti_berthing_condensed.md));",
+    "- `move_blocking = [1, 2, 4, 8]` and `compiled = true` on top: the condensed QP built "
+    "by one compiled function, each input's step held over blocks of stages "
+    "([rti_berthing_blocked.md](rti_berthing_blocked.md));",
+    "- `slack_blocking = \"all\"` on top: the speed and keep-out margin slacks held over "
+    "the blocks too ([rti_berthing_slack_blocked.md](rti_berthing_slack_blocked.md));",
+    "- the real-time scheme on top (`rti_approach_tolerance = 1`, `rti_fused_check`; chosen "
+    "on seeds 11-20, [rti_realtime_selection.md](rti_realtime_selection.md)): "
+    "[rti_berthing_realtime.md](rti_berthing_realtime.md);",
+    "- the guarded real-time scheme (`rti_reject_early_stopped` on top, "
+    "`controllers.nmpc.factory.GUARDED_REALTIME`; chosen on seeds 11-40, "
+    "[rti_guard_selection.md](rti_guard_selection.md)): seeds 1-10 "
+    "([rti_berthing_guarded.md](rti_berthing_guarded.md)) and held-out seeds 201-210 "
+    "([rti_berthing_guarded_201_210.md](rti_berthing_guarded_201_210.md)).",
+)
 
 def one(seed: int, steps: int, compiled: bool = False,
         condensing: str = "none", move_blocking: list[int] | None = None,
@@ -282,6 +305,8 @@ def main(argv: list[str] | None = None) -> int:
            f"{doc['contacts']} of {len(rows)}."]
     if stem.startswith(("rti_berthing_realtime", "rti_berthing_guarded")):
         md += _margins(rows)
+    if stem == "rti_berthing":
+        md += ["", *SCHEMES]
     (out / f"{stem}.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
     return 0 if all(met) else 1

@@ -13,6 +13,7 @@ printed figure is computed.
 from __future__ import annotations
 
 import json
+import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -160,3 +161,45 @@ def test_roll_json_keeps_the_heel_limit_and_its_baseline_does_not() -> None:
     # the page's "price": the faster design works the rudder harder on the steady course
     assert (c["scenario"]["rudder_steady_std_deg"]["median"]
             > c["earlier_wn"]["rudder_steady_std_deg"]["median"])
+
+
+#: a machine timing or a speed ratio: "12 ms", "3.7 us", "2.2x"
+_TIMING = re.compile(r"\b\d+(?:\.\d+)?\s?(?:ms|us|µs)\b|\b\d+(?:\.\d+)?x\b")
+#: the words that make a timing a goal or a target (stated, not measured)
+_GOAL = re.compile(r"\b(?:at most|at least|more than|goal|target)\b", re.I)
+
+
+def _generated_page(text: str) -> bool:
+    """A page its script writes whole: its command on the first paragraph, or marked."""
+    head = text[:600]
+    return "`python benchmarks/" in head or "do not edit by hand" in head.lower()
+
+
+def _prose(text: str) -> str:
+    """``text`` without its generated blocks (``<!-- NAME -->`` ... ``<!-- /NAME -->``)."""
+    return re.sub(r"<!-- ([\w:.-]+) -->.*?<!-- /\1 -->", "", text, flags=re.S)
+
+
+def test_no_hand_typed_timing_outside_generated_blocks() -> None:
+    """Machine timings and speed ratios live only in generated blocks and generated pages
+    (the rule the pages state: their prose carries no measured figure). A timing in the
+    README's, a hand-written page's or a notebook markdown cell's prose is refused unless
+    its sentence states it as a goal, a target or a threshold (``at most 2 ms``)."""
+    # the check itself: a measured figure is caught, a goal is not
+    assert _TIMING.search("the tick took 11.9 us per step") and _TIMING.search("2.2x faster")
+    assert _GOAL.search("a median of at most 2 ms")
+    texts = {"README.md": (ROOT / "README.md").read_text()}
+    for page in sorted(DOCS.glob("*.md")):
+        text = page.read_text()
+        if not _generated_page(text):
+            texts[f"docs/{page.name}"] = text
+    for nb in sorted((ROOT / "notebooks").glob("*.ipynb")):
+        cells = json.loads(nb.read_text())["cells"]
+        texts[f"notebooks/{nb.name}"] = "\n\n".join(
+            "".join(c["source"]) for c in cells if c["cell_type"] == "markdown")
+    found = []
+    for name, text in texts.items():
+        for sentence in re.split(r"(?<=[.;:])\s+", _prose(text)):
+            if _TIMING.search(sentence) and not _GOAL.search(sentence):
+                found.append(f"{name}: {' '.join(sentence.split())[:160]}")
+    assert not found, "hand-typed timings:\n" + "\n".join(found)

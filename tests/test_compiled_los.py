@@ -15,8 +15,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
 import pytest
+from run_identity import as_objects, same_state
 
 from workbench.sim import compiled_los, compiled_tick, engine
 from workbench.sim.engine import build
@@ -35,71 +35,6 @@ def _python_run(sc: Any, monkeypatch: pytest.MonkeyPatch) -> tuple[Any, Any]:
         m.setattr(compiled_los, "run", lambda *args: None)
         cl = build(sc)
         return cl, engine.execute(cl)
-
-
-def part_state(obj: Any, path: str = "", seen: set[int] | None = None) -> list[tuple[str, Any]]:
-    """Every value reachable from a part's attributes, by path: floats by their hex form,
-    arrays by dtype, shape and bytes, mappings with their key order (what two runs must
-    leave equal)."""
-    seen = set() if seen is None else seen
-    if isinstance(obj, float):
-        return [(path, obj.hex())]
-    if isinstance(obj, np.ndarray):
-        return [(path, (obj.dtype.str, obj.shape, obj.tobytes()))]
-    if obj is None or isinstance(obj, bool | int | str):
-        return [(path, (type(obj).__name__, obj))]
-    if id(obj) in seen:
-        return [(path, "<seen>")]
-    seen.add(id(obj))
-    if isinstance(obj, dict):
-        out: list[tuple[str, Any]] = [(path, ("dict", list(obj)))]
-        for k, v in obj.items():
-            out += part_state(v, f"{path}[{k!r}]", seen)
-        return out
-    if isinstance(obj, list | tuple):
-        out = [(path, (type(obj).__name__, len(obj)))]
-        for i, v in enumerate(obj):
-            out += part_state(v, f"{path}[{i}]", seen)
-        return out
-    attrs = dict(vars(obj)) if hasattr(obj, "__dict__") else {}
-    for c in type(obj).__mro__:
-        for name in getattr(c, "__slots__", ()):
-            attrs[name] = getattr(obj, name)
-    out = [(path, ("object", type(obj).__qualname__, sorted(attrs)))]
-    for name in sorted(attrs):
-        out += part_state(attrs[name], f"{path}.{name}", seen)
-    return out
-
-
-def _same_state(a: Any, b: Any) -> None:
-    sa, sb = part_state(a), part_state(b)
-    assert [p for p, _ in sa] == [p for p, _ in sb]
-    for (path, va), (_, vb) in zip(sa, sb, strict=True):
-        assert va == vb, path
-
-
-def _identical(fast: Any, slow: Any) -> None:
-    a, b = fast.log, slow.log
-    assert fast.status == slow.status and fast.message == slow.message
-    assert a.n_valid == b.n_valid
-    for arr_a, arr_b in ((a.X, b.X), (a.U_cmd, b.U_cmd), (a.U_act, b.U_act)):
-        assert arr_a[: a.n_valid].tobytes() == arr_b[: b.n_valid].tobytes()
-    assert list(a.data) == list(b.data)  # same series, created in the same order
-    for key in a.data:  # every series, NaN pattern included
-        assert a.data[key][: a.n_valid].tobytes() == b.data[key][: b.n_valid].tobytes(), key
-    assert a.held_ticks == b.held_ticks
-    for key, val in fast.metrics.items():
-        other = slow.metrics[key]
-        assert val == other or (isinstance(val, float) and math.isnan(val)
-                                and math.isnan(other)), key
-
-
-def _as_objects(sc: Any, **replace: Any) -> Any:
-    """The loop of ``sc`` with its plant, controller and observer handed in as objects
-    (those of another build of ``sc``, or ``replace``'s)."""
-    other = build(sc)
-    return build(sc, parts={"plant": other.plant, "controller": other.controller,
-                            "observer": other.observer, **replace})
 
 
 def _fillet(sc: Any, over: dict[str, Any]) -> Any:
@@ -168,7 +103,7 @@ def test_compiled_equals_python_path_bit_for_bit(monkeypatch: pytest.MonkeyPatch
     # and autopilot, the filters' NIS logs, residual and gates)
     for part, ref_part in ((cl.controller, ref_cl.controller), (cl.observer, ref_cl.observer),
                            (cl.actuators, ref_cl.actuators)):
-        _same_state(part, ref_part)
+        same_state(part, ref_part)
 
 
 def test_builtin_objects_take_the_compiled_tick_with_the_object_paths_results(
@@ -181,12 +116,12 @@ def test_builtin_objects_take_the_compiled_tick_with_the_object_paths_results(
     sc = _scenario()
     used = build(sc)
     engine.execute(used)  # parts that carry the state of an earlier run
-    cl = _as_objects(sc, controller=used.controller, observer=used.observer)
+    cl = as_objects(sc, controller=used.controller, observer=used.observer)
     assert compiled_los.not_covered(cl) is None
     res = engine.execute(cl)
     with monkeypatch.context() as m:
         m.setattr(compiled_los, "run", lambda *args: None)
-        ref_cl = _as_objects(sc)
+        ref_cl = as_objects(sc)
         ref = engine.execute(ref_cl)
     assert cl.tick_path == "compiled" and ref_cl.tick_path == "objects"
     assert res.status == ref.status == "ok" and res.metrics["controller_held_samples"] == 0
@@ -206,7 +141,7 @@ def test_builtin_objects_take_the_compiled_tick_with_the_object_paths_results(
     assert cl.observer.gnss.nis_log and math.isfinite(cl.controller.observer._a)
     for part, ref_part in ((cl.controller, ref_cl.controller), (cl.observer, ref_cl.observer),
                            (cl.actuators, ref_cl.actuators)):
-        _same_state(part, ref_part)
+        same_state(part, ref_part)
 
 
 def test_user_objects_keep_the_python_path_and_their_law() -> None:
@@ -219,7 +154,7 @@ def test_user_objects_keep_the_python_path_and_their_law() -> None:
     sc = _scenario(**{"scenario.duration": 20.0})
     follower = build(sc).controller
     follower.autopilot.step = lambda t, estimate, reference: {"delta": 0.0}
-    cl = _as_objects(sc, controller=follower)
+    cl = as_objects(sc, controller=follower)
     assert compiled_los.not_covered(cl) == "autopilot with 'step' replaced on the instance"
     res = engine.execute(cl)
     assert cl.tick_path == "objects" and res.status == "ok"
@@ -231,7 +166,7 @@ def test_user_objects_keep_the_python_path_and_their_law() -> None:
         """A user's subclass (same law)."""
 
     base = build(sc).observer
-    assert compiled_los.not_covered(_as_objects(sc, observer=Mine(base.gnss, base.heading))) \
+    assert compiled_los.not_covered(as_objects(sc, observer=Mine(base.gnss, base.heading))) \
         == "observer 'Mine'"
     # [observer] gate_probability gives both filters one gate: its count of drops is both
     # filters' (the compiled tick counts them per filter), so the Python path runs it

@@ -16,8 +16,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
 import pytest
+from run_identity import as_objects, identical_runs, same_state
 
 from controllers.heading_pid import HeadingPID
 from workbench.sim import compiled_los, compiled_tick, engine
@@ -25,21 +25,12 @@ from workbench.sim.engine import build
 from workbench.sim.scenario import load_scenario
 
 
-def _as_objects(sc: Any, **replace: Any) -> Any:
-    """The loop of ``sc`` with its plant, controller and observer handed in as objects
-    (those of another build of ``sc``, or ``replace``'s)."""
-    other = build(sc)
-    parts = {"plant": other.plant, "controller": other.controller,
-             "observer": other.observer, **replace}
-    return build(sc, parts=parts)
-
-
 def _object_path(sc: Any) -> tuple[Any, Any]:
     """``sc`` with its parts as objects on the engine's object path (compiled held off)."""
     with pytest.MonkeyPatch.context() as m:
         m.setattr(compiled_tick, "run", lambda *args: None)
         m.setattr(compiled_los, "run", lambda *args: None)
-        cl = _as_objects(sc)
+        cl = as_objects(sc)
         res = engine.execute(cl)
     assert cl.tick_path == "objects"
     return cl, res
@@ -50,63 +41,6 @@ def _runs(scenario: str, overrides: dict[str, Any]) -> tuple[Any, Any]:
     cl = build(sc)
     fast = engine.execute(cl)
     return (cl, fast), _object_path(sc)[1]
-
-
-def part_state(obj: Any, path: str = "", seen: set[int] | None = None) -> list[tuple[str, Any]]:
-    """Every value reachable from a part's attributes, by path: floats by their hex form,
-    arrays by dtype, shape and bytes, mappings with their key order (what two runs must
-    leave equal)."""
-    seen = set() if seen is None else seen
-    if isinstance(obj, float):
-        return [(path, obj.hex())]
-    if isinstance(obj, np.ndarray):
-        return [(path, (obj.dtype.str, obj.shape, obj.tobytes()))]
-    if obj is None or isinstance(obj, bool | int | str):
-        return [(path, (type(obj).__name__, obj))]
-    if id(obj) in seen:
-        return [(path, "<seen>")]
-    seen.add(id(obj))
-    if isinstance(obj, dict):
-        out: list[tuple[str, Any]] = [(path, ("dict", list(obj)))]
-        for k, v in obj.items():
-            out += part_state(v, f"{path}[{k!r}]", seen)
-        return out
-    if isinstance(obj, list | tuple):
-        out = [(path, (type(obj).__name__, len(obj)))]
-        for i, v in enumerate(obj):
-            out += part_state(v, f"{path}[{i}]", seen)
-        return out
-    attrs = dict(vars(obj)) if hasattr(obj, "__dict__") else {}
-    for c in type(obj).__mro__:
-        for name in getattr(c, "__slots__", ()):
-            attrs[name] = getattr(obj, name)
-    out = [(path, ("object", type(obj).__qualname__, sorted(attrs)))]
-    for name in sorted(attrs):
-        out += part_state(attrs[name], f"{path}.{name}", seen)
-    return out
-
-
-def _same_state(a: Any, b: Any) -> None:
-    sa, sb = part_state(a), part_state(b)
-    assert [p for p, _ in sa] == [p for p, _ in sb]
-    for (path, va), (_, vb) in zip(sa, sb, strict=True):
-        assert va == vb, path
-
-
-def _identical(fast: Any, slow: Any) -> None:
-    a, b = fast.log, slow.log
-    assert fast.status == slow.status and fast.message == slow.message
-    assert a.n_valid == b.n_valid
-    for arr_a, arr_b in ((a.X, b.X), (a.U_cmd, b.U_cmd), (a.U_act, b.U_act)):
-        assert arr_a[: a.n_valid].tobytes() == arr_b[: b.n_valid].tobytes()
-    assert list(a.data) == list(b.data)  # same series, created in the same order
-    for key in a.data:  # every series, NaN pattern included
-        assert a.data[key][: a.n_valid].tobytes() == b.data[key][: b.n_valid].tobytes(), key
-    assert a.held_ticks == b.held_ticks
-    for key, val in fast.metrics.items():
-        other = slow.metrics[key]
-        assert val == other or (isinstance(val, float) and math.isnan(val)
-                                and math.isnan(other)), key
 
 
 @pytest.mark.parametrize("scenario,overrides", [
@@ -129,7 +63,7 @@ def test_compiled_equals_objects_path(scenario: str, overrides: dict[str, Any]) 
     (cl, fast), slow = _runs(scenario, overrides)
     assert cl.tick_path == "compiled"
     assert fast.status == "ok" and fast.metrics["controller_held_samples"] == 0
-    _identical(fast, slow)
+    identical_runs(fast, slow)
 
 
 def test_builtin_objects_take_the_compiled_tick_with_the_object_paths_results() -> None:
@@ -142,16 +76,16 @@ def test_builtin_objects_take_the_compiled_tick_with_the_object_paths_results() 
     sc = load_scenario("kvlcc2-heading-autopilot").with_overrides({"scenario.duration": 60.0})
     used = build(sc)
     engine.execute(used)  # parts that carry the state of an earlier run
-    cl = _as_objects(sc, controller=used.controller, observer=used.observer)
+    cl = as_objects(sc, controller=used.controller, observer=used.observer)
     assert compiled_tick.not_covered(cl) is None
     res = engine.execute(cl)
     assert cl.tick_path == "compiled" and res.status == "ok"
     ref_cl, ref = _object_path(sc)
-    _identical(res, ref)
+    identical_runs(res, ref)
     assert cl.controller._rf is not None and math.isfinite(cl.controller._a_dt)  # filtered
     for part, ref_part in ((cl.controller, ref_cl.controller), (cl.observer, ref_cl.observer),
                            (cl.actuators, ref_cl.actuators)):
-        _same_state(part, ref_part)
+        same_state(part, ref_part)
 
 
 class _Amidships(HeadingPID):
@@ -182,7 +116,7 @@ def test_user_objects_keep_the_object_path_and_their_law() -> None:
     i = base.plant.input_index("delta")
     for obj, reason in ((sub, "controller '_Amidships'"),
                         (patched, "controller with 'step' replaced on the instance")):
-        cl = _as_objects(sc, controller=obj)
+        cl = as_objects(sc, controller=obj)
         assert compiled_tick.not_covered(cl) == reason
         res = engine.execute(cl)
         assert cl.tick_path == "objects" and res.status == "ok"
@@ -192,7 +126,7 @@ def test_user_objects_keep_the_object_path_and_their_law() -> None:
     # class data replaced on the instance (the channels it reads): refused alike
     obs = build(sc).observer
     obs.measurements = ("heading",)
-    assert compiled_tick.not_covered(_as_objects(sc, observer=obs)) == \
+    assert compiled_tick.not_covered(as_objects(sc, observer=obs)) == \
         "observer with 'measurements' replaced on the instance"
 
 
@@ -236,4 +170,4 @@ def test_diverging_run_is_stopped_as_by_the_python_path(monkeypatch: pytest.Monk
     monkeypatch.setattr(engine, "_state_limits", narrow)
     (cl, fast), slow = _runs("cargo-nomoto2-heading", {"scenario.duration": 120.0})
     assert fast.status == "diverged" and cl.tick_path == "fast"
-    _identical(fast, slow)
+    identical_runs(fast, slow)

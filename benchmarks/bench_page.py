@@ -159,9 +159,14 @@ def cases_by_name(doc: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
 
 
 def _berthed(v: Mapping[str, Any]) -> bool:
-    """Berthing targets of an NMPC variant's run: position, heading, no contact."""
-    return bool(v["final_position_error_m"] <= BERTH_POSITION_M
-                and v["final_heading_error_deg"] <= BERTH_HEADING_DEG and not v["contact"])
+    """Berthing targets of an NMPC variant's run: status ok, position, heading, no contact,
+    no safe stop (``berthing_study.targets_met``; a record without the status and the safe
+    stops counts as not met)."""
+    if "status" not in v or "fallback_stop" not in v:
+        return False
+    return bool(v["status"] == "ok" and v["final_position_error_m"] <= BERTH_POSITION_M
+                and v["final_heading_error_deg"] <= BERTH_HEADING_DEG and not v["contact"]
+                and not v["fallback_stop"])
 
 
 def _nmpc_goal(c: Mapping[str, Any], variant: str, stat: str, limit_ms: float
@@ -216,11 +221,12 @@ def _g_sbmpc(c: Mapping[str, Any]) -> tuple[str, bool]:
 
 
 def _g_gym(c: Mapping[str, Any]) -> tuple[str, bool]:
-    fig = (f"env step {_t(c['project_s'])} against the loop's Python-path sample "
-           f"{_t(c['python_loop_sample_s'])}: {c['env_over_python_loop']:.3g}x wall "
-           f"({c['cpu_env_over_python_loop']:.3g}x CPU); against the scenario's own compiled "
-           f"loop {_t(c['loop_sample_s'])}: {c['env_over_loop']:.3g}x")
-    return fig, bool(c["env_over_python_loop"] <= 1.5)
+    fig = (f"env step {_t(c['project_s'])} against the scenario's own loop (compiled tick) "
+           f"{_t(c['loop_sample_s'])}: {c['env_over_loop']:.3g}x wall "
+           f"({c['cpu_env_over_loop']:.3g}x CPU); against the same loop on the tick's Python "
+           f"path, the one the environment drives, {_t(c['python_loop_sample_s'])}: "
+           f"{c['env_over_python_loop']:.3g}x")
+    return fig, bool(c["env_over_loop"] <= 1.5)
 
 
 def _g_ekf(c: Mapping[str, Any]) -> tuple[str, bool]:
@@ -253,8 +259,8 @@ GOALS: tuple[tuple[str, str, Callable[[Mapping[str, Any]], tuple[str, bool]]], .
     ("turning-kvlcc2-kernel-1500s", "at least 10x shipmmg, both converged to 0.1 %", _g_kernel),
     ("cmaes-generation-lowspeed", "one CMA-ES generation at most 50 ms", _g_cmaes),
     ("sbmpc-decision", "one SB-MPC decision (K-T prediction) at most 2 ms", _g_sbmpc),
-    ("gym-step-kvlcc2-10hz", "an environment step at most 1.5x a sample of the loop it drives (the "
-     "tick's Python path: an agent's action cannot enter the scenario's compiled tick)", _g_gym),
+    ("gym-step-kvlcc2-10hz", "an environment step at most 1.5x a controller sample of the "
+     "scenario's own loop", _g_gym),
     ("gnss-ekf-replay", "the filter's replay at least 2x the public loop, estimates identical",
      _g_ekf),
 )
@@ -297,6 +303,38 @@ def block_goals(doc: Mapping[str, Any]) -> str:
     return "\n".join(out)
 
 
+def readme_block(doc: Mapping[str, Any], studies: Mapping[str, Any] | None = None) -> str:
+    """The README's summary of the speed goals (``<!-- bench:summary -->``): how many are
+    met in the committed runs, on which machine, and every goal that is NOT met with its
+    figure (the ``workbench bench`` cases' and the campaign executors' efficiency)."""
+    studies = read_studies() if studies is None else studies
+    rows = goal_rows(doc)
+    runs = doc["runs"]
+    loads = [r["load_before"][0] for r in runs]
+    days = sorted({r["utc_start"][:10] for r in runs})
+    met = sum(1 for r in rows[:SPEED_GOALS] if r["met"])
+    missed = [f"{r['goal']} (`{r['case']}`): {r['figure']}" for r in rows if not r["met"]]
+    camp = studies.get("campaign_efficiency.json")
+    if camp is not None:
+        missed += [f"campaign efficiency at least 85 % (`{mode}`, {camp['runs']} runs, "
+                   f"{camp['workers']} workers): {100 * v['efficiency']:.0f} %"
+                   for mode, v in camp.items()
+                   if isinstance(v, dict) and "efficiency" in v and v["efficiency"] < 0.85]
+    out = [f"Speed goals, each case measured side by side in one process by "
+           f"`benchmarks/bench_page.py` ({len(runs)} run(s) on {', '.join(days)}, "
+           f"{runs[0]['cpu']}, {runs[0]['cores']} cores, 1-min load {_span(loads, '.2f')} at the "
+           f"start): {met} of the {SPEED_GOALS} speed goals met, and "
+           f"{sum(1 for r in rows[SPEED_GOALS:] if r['met'])} of the "
+           f"{len(rows) - SPEED_GOALS} goals of the other cases."]
+    if missed:
+        out.append(" NOT met:")
+        out += [f"\n- {m}" for m in missed]
+    out.append("\n\nEvery goal and figure, with each run's machine and load: "
+               "`docs/benchmarks.md`.")
+    return "".join(out)
+
+
+
 def block_machine(doc: Mapping[str, Any]) -> str:
     out = ["| run | cases | UTC | machine | load average (1, 5, 15 min) before / after | "
            "versions | commit |", "|---|---|---|---|---|---|---|"]
@@ -317,7 +355,7 @@ def block_machine(doc: Mapping[str, Any]) -> str:
 def _headline(c: Mapping[str, Any]) -> str:
     """The ratio a case is read by, from its own keys."""
     for key, label in (("tick_over_rk4_step", "tick / RK4 step"), ("ratio", "peer / project"),
-                       ("env_over_python_loop", "env step / Python-path loop sample"),
+                       ("env_over_loop", "env step / loop sample"),
                        ("decision_per_rk4_step", "decision / RK4 step"),
                        ("ratio_reference_over_project", "reference / project")):
         if key in c:
@@ -513,6 +551,16 @@ def _seeds(seeds: Sequence[int]) -> str:
     return f"{s[0]}-{s[-1]}" if s == list(range(s[0], s[-1] + 1)) else ", ".join(map(str, s))
 
 
+def _chosen_note(chosen: Any, seeds: Sequence[int]) -> str:
+    """`` (settings chosen on S)`` when the study's JSON names scored seeds some setting was
+    chosen on (``chosen_on``: a list, or lists by setting), else ``" (held out)"``."""
+    if chosen is None:
+        return ""
+    lists = chosen.values() if isinstance(chosen, Mapping) else [chosen]
+    inside = sorted({int(s) for v in lists for s in v} & set(seeds))
+    return f" (settings chosen on {_seeds(inside)})" if inside else " (held out)"
+
+
 def block_berthing_studies(studies: Mapping[str, Mapping[str, Any]]) -> str:
     """Per-seed berthing studies, summarised from their committed JSONs."""
     from benchmarks.berthing_study import targets_met
@@ -537,7 +585,9 @@ def block_berthing_studies(studies: Mapping[str, Mapping[str, Any]]) -> str:
                 m = d.get("machine", {})
                 load = _span([m["load_average_start"][0], m["load_average_end"][0]], ".1f")
             name = f"{label}, `{variant}`" if variant else label
-            out.append(f"| [{page}]({page}) | {name} | {_seeds([r['seed'] for r in runs])} | "
+            seeds = [r["seed"] for r in runs]
+            out.append(f"| [{page}]({page}) | {name} | {_seeds(seeds)}"
+                       f"{_chosen_note(d.get('chosen_on'), seeds)} | "
                        f"{met} of {len(runs)} | "
                        f"{_span([r['final_position_error_m'] for r in runs], '.4f')} | "
                        f"{_span([r.get('solve_cpu_ms_warm_median') for r in runs], '.3g')} | "
@@ -591,7 +641,8 @@ def blocks(doc: Mapping[str, Any], studies: Mapping[str, Any]) -> dict[str, str]
             "campaign": block_campaign(studies.get("campaign_efficiency.json"))}
 
 
-def replace_blocks(text: str, bodies: Mapping[str, str]) -> str:
+def replace_blocks(text: str, bodies: Mapping[str, str], where: str = "docs/benchmarks.md"
+                   ) -> str:
     """``text`` with the body between each ``<!-- bench:NAME -->`` pair replaced.
 
     A mark pair missing from ``text`` is an error (the page and the script disagree).
@@ -599,7 +650,7 @@ def replace_blocks(text: str, bodies: Mapping[str, str]) -> str:
     for name, body in bodies.items():
         a, b = MARK[0].format(name), MARK[1].format(name)
         if a not in text or b not in text:
-            raise ValueError(f"docs/benchmarks.md has no {a} ... {b} block")
+            raise ValueError(f"{where} has no {a} ... {b} block")
         i, j = text.index(a) + len(a), text.index(b)
         text = text[:i] + "\n" + body.strip() + "\n" + text[j:]
     return text
@@ -620,6 +671,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="re-render the page from the committed JSON, measure nothing")
     ap.add_argument("--json", default=str(JSON_PATH))
     ap.add_argument("--md", default=str(MD_PATH))
+    ap.add_argument("--readme", default=str(ROOT / "README.md"),
+                    help="README whose bench:summary block is rewritten ('': none)")
     a = ap.parse_args(argv)
     path = Path(a.json)
     doc = json.loads(path.read_text()) if path.is_file() else None
@@ -631,6 +684,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         raise SystemExit(f"{path}: no JSON to render (run without --render-only first)")
     md = Path(a.md)
     md.write_text(render_page(md.read_text(), doc))
+    readme = Path(a.readme)
+    if a.readme:
+        readme.write_text(replace_blocks(readme.read_text(), {"summary": readme_block(doc)},
+                                         readme.name))
     return 0
 
 

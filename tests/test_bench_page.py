@@ -78,9 +78,11 @@ def _goal(page, doc, case: str, text: str) -> dict:
 
 
 def test_verdicts_follow_the_figures(page, doc) -> None:
-    """The goals as stated: tick <= 6x the RK4 step; rti-guarded median <= 2 ms with the
-    berthing targets (0.06 m, 2 deg, no contact); turning >= 10x shipmmg with both sides
-    within 0.1 % of their converged references."""
+    """The goals as stated, each flipped at its bound: tick <= 6x the RK4 step; rti-guarded
+    median <= 2 ms with the berthing targets (status ok, 0.06 m, 2 deg, no contact, no safe
+    stop); IPOPT's p95 <= 20 ms; an environment step <= 1.5x the scenario's own loop
+    sample; a CMA-ES generation <= 50 ms; turning >= 10x shipmmg with both sides within
+    0.1 % of their converged references."""
     d = copy.deepcopy(doc)
     cs = page.cases_by_name(d)
     loop = cs["closed-loop-kvlcc2-10hz"]
@@ -91,11 +93,33 @@ def test_verdicts_follow_the_figures(page, doc) -> None:
     v = cs["nmpc-berthing"]["rti-guarded"]
     v["solve_time_ms"]["median"], v["final_position_error_m"] = 1.9, 0.05
     v["final_heading_error_deg"], v["contact"] = 1.0, False
+    v["status"], v["fallback_stop"] = "ok", 0
     assert _goal(page, d, "nmpc-berthing", "rti-guarded")["met"] is True
-    v["final_position_error_m"] = 0.061          # fast, but off the berth
+    v["fallback_stop"] = 1                       # fast and on the berth, but a safe stop
+    assert _goal(page, d, "nmpc-berthing", "rti-guarded")["met"] is False
+    v["fallback_stop"], v["status"] = 0, "diverged"
+    assert _goal(page, d, "nmpc-berthing", "rti-guarded")["met"] is False
+    v["status"], v["final_position_error_m"] = "ok", 0.061  # fast, but off the berth
     assert _goal(page, d, "nmpc-berthing", "rti-guarded")["met"] is False
     v["final_position_error_m"], v["solve_time_ms"]["median"] = 0.05, 2.1
     assert _goal(page, d, "nmpc-berthing", "rti-guarded")["met"] is False
+    ip = cs["nmpc-berthing"]["ipopt-compiled-grid7"]   # IPOPT: the p95 is the goal's figure
+    ip.update(final_position_error_m=0.05, final_heading_error_deg=1.0, contact=False,
+              status="ok", fallback_stop=0)
+    ip["solve_time_ms"]["median"], ip["solve_time_ms"]["p95"] = 10.0, 19.9
+    assert _goal(page, d, "nmpc-berthing", "grid7")["met"] is True
+    ip["solve_time_ms"]["median"], ip["solve_time_ms"]["p95"] = 5.0, 20.1
+    assert _goal(page, d, "nmpc-berthing", "grid7")["met"] is False
+    gym = cs["gym-step-kvlcc2-10hz"]   # against the scenario's own loop, not the Python path
+    gym["env_over_loop"], gym["env_over_python_loop"] = 1.6, 1.1
+    assert _goal(page, d, "gym-step-kvlcc2-10hz", "1.5x")["met"] is False
+    gym["env_over_loop"], gym["env_over_python_loop"] = 1.4, 1.6
+    assert _goal(page, d, "gym-step-kvlcc2-10hz", "1.5x")["met"] is True
+    cma = cs["cmaes-generation-lowspeed"]
+    cma["project_s"], cma["target_s"] = 0.049, 0.05
+    assert _goal(page, d, "cmaes-generation-lowspeed", "50 ms")["met"] is True
+    cma["project_s"] = 0.051
+    assert _goal(page, d, "cmaes-generation-lowspeed", "50 ms")["met"] is False
     t = cs["turning-kvlcc2-default-1500s"]
     t["ratio"], t["target_ratio"] = 10.5, 10.0
     t["project_error_vs_h_over_16"] = {"advance_L": 9e-4, "tactical_diameter_L": 1e-5}
@@ -116,3 +140,18 @@ def test_committed_verdicts_agree_with_the_cases_own_targets(page, doc) -> None:
             assert row["met"] is False, variant
         if row["met"]:
             assert nmpc[variant]["target_met"] and not nmpc[variant]["contact"], variant
+
+
+def test_readme_summary_is_rendered_from_the_json(page, doc) -> None:
+    """The README's speed summary is the render of the committed JSON (never typed), names
+    every goal the page counts as NOT met, and the page's study JSONs all exist (a missing
+    one would drop its rows silently)."""
+    readme = (ROOT / "README.md").read_text()
+    a, b = "<!-- bench:summary -->", "<!-- /bench:summary -->"
+    assert readme.count(a) == 1 and readme.count(b) == 1
+    body = readme[readme.index(a) + len(a):readme.index(b)]
+    assert body.strip() == page.readme_block(doc, page.read_studies()).strip()
+    for r in page.goal_rows(doc):
+        assert (f"(`{r['case']}`): {r['figure']}" in body) is (not r["met"]), r["goal"]
+    for name, _ in page.BERTHING_STUDIES:
+        assert (ROOT / "docs" / name).is_file(), name

@@ -8,9 +8,10 @@ of the scenario's own controller, which built-in objects would take), and the
 same scenario as a :class:`workbench.gym.ScenarioEnv` (wall time per :meth:`step`, the
 action a constant array, so the policy costs nothing), each the best of ``repeat``
 interleaved episodes; also through ``gymnasium.make`` (its wrappers included). Wall and
-process CPU time both (CPU time is the steadier on a loaded machine). The goal is stated
-against the Python path (the environment's overhead over the loop it drives); the ratio
-to the scenario's own, compiled, loop is reported beside it.
+process CPU time both (CPU time is the steadier on a loaded machine). The goal is the
+one the environment was given, against a sample of the scenario's own loop (which now
+takes the compiled tick); the ratio to the Python path (the environment's overhead over
+the loop it drives) is reported beside it, as what the compiled tick's absence costs.
 """
 
 from __future__ import annotations
@@ -114,7 +115,7 @@ def gym_step_case(scenario: str = "kvlcc2-heading-autopilot", duration: float = 
         "cpu_env_over_loop": best["env_cpu"] / best["loop_cpu"],
         "cpu_make_over_loop": best["make_cpu"] / best["loop_cpu"],
         "samples": samples,
-        "goal": "env_over_python_loop <= 1.5",
+        "goal": "env_over_loop <= 1.5",
         "load_avg": [round(v, 2) for v in os.getloadavg()],
         "unit_note": "seconds per controller sample (loop) and per step (env)",
     }

@@ -137,6 +137,8 @@ def nmpc_berthing_case(seed: int = 1) -> dict[str, Any]:
             "final_heading_error_deg": r.metrics["final_heading_error_deg"],
             "min_quay_clearance_m": r.metrics["min_quay_clearance_m"],
             "contact": r.metrics["contact"],
+            "fallback_stop": r.metrics["fallback_stop"],
+            "status": r.status,
             "load_average": load,
             "process_cpu_ms_per_sample": 1e3 * proc / max(len(cpu), 1),
         }

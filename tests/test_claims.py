@@ -10,6 +10,7 @@ least the pinned count, and the JSON names the machine and the solver versions.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -53,6 +54,11 @@ def test_docs_page_and_readme_blocks_are_rendered_from_the_json(claims, doc) -> 
         assert a in readme and b in readme, name
         inside = readme[readme.index(a) + len(a):readme.index(b)]
         assert inside.strip() == body.strip(), name
+    # every claims mark of the README is rendered (a block whose study left the JSON would
+    # otherwise keep its old text unchecked)
+    marks = set(re.findall(r"<!-- claims:([\w-]+) -->", readme))
+    assert marks == set(blocks) | set(claims.study_blocks(ROOT)), marks ^ (
+        set(blocks) | set(claims.study_blocks(ROOT)))
 
 
 def test_scored_seeds_chose_nothing_and_are_enough(doc) -> None:

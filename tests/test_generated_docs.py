@@ -188,6 +188,9 @@ def test_no_hand_typed_timing_outside_generated_blocks() -> None:
     # the check itself: a measured figure is caught, a goal is not
     assert _TIMING.search("the tick took 11.9 us per step") and _TIMING.search("2.2x faster")
     assert _GOAL.search("a median of at most 2 ms")
+    late = "the tick took 11.9 us per step in the run, well under its target"
+    m = _TIMING.search(late)
+    assert m and not _GOAL.search(late[max(0, m.start() - 40):m.start()])
     texts = {"README.md": (ROOT / "README.md").read_text()}
     for page in sorted(DOCS.glob("*.md")):
         text = page.read_text()
@@ -200,6 +203,7 @@ def test_no_hand_typed_timing_outside_generated_blocks() -> None:
     found = []
     for name, text in texts.items():
         for sentence in re.split(r"(?<=[.;:])\s+", _prose(text)):
-            if _TIMING.search(sentence) and not _GOAL.search(sentence):
-                found.append(f"{name}: {' '.join(sentence.split())[:160]}")
+            for m in _TIMING.finditer(sentence):  # a goal word within a few words before it
+                if not _GOAL.search(sentence[max(0, m.start() - 40):m.start()]):
+                    found.append(f"{name}: {' '.join(sentence.split())[:160]}")
     assert not found, "hand-typed timings:\n" + "\n".join(found)

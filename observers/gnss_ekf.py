@@ -174,6 +174,11 @@ class GNSSEKF(Observer):
         self._H[0, 0] = self._H[1, 1] = 1.0
         self.reset({})
 
+    @property
+    def measurement_matrix(self) -> Array:
+        """The position measurement's matrix ``H`` (2 x 5: x and y of the state), a copy."""
+        return self._H.copy()
+
     def reset(self, initial: Mapping[str, float]) -> None:
         """Start from ``initial`` (keys x, y, sog, cog, course_rate; missing ones 0).
 

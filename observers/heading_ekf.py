@@ -85,6 +85,11 @@ class HeadingEKF(Observer):
         self._H = {"heading": np.array([[1.0, 0.0, 0.0]]), "rot": np.array([[0.0, 1.0, 1.0]])}
         self.reset({})
 
+    @property
+    def measurement_matrices(self) -> dict[str, Array]:
+        """The measurement matrices by channel (``heading``, ``rot``: 1 x 3 each), copies."""
+        return {k: v.copy() for k, v in self._H.items()}
+
     def discrete(self, dt: float) -> tuple[Array, Array, Array]:
         """The exact discretisation over ``dt`` s that :meth:`predict` uses, ``Ad``,
         ``Bd``, ``Qd`` (computed once per ``dt``, kept for the next call)."""

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import numbers
 import os
 import pickle
 from abc import ABC, abstractmethod
@@ -169,8 +170,10 @@ def as_finite_vector(value: ArrayLike | None, n: int, name: str) -> Array:
 
 def check_number(value: Any, argument: str, unit: str = "") -> None:
     """Raise :class:`InputError` unless ``value`` is a real number (NaN passes: the
-    caller's range check names it); booleans, strings, sequences, arrays (of any size)
-    and None are refused.
+    caller's range check names it): an ``int``, a ``float``, a real NumPy scalar or a
+    0-d array of integers or floats. Booleans, complex numbers, strings, sequences,
+    arrays of one or more dimensions (or of another kind: booleans, strings) and None are
+    refused.
 
     Parameters
     ----------
@@ -181,11 +184,10 @@ def check_number(value: Any, argument: str, unit: str = "") -> None:
     unit : str
         Its unit, named in the message.
     """
-    try:
-        ok = not isinstance(value, str | bytes | bool | np.bool_) and np.ndim(value) == 0
-        float(value)
-    except (TypeError, ValueError):
-        ok = False
+    if isinstance(value, np.ndarray | np.generic):
+        ok = value.ndim == 0 and value.dtype.kind in "iuf"
+    else:
+        ok = isinstance(value, numbers.Real) and not isinstance(value, bool)
     if not ok:
         raise InputError(f"{argument} = {value!r:.80}: expected a number"
                          + (f" ({unit})" if unit else ""))

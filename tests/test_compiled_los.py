@@ -233,3 +233,26 @@ def test_lost_filter_is_left_to_the_python_path(monkeypatch: pytest.MonkeyPatch)
     assert cl.tick_path == ref_cl.tick_path == "fast"
     assert res.log.series("obs.meas_reinitialised")[-1] >= 1.0
     assert res.log.X.tobytes() == ref.log.X.tobytes()
+
+
+def test_values_and_matrices_of_another_kind_take_the_python_path() -> None:
+    """The compiled LOS tick is written for the filters' own measurement matrices and reads
+    plain numbers and float64 matrices: a heading EKF whose rate-of-turn row is changed in
+    place (no gyro bias), a scalar where a 1 x 1 noise matrix is expected, or a
+    ``numpy.float32`` lookahead sends the run to the object path (which runs them as
+    given) instead of a compiled run that would ignore or round them."""
+    import numpy as np
+
+    sc = _scenario(**{"scenario.duration": 20.0})
+    obs = build(sc).observer
+    obs.heading._H["rot"][0, 2] = 0.0
+    cl = as_objects(sc, observer=obs)
+    assert engine.execute(cl).status == "ok" and cl.tick_path == "objects"
+    obs = build(sc).observer
+    obs.heading.R_rot = float(obs.heading.R_rot[0, 0])
+    cl = as_objects(sc, observer=obs)
+    assert engine.execute(cl).status == "ok" and cl.tick_path == "objects"
+    follower = build(sc).controller
+    follower.guidance.delta = np.float32(follower.guidance.delta)
+    cl = as_objects(sc, controller=follower)
+    assert engine.execute(cl).status == "ok" and cl.tick_path == "objects"

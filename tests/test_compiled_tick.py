@@ -171,3 +171,31 @@ def test_diverging_run_is_stopped_as_by_the_python_path(monkeypatch: pytest.Monk
     (cl, fast), slow = _runs("cargo-nomoto2-heading", {"scenario.duration": 120.0})
     assert fast.status == "diverged" and cl.tick_path == "fast"
     identical_runs(fast, slow)
+
+
+def test_values_of_another_kind_take_the_object_path_with_its_results() -> None:
+    """A setting the compiled tick would read as float but the Python path computes with
+    as given (a ``numpy.float32`` gain, a ``float32`` filter time) sends the run to the
+    object path: its logs and metrics are that path's bit for bit (the compiled tick would
+    round the gain to float64 and differ at 1e-9). A string tracking time gives the object
+    path's error, not a compiled run that converted it."""
+    import numpy as np
+
+    sc = load_scenario("kvlcc2-heading-autopilot").with_overrides({"scenario.duration": 30.0})
+    for name in ("Kp", "Tf"):
+        pid = build(sc).controller
+        setattr(pid, name, np.float32(getattr(pid, name)))
+        cl = as_objects(sc, controller=pid)
+        res = engine.execute(cl)
+        assert cl.tick_path == "objects", name
+        with pytest.MonkeyPatch.context() as m:
+            m.setattr(compiled_tick, "run", lambda *args: None)
+            pid2 = build(sc).controller
+            setattr(pid2, name, np.float32(getattr(pid2, name)))
+            ref = engine.execute(as_objects(sc, controller=pid2))
+        identical_runs(res, ref)
+    pid = build(sc).controller
+    pid.tracking_time = "100"
+    cl = as_objects(sc, controller=pid)
+    res = engine.execute(cl)
+    assert cl.tick_path == "objects" and res.status == "error"

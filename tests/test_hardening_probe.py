@@ -394,6 +394,12 @@ def _ais(**kwargs):
      "sensors.ais.position_noise_m = '2': expected a number"),
     (lambda: _ais(loss_probability=True), "sensors.ais.loss_probability = True: expected a number"),
     (lambda: _ais(origin_lat_deg="x"), "sensors.ais.origin_lat_deg = 'x': expected a number (deg)"),
+    # 0-d arrays of another kind and complex numbers (converted silently before)
+    (lambda: _simulate(duration=10.0, h=np.array(True)),
+     "step h = array(True): expected a number (s)"),
+    (lambda: _simulate(duration=10.0, h=np.array("0.5")), "expected a number (s)"),
+    (lambda: _simulate(duration=10.0, h=np.complex128(0.5 + 7j)), "expected a number (s)"),
+    (lambda: _simulate(duration=10.0, h=0.5 + 0j), "expected a number (s)"),
 ])
 def test_a_number_of_the_wrong_kind_is_refused_not_converted(call, fragment):
     """Invariant: every value is checked for its kind (:func:`plants.core.check_number`)
@@ -409,3 +415,31 @@ def test_numbers_of_every_real_kind_still_integrate_alike():
     ref = _simulate(duration=5.0, h=0.5)
     for d, h in ((5, np.float64(0.5)), (np.array(5.0), np.float32(0.5))):
         assert np.array_equal(_simulate(duration=d, h=h).x, ref.x)
+
+
+def test_the_bang_bang_turn_needs_a_rudder_and_reports_what_it_reached():
+    """A plant without a rudder input is refused (the turn used to drive its first input,
+    a propeller, and return a time); a run that cannot reach the change is an InputError
+    naming the duration; a turn whose early probes never bring the yaw rate back still
+    finds its switch (tanker-nomoto2, 20 deg at 30 deg: it arrives within the run)."""
+    from workbench.design.maneuvers import bang_bang_heading_change
+
+    with pytest.raises(InputError, match="no input 'delta'"):
+        bang_bang_heading_change(wb.load_ship("otter"), 0.5, 0.3)
+    with pytest.raises(InputError, match="duration = 20.0 s"):
+        bang_bang_heading_change(wb.load_ship("container"), np.radians(40.0),
+                                 np.radians(15.0), duration=20.0)
+    t, _ = bang_bang_heading_change(wb.load_ship("tanker-nomoto2"), np.radians(20.0),
+                                    np.radians(30.0))
+    assert 0.0 < t < 200.0
+
+
+@pytest.mark.parametrize("value", ["kvlcc2", None, 3.0])
+def test_traffic_plant_objects_are_checked_where_they_enter(value):
+    """``Scenario.from_dict(traffic=...)`` names a target whose value is not a plant."""
+    from workbench.sim.scenario import traffic_facts
+
+    with pytest.raises(InputError, match=r"traffic\['target-1'\]"):
+        traffic_facts({"target-1": value})
+    with pytest.raises(InputError, match="expected a mapping"):
+        traffic_facts(["kvlcc2"])

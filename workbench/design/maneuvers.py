@@ -883,7 +883,7 @@ def bang_bang_heading_change(plant: Plant, change: float, rudder: float, h: floa
     Parameters
     ----------
     plant : Plant
-        A plant with ``psi`` and ``r`` states and the rudder as its first input; a
+        A plant with ``psi`` and ``r`` states and a rudder input ``delta``; a
         ``phi`` state (roll), if present, gives the peak heel.
     change : float
         Heading change, rad (> 0).
@@ -919,28 +919,37 @@ def bang_bang_heading_change(plant: Plant, change: float, rudder: float, h: floa
         if s not in names:
             raise InputError(f"plant {plant.name!r} has no state {s!r}: expected the "
                              "heading and yaw-rate states")
+    if "delta" not in plant.input_names:
+        raise InputError(f"plant {plant.name!r} has no input 'delta': expected a rudder")
     x0, u0 = plant.straight_run(plant.service_speed)
     kern = TrajectoryKernel(plant, chunk=400)
     ipsi, ir = plant.state_index("psi"), plant.state_index("r")
+    idelta = plant.input_index("delta")
     iphi = plant.state_index("phi") if "phi" in names else None
     n = int(round(duration / h))
 
-    def arrival(k: int) -> tuple[int, Array]:
+    def arrival(k: int) -> tuple[int | None, Array]:
+        """The step at which the yaw rate returns to 0 after a switch at step ``k`` (None:
+        not within the run), and the trajectory."""
         u = np.tile(u0, (n, 1))
-        u[:k, 0], u[k:, 0] = rudder, -rudder
+        u[:k, idelta], u[k:, idelta] = rudder, -rudder
         x = kern.simulate(x0, u, h)
         back = np.flatnonzero(x[k:, ir] <= 0.0)
-        if back.size == 0:
-            raise InputError(f"duration = {duration!r} s: the yaw rate does not return to 0 "
-                             f"after the switch at {k * h:g} s; expected a longer run")
-        return k + int(back[0]), x
+        return (k + int(back[0]) if back.size else None), x
 
+    # bisection on the switch step: a switch too late overshoots the change (or never
+    # brings the yaw rate back within the run), one too early stops short of it
     lo, hi = 1, n - 1
     while hi - lo > 1:
         mid = (lo + hi) // 2
         j, x = arrival(mid)
-        lo, hi = (mid, hi) if x[j, ipsi] < change else (lo, mid)
+        short = j is not None and x[j, ipsi] - x0[ipsi] < change
+        lo, hi = (mid, hi) if short else (lo, mid)
     j, x = arrival(hi)
+    if j is None or x[j, ipsi] - x0[ipsi] < change:
+        raise InputError(f"duration = {duration!r} s: the heading change of {change!r} rad "
+                         "is not reached with that rudder within the run; expected a longer "
+                         "run or a larger rudder")
     heel = (math.degrees(float(np.max(np.abs(x[: j + 1, iphi])))) if iphi is not None
             else float("nan"))
     return j * h, heel

@@ -65,11 +65,14 @@ from plants.core import Plant, casadi_name, compile_function
 from workbench.dynamics.actuators import Actuators
 from workbench.dynamics.integrate import Stepper
 from workbench.sim.compiled_tick import (
+    Uncovered,
     actuator_layout,
     actuator_params,
     actuators_sx,
     initial_accumulator,
     initial_estimate,
+    plain_matrix,
+    plain_number,
     quantise_sx,
     replaced,
     split_accumulator,
@@ -473,10 +476,13 @@ def _params(cl: Any) -> Array:
     gs, hs, rs = cl.sensors
     gate = gate_of(g)
     gains = ap.gains
+    plain_number(ap.tracking_time, "tracking_time")  # read by math.isfinite below
+    Qg = plain_matrix(g.Qd, "Qd", (2, 2))
     vals = {"h": cl.tick, "eu_h": cl.obs_period * cl.tick / 1, "alpha1": g.alpha1,
             "alpha2": g.alpha2,
-            "Qg00": g.Qd[0, 0], "Qg01": g.Qd[0, 1], "Qg10": g.Qd[1, 0], "Qg11": g.Qd[1, 1],
-            "R_h": he.R_heading[0, 0], "R_r": he.R_rot[0, 0],
+            "Qg00": Qg[0, 0], "Qg01": Qg[0, 1], "Qg10": Qg[1, 0], "Qg11": Qg[1, 1],
+            "R_h": plain_matrix(he.R_heading, "R_heading", (1, 1))[0, 0],
+            "R_r": plain_matrix(he.R_rot, "R_rot", (1, 1))[0, 0],
             "bound1": gate_of(he).bound(1), "bound2": gate.bound(2),
             "max_runs": gate.max_consecutive,
             "lx": gs.lx, "ly": gs.ly, "q_g": gs.q, "q_h": hs.q, "rot_gain": rs.gain,
@@ -492,13 +498,20 @@ def _params(cl: Any) -> Array:
             "turn_radius": float(getattr(ctl.wpm, "turn_radius", 0.0)),
             "drift_on": float(ctl.drift_lead is not None),
             "drift_c": ctl.drift_lead if ctl.drift_lead is not None else 0.0}
-    out = [float(vals[k]) for k in _PARAMS]
+    out = [plain_number(vals[k], k) for k in _PARAMS]
     # the heading EKF's discretisation over the observer period, as its predict computes
     # (and keeps) it
     Ad, Bd, Qd = he.discrete(cl.obs_period * cl.tick)
     Hg = np.zeros((2, 5))
     Hg[0, 0] = Hg[1, 1] = 1.0
-    for arr in (Ad, Bd, Qd, Hg, g.Rd, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 1.0])):
+    Hh, Hr = np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 1.0])
+    # the compiled filters are written for these measurement matrices: any other is the
+    # Python path's
+    H = he.measurement_matrices
+    if not (np.array_equal(g.measurement_matrix, Hg) and np.array_equal(H["heading"], Hh[None])
+            and np.array_equal(H["rot"], Hr[None])):
+        raise Uncovered("measurement matrices other than the filters' own")
+    for arr in (Ad, Bd, Qd, Hg, plain_matrix(g.Rd, "Rd", (2, 2)), Hh, Hr):
         out += np.asarray(arr, dtype=float).reshape(-1).tolist()
     out += actuator_params(cl.actuators)
     return np.array(out, dtype=float)
@@ -510,6 +523,9 @@ def _inputs(cl: Any, N: int) -> Array:
     nw = cl.plant.nw
     h = cl.tick
     ctl = cl.controller
+    for name, v in (("h", ctl.h), ("command_filter_T", ctl.autopilot.command_filter_T),
+                    ("T_f", ctl.observer.T_f)):
+        plain_number(v, name)  # the coefficients below are computed with them
     col = {name: nw + i for i, name in enumerate(_INPUTS)}
     inp = np.zeros((N, nw + len(_INPUTS)))
     inp[:, :nw] = cl.env.W[:N]
@@ -595,8 +611,11 @@ def run(cl: Any, log: Any, limits: tuple[Array, Array]) -> tuple[str, str] | Non
     nx, nu = plant.nx, plant.nu
     lay = _Layout(nx, nu, dead)
     N = n + 1
-    inp = _inputs(cl, N)
-    p = _params(cl)
+    try:
+        inp = _inputs(cl, N)
+        p = _params(cl)
+    except Uncovered:
+        return None  # nothing written yet: the Python path runs the loop
     acc0, _ = initial_accumulator(cl, dead, lay.ns)
     sl = lay.slots
     acc0[sl["xg"]] = obs.gnss.x

@@ -132,6 +132,28 @@ def actuators_sx(uc: list[Any], a_prev: list[Any], regs: Any, dead: tuple[int, .
     return ca.vertcat(*a_new), regs_new
 
 
+class Uncovered(Exception):
+    """A value a compiled tick would read is not what the Python path computes with: a
+    number of another type (a ``numpy.float32``, a string, a bool), a matrix of another
+    shape or kind. The run takes the Python path instead."""
+
+
+def plain_number(value: Any, name: str) -> float:
+    """``value`` as float when it is a plain real number (``int``, ``float``,
+    ``numpy.float64``, ``numpy.int64``); else :class:`Uncovered` (the Python path then
+    computes with the value as it is, or refuses it)."""
+    if type(value) not in (int, float, np.float64, np.int64):
+        raise Uncovered(f"{name} = {value!r} ({type(value).__name__}): not a plain number")
+    return float(value)
+
+
+def plain_matrix(value: Any, name: str, shape: tuple[int, ...]) -> Array:
+    """``value`` when it is a float64 array of ``shape``; else :class:`Uncovered`."""
+    if type(value) is not np.ndarray or value.dtype != np.float64 or value.shape != shape:
+        raise Uncovered(f"{name}: expected a float64 array of shape {shape}")
+    return value
+
+
 def actuator_params(acts: Actuators) -> list[float]:
     """The actuators' lo, hi, step_max, alpha per plant input, as :func:`actuators_sx`
     reads them."""
@@ -390,12 +412,13 @@ def _params(cl: Any) -> Array:
     pid, acts = cl.controller, cl.actuators
     hs = next(s for s in cl.sensors if isinstance(s, HeadingSensor))
     rs = next(s for s in cl.sensors if isinstance(s, RotSensor))
+    plain_number(pid.tracking_time, "tracking_time")  # read by math.isfinite below
     vals = {"h": cl.tick, "q_h": hs.q, "rot_gain": rs.gain, "rot_bias": rs.bias,
             "Kp": pid.Kp, "Kd": pid.Kd, "Ki": pid.Ki, "limit": pid.limit,
             "tf_on": float(pid.Tf > 0.0), "band": pid.integral_band, "Ti": pid.gains.Ti,
             "tt_finite": float(math.isfinite(pid.tracking_time)), "Tt": pid.tracking_time,
             "ki_pos": float(pid.Ki > 0.0), "r_d": cl.reference.get("r_d", 0.0)}
-    out = [float(vals[k]) for k in _PARAMS] + actuator_params(acts)
+    out = [plain_number(vals[k], k) for k in _PARAMS] + actuator_params(acts)
     return np.array(out, dtype=float)
 
 
@@ -458,13 +481,20 @@ def run(cl: Any, log: Any, limits: tuple[Array, Array]) -> tuple[str, str] | Non
     tc = [k * h for k in kc.tolist()]
     dts = [0.0] + [b - a for a, b in zip(tc[:-1], tc[1:], strict=True)]
     memo: dict[float, float] = {}
-    afs = [0.0 if pid.Tf <= 0.0 or dt <= 0.0 else
-           memo.setdefault(dt, -math.expm1(-dt / pid.Tf)) for dt in dts]
+    try:
+        Tf = plain_number(pid.Tf, "Tf")
+    except Uncovered:
+        return None  # nothing written yet: the Python path runs the loop
+    afs = [0.0 if Tf <= 0.0 or dt <= 0.0 else
+           memo.setdefault(dt, -math.expm1(-dt / Tf)) for dt in dts]
     inp[kc, col["ctl"]] = 1.0
     inp[kc[0], col["first"]] = 1.0
     inp[kc, col["dt"]] = dts
     inp[kc, col["af"]] = afs
-    p = _params(cl)
+    try:
+        p = _params(cl)
+    except Uncovered:
+        return None  # nothing written yet: the Python path runs the loop
     acc0, s0 = initial_accumulator(cl, dead, na)
     start = {k: float(initial.get(k, 0.0)) for k in _NAV}  # DirectObserver.reset
     acc0[s0 + _SCALARS.index("est_psi")] = start["psi"]

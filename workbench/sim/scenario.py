@@ -691,11 +691,18 @@ def traffic_facts(plants: Mapping[str, Any] | None) -> dict[str, dict[str, Any]]
         object's ``U0`` (m/s), ``L`` and ``B`` (m)
         (:func:`workbench.physics_bounds.plant_scale`); None without objects.
     """
+    if plants is None:
+        return None
+    if not isinstance(plants, Mapping):
+        raise InputError(f"traffic = {plants!r:.80}: expected a mapping of target names to "
+                         "plant objects")
     if not plants:
         return None
+    from plants.core import check_plant
     from workbench.physics_bounds import plant_scale
 
-    return {str(k): {"ship": str(p.name), **plant_scale(p)} for k, p in plants.items()}
+    return {str(k): {"ship": str(p.name), **plant_scale(p)}
+            for k, p in ((k, check_plant(v, f"traffic[{k!r}]")) for k, v in plants.items())}
 
 
 def _check_traffic(src: str, raw: Any, data: dict[str, Any],

@@ -179,3 +179,24 @@ def test_the_traffic_checks_read_the_plant_object_not_a_ship_file():
                                             r"y = 0\.0 m inside the own ship"):
         wb.run(Scenario.from_dict(_doc()), progress=False,
                traffic=[_head_on(_renamed(reg, "long", L=1.5 * reg.length), 380.0)])
+
+
+def test_the_own_ship_checks_read_the_plant_object_given():
+    """Invariant (the checks read the ship that runs), for the own ship: an initial surge
+    within 3 x the service speed of the object given (a KVLCC2 copy with U0 = 2 m/s:
+    at most 6 m/s, where the KVLCC2 file allows 23.9 m/s) is refused beyond it; the
+    registry's KVLCC2 object at the same speed runs, and the bound follows the object
+    through ``with_overrides``."""
+    reg = wb.load_ship("kvlcc2")
+    doc = _doc() | {"scenario": {"name": "x", "duration": 0.2}}
+    doc["ship"] = {"name": "slow", "initial": {"u": 7.0}}
+    slow = _renamed(reg, "slow", U0=2.0)
+    with pytest.raises(ScenarioError, match=r"ship\.initial\.u = 7\.0 m/s: expected within "
+                                            r"\+-6 m/s \(3 x the service speed"):
+        Scenario.from_dict(doc, plant=slow)
+    doc["ship"] = {"name": "kvlcc2", "initial": {"u": 7.0}}
+    sc = Scenario.from_dict(doc, plant=reg)
+    assert wb.run(sc, plant=reg, progress=False).status == "ok"
+    sc = Scenario.from_dict(doc | {"ship": {"name": "slow"}}, plant=slow)
+    with pytest.raises(ScenarioError, match=r"ship\.initial\.u = 7\.0 m/s"):
+        sc.with_overrides({"ship.initial.u": 7.0})

@@ -595,9 +595,10 @@ def without_traffic(scenario: Scenario) -> Scenario:
     for ch in ("ais", "radar"):
         raw.get("sensors", {}).pop(ch, None)
     src = f"{scenario.source or scenario.name} (without traffic)"
-    data = validate_scenario(raw, src, scenario.plant_info)
+    data = validate_scenario(raw, src, scenario.plant_info, None, scenario.plant_scale)
     return Scenario(scenario.name, data["ship"]["_family"], scenario.description, data,
-                    scenario.source, dict(scenario.overrides), scenario.plant_info)
+                    scenario.source, dict(scenario.overrides), scenario.plant_info,
+                    plant_scale=scenario.plant_scale)
 
 
 def _hold_estimates(log: RunLog) -> None:

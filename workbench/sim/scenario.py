@@ -510,7 +510,8 @@ def _check_multiple(src: str, key: str, seconds: float, tick: float) -> None:
 
 def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>",
                       plant_info: tuple[str, tuple[str, ...]] | None = None,
-                      traffic_info: Mapping[str, Mapping[str, Any]] | None = None
+                      traffic_info: Mapping[str, Mapping[str, Any]] | None = None,
+                      plant_scale: Mapping[str, float] | None = None
                       ) -> dict[str, Any]:
     """Validate a raw scenario document and return the clean nested dict.
 
@@ -528,6 +529,9 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>",
         (:func:`traffic_facts`): a ``[[traffic]]`` table of that name whose ``ship`` is
         the object's name is checked against them, and its ship need not be a
         registered one.
+    plant_scale : mapping, optional
+        ``U0`` (m/s), ``L`` and ``B`` (m) of the plant object that replaces the ship
+        (:func:`own_scale`): the initial-state checks read them instead of a ship file.
 
     Returns
     -------
@@ -659,8 +663,9 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>",
     _check_ship(src, data, plant_info)
     from workbench.physics_bounds import check_scenario_physics, ship_scale
 
-    check_scenario_physics(src, data, ScenarioError, ship_scale(data["ship"]["name"], plant_info),
-                           traffic_info)
+    scale = ship_scale(data["ship"]["name"], plant_info) if plant_info is None else (
+        dict(plant_scale) if plant_scale else None)
+    check_scenario_physics(src, data, ScenarioError, scale, traffic_info)
     return data
 
 
@@ -674,6 +679,23 @@ def _check_traffic_ship(src: str, key: str, ship: str) -> None:
         ship_file(ship)
     except WorkbenchError as exc:
         raise ScenarioError(f"{src}: {key}: {exc} (or \"kinematic\")") from None
+
+
+def own_scale(plant: Any) -> dict[str, float] | None:
+    """The facts the initial-state checks read of a plant object given as the own ship:
+    ``U0`` (m/s), ``L`` and ``B`` (m) (:func:`workbench.physics_bounds.plant_scale`), or
+    None when its service speed or length is not positive (as for a ship file without
+    them: the speed checks then use their absolute bounds)."""
+    if plant is None:
+        return None
+    from workbench.physics_bounds import plant_scale
+
+    s = plant_scale(plant)
+    if not (s["U0"] > 0 and s["L"] > 0 and math.isfinite(s["U0"]) and math.isfinite(s["L"])):
+        return None
+    if not (math.isfinite(s["B"]) and s["B"] > 0):
+        del s["B"]
+    return s
 
 
 def traffic_facts(plants: Mapping[str, Any] | None) -> dict[str, dict[str, Any]] | None:
@@ -815,6 +837,9 @@ class Scenario:
     traffic_info : dict or None
         By target name, the facts of a plant object given as that target's ship
         (:func:`traffic_facts`), which the traffic checks read instead of a ship file.
+    plant_scale : dict or None
+        The service speed, length and beam of the plant object given in place of the
+        ship (:func:`own_scale`), which the initial-state checks read.
 
     Examples
     --------
@@ -834,6 +859,7 @@ class Scenario:
     overrides: dict[str, Any] = field(default_factory=dict)
     plant_info: tuple[str, tuple[str, ...]] | None = None
     traffic_info: dict[str, dict[str, Any]] | None = None
+    plant_scale: dict[str, float] | None = None
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any], source: str = "<dict>",
@@ -890,10 +916,11 @@ class Scenario:
         if isinstance(raw.get("ship"), dict):
             raw["ship"].pop("_family", None)
         facts = traffic_facts(traffic)
-        data = validate_scenario(raw, source, info, facts)
+        scale = own_scale(plant)
+        data = validate_scenario(raw, source, info, facts, scale)
         sc = data["scenario"]
         return cls(sc["name"], data["ship"]["_family"], sc["description"], data, None,
-                   plant_info=info, traffic_info=facts)
+                   plant_info=info, traffic_info=facts, plant_scale=scale)
 
     @property
     def duration(self) -> float:
@@ -936,10 +963,11 @@ class Scenario:
                 node = nxt
             node[parts[-1]] = value
         src = f"{self.source or self.name} (with overrides {dict(overrides)!r})"
-        data = validate_scenario(raw, src, self.plant_info, self.traffic_info)
+        data = validate_scenario(raw, src, self.plant_info, self.traffic_info,
+                                 self.plant_scale)
         return Scenario(self.name, data["ship"]["_family"], self.description, data, self.source,
                         {**self.overrides, **dict(overrides)}, self.plant_info,
-                        self.traffic_info)
+                        self.traffic_info, self.plant_scale)
 
 
 def scenario_path(name_or_path: str | Path) -> Path:

@@ -78,6 +78,7 @@ from workbench.sim.compiled_tick import (
     split_accumulator,
     wrap_sx,
 )
+from workbench.sim.protocols import reset_for_run
 from workbench.sim.sensors import GnssSensor, HeadingSensor, RotSensor
 
 __all__ = ["not_covered", "prepare", "run", "CTL_DIAG"]
@@ -599,12 +600,7 @@ def run(cl: Any, log: Any, limits: tuple[Array, Array]) -> tuple[str, str] | Non
         return None
     f, f0 = fns
     ctl, obs = cl.controller, cl.observer
-    obs.reset(initial_estimate(cl))
-    for part in (obs, obs.gnss, obs.heading):  # as the engine's Python path resets them
-        gate = getattr(part, "innovation_gate", None)
-        if gate is not None:
-            gate.reset()
-    ctl.reset()
+    reset_for_run(obs, ctl, initial_estimate(cl))  # as the Python path resets them
     lo, hi = limits
     if not ((cl.x0 >= lo) & (cl.x0 <= hi)).all():
         return None

@@ -64,6 +64,7 @@ from numpy.typing import NDArray
 from plants.core import Plant, casadi_name, compile_function
 from workbench.dynamics.actuators import Actuators
 from workbench.dynamics.integrate import Stepper
+from workbench.sim.protocols import reset_for_run
 from workbench.sim.sensors import GnssSensor, HeadingSensor, LogSensor, RotSensor, WindSensor
 from workbench.sim.series import forward_fill
 
@@ -448,8 +449,7 @@ def run(cl: Any, log: Any, limits: tuple[Array, Array]) -> tuple[str, str] | Non
         return None
     pid, obs = cl.controller, cl.observer
     initial = initial_estimate(cl)
-    obs.reset(initial)
-    pid.reset()
+    reset_for_run(obs, pid, initial)  # as the Python path resets them
     nx, nu, nw = plant.nx, plant.nu, plant.nw
     D = sum(dead)
     na = nx + 2 * nu + D + len(_SCALARS)
@@ -483,6 +483,7 @@ def run(cl: Any, log: Any, limits: tuple[Array, Array]) -> tuple[str, str] | Non
     memo: dict[float, float] = {}
     try:
         Tf = plain_number(pid.Tf, "Tf")
+        p = _params(cl)
     except Uncovered:
         return None  # nothing written yet: the Python path runs the loop
     afs = [0.0 if Tf <= 0.0 or dt <= 0.0 else
@@ -491,10 +492,6 @@ def run(cl: Any, log: Any, limits: tuple[Array, Array]) -> tuple[str, str] | Non
     inp[kc[0], col["first"]] = 1.0
     inp[kc, col["dt"]] = dts
     inp[kc, col["af"]] = afs
-    try:
-        p = _params(cl)
-    except Uncovered:
-        return None  # nothing written yet: the Python path runs the loop
     acc0, s0 = initial_accumulator(cl, dead, na)
     start = {k: float(initial.get(k, 0.0)) for k in _NAV}  # DirectObserver.reset
     acc0[s0 + _SCALARS.index("est_psi")] = start["psi"]

@@ -82,6 +82,7 @@ from workbench.sim.aftermath import finish_files, finish_metrics
 from workbench.sim.components import CONTROLLERS, METRICS, OBSERVERS, resolve
 from workbench.sim.environment import Environment, build_environment
 from workbench.sim.metrics.context import RunContext, context_from
+from workbench.sim.protocols import reset_for_run
 from workbench.sim.scenario import Scenario, load_scenario
 from workbench.sim.sensors import (
     GnssSensor,
@@ -748,15 +749,7 @@ def ticks(cl: ClosedLoop, log: RunLog) -> Any:
     truth = "truth" in consumed
     nav = plant.nav_indices()
     nav_idx = np.array(list(nav.values()), dtype=np.int64)
-    initial = plant.initial_estimate(cl.x0)
-    if callable(getattr(observer, "reset", None)):  # optional for objects
-        observer.reset(initial)
-    for part in (observer, *(getattr(observer, a, None) for a in ("gnss", "heading"))):
-        gate = getattr(part, "innovation_gate", None)
-        if gate is not None:
-            gate.reset()  # counts per run
-    if controller is not None and hasattr(controller, "reset"):
-        controller.reset()
+    reset_for_run(observer, controller, plant.initial_estimate(cl.x0))
     ctl_diag = getattr(controller, "diagnostics", None)
     obs_diag = getattr(observer, "diagnostics", None)
     declared = frozenset(getattr(controller, "commands", None) or plant.input_names)

@@ -28,8 +28,8 @@ from typing import Any
 
 from plants.errors import InputError
 
-__all__ = ["check_controller", "check_observer", "check_plant", "CONTROLLER_PROTOCOL",
-           "OBSERVER_PROTOCOL", "CHANNELS"]
+__all__ = ["check_controller", "check_observer", "check_plant", "reset_for_run",
+           "CONTROLLER_PROTOCOL", "OBSERVER_PROTOCOL", "CHANNELS"]
 
 #: method -> (argument names, required?) of each protocol
 CONTROLLER_PROTOCOL: dict[str, tuple[tuple[str, ...], bool]] = {
@@ -172,3 +172,28 @@ def check_observer(obj: Any) -> Any:
                          f"channels; expected some of {', '.join(CHANNELS)}")
     _check_rate(obj, "observer")
     return _copy(obj, "observer")
+
+
+def reset_for_run(observer: Any, controller: Any, initial: dict[str, Any]) -> None:
+    """Reset the parts at the start of a run, as every path of the tick loop does: the
+    observer with the plant's initial estimate (``reset(initial)``, when it has one), the
+    innovation gates of the observer and of its ``gnss`` / ``heading`` filters (their
+    counts are per run), then the controller (``reset()``, when it has one).
+
+    Parameters
+    ----------
+    observer : object
+        The loop's observer (protocol above).
+    controller : object or None
+        The loop's controller (None: an external policy's slot).
+    initial : dict
+        The navigation values of the initial state (``Plant.initial_estimate``).
+    """
+    if callable(getattr(observer, "reset", None)):  # optional for objects
+        observer.reset(initial)
+    for part in (observer, *(getattr(observer, a, None) for a in ("gnss", "heading"))):
+        gate = getattr(part, "innovation_gate", None)
+        if gate is not None:
+            gate.reset()  # counts per run
+    if controller is not None and hasattr(controller, "reset"):
+        controller.reset()

@@ -32,7 +32,7 @@ from workbench.limits import check_size
 __all__ = ["SCENARIO_BOUNDS", "SPEED_FACTOR", "MAX_SPECTRAL_COMPONENTS", "MAX_SPECTRAL_CELLS",
            "MAX_STEEPNESS", "MAX_LEVER_ARM_M", "MAX_TARGETS", "MAX_POSITION_M",
            "MAX_TARGET_SPEED", "MAX_TARGET_SIZE_M", "YAW_RATE_FACTOR", "check_scenario_physics",
-           "ship_scale", "plant_scale", "hulls_overlap"]
+           "ship_scale", "plant_scale", "own_ship_scale", "hulls_overlap"]
 
 #: dotted key -> (low, high, unit, reason); angles in the TOML's degrees.
 SCENARIO_BOUNDS: dict[str, tuple[float, float, str, str]] = {
@@ -374,7 +374,22 @@ def ship_scale(name: str, plant_info: Any = None) -> dict[str, float] | None:
         B = float(params.get("B", 0.0))
     except (WorkbenchError, KeyError, TypeError, ValueError):
         return None
-    out = {"U0": U0, "L": L} if U0 > 0 and L > 0 else None
-    if out is not None and math.isfinite(B) and B > 0:
-        out["B"] = B  # the beam, m, when the file gives one
+    return _scale(U0, L, B)
+
+
+def _scale(U0: float, L: float, B: float) -> dict[str, float] | None:
+    """``U0`` and ``L`` when both are positive (else None: the checks then use their
+    absolute bounds), with ``B`` when it is a positive finite beam."""
+    if not (U0 > 0 and L > 0 and math.isfinite(U0) and math.isfinite(L)):
+        return None
+    out = {"U0": U0, "L": L}
+    if math.isfinite(B) and B > 0:
+        out["B"] = B  # the beam, m, when known
     return out
+
+
+def own_ship_scale(plant: Any) -> dict[str, float] | None:
+    """The facts of a plant object given as the own ship that the initial-state checks
+    read (:func:`plant_scale`, kept as :func:`ship_scale` keeps a file's), or None."""
+    s = plant_scale(plant)
+    return _scale(s["U0"], s["L"], s["B"])

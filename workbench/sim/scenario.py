@@ -531,7 +531,8 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<memory>",
         registered one.
     plant_scale : mapping, optional
         ``U0`` (m/s), ``L`` and ``B`` (m) of the plant object that replaces the ship
-        (:func:`own_scale`): the initial-state checks read them instead of a ship file.
+        (:func:`workbench.physics_bounds.own_ship_scale`): the initial-state checks read
+        them instead of a ship file.
 
     Returns
     -------
@@ -681,23 +682,6 @@ def _check_traffic_ship(src: str, key: str, ship: str) -> None:
         raise ScenarioError(f"{src}: {key}: {exc} (or \"kinematic\")") from None
 
 
-def own_scale(plant: Any) -> dict[str, float] | None:
-    """The facts the initial-state checks read of a plant object given as the own ship:
-    ``U0`` (m/s), ``L`` and ``B`` (m) (:func:`workbench.physics_bounds.plant_scale`), or
-    None when its service speed or length is not positive (as for a ship file without
-    them: the speed checks then use their absolute bounds)."""
-    if plant is None:
-        return None
-    from workbench.physics_bounds import plant_scale
-
-    s = plant_scale(plant)
-    if not (s["U0"] > 0 and s["L"] > 0 and math.isfinite(s["U0"]) and math.isfinite(s["L"])):
-        return None
-    if not (math.isfinite(s["B"]) and s["B"] > 0):
-        del s["B"]
-    return s
-
-
 def traffic_facts(plants: Mapping[str, Any] | None) -> dict[str, dict[str, Any]] | None:
     """The facts the scenario checks read of plant objects given as targets' ships.
 
@@ -839,7 +823,8 @@ class Scenario:
         (:func:`traffic_facts`), which the traffic checks read instead of a ship file.
     plant_scale : dict or None
         The service speed, length and beam of the plant object given in place of the
-        ship (:func:`own_scale`), which the initial-state checks read.
+        ship (:func:`workbench.physics_bounds.own_ship_scale`), which the initial-state
+        checks read.
 
     Examples
     --------
@@ -916,7 +901,9 @@ class Scenario:
         if isinstance(raw.get("ship"), dict):
             raw["ship"].pop("_family", None)
         facts = traffic_facts(traffic)
-        scale = own_scale(plant)
+        from workbench.physics_bounds import own_ship_scale
+
+        scale = None if plant is None else own_ship_scale(plant)
         data = validate_scenario(raw, source, info, facts, scale)
         sc = data["scenario"]
         return cls(sc["name"], data["ship"]["_family"], sc["description"], data, None,

@@ -45,6 +45,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from benchmarks.claims import seed_list  # noqa: E402 - the seed ranges as the claims write them
+
 JSON_PATH = ROOT / "docs" / "bench.json"
 MD_PATH = ROOT / "docs" / "benchmarks.md"
 
@@ -546,11 +548,6 @@ def _span(values: Sequence[float], fmt: str) -> str:
     return format(lo, fmt) if lo == hi else f"{format(lo, fmt)}-{format(hi, fmt)}"
 
 
-def _seeds(seeds: Sequence[int]) -> str:
-    s = sorted(seeds)
-    return f"{s[0]}-{s[-1]}" if s == list(range(s[0], s[-1] + 1)) else ", ".join(map(str, s))
-
-
 def _chosen_note(chosen: Any, seeds: Sequence[int]) -> str:
     """`` (settings chosen on S)`` when the study's JSON names scored seeds some setting was
     chosen on (``chosen_on``: a list, or lists by setting), else ``" (held out)"``."""
@@ -558,7 +555,7 @@ def _chosen_note(chosen: Any, seeds: Sequence[int]) -> str:
         return ""
     lists = chosen.values() if isinstance(chosen, Mapping) else [chosen]
     inside = sorted({int(s) for v in lists for s in v} & set(seeds))
-    return f" (settings chosen on {_seeds(inside)})" if inside else " (held out)"
+    return f" (settings chosen on {seed_list(inside)})" if inside else " (held out)"
 
 
 def block_berthing_studies(studies: Mapping[str, Mapping[str, Any]]) -> str:
@@ -586,7 +583,7 @@ def block_berthing_studies(studies: Mapping[str, Mapping[str, Any]]) -> str:
                 load = _span([m["load_average_start"][0], m["load_average_end"][0]], ".1f")
             name = f"{label}, `{variant}`" if variant else label
             seeds = [r["seed"] for r in runs]
-            out.append(f"| [{page}]({page}) | {name} | {_seeds(seeds)}"
+            out.append(f"| [{page}]({page}) | {name} | {seed_list(seeds)}"
                        f"{_chosen_note(d.get('chosen_on'), seeds)} | "
                        f"{met} of {len(runs)} | "
                        f"{_span([r['final_position_error_m'] for r in runs], '.4f')} | "

@@ -389,7 +389,7 @@ def study_los_tried(seeds: Sequence[int], jobs: int) -> dict[str, Any]:
         md.append(f"| {name} | " + ", ".join(
             f"`{k} = {v:g}`" if isinstance(v, float) else f"`{k} = {v!r}`"
             for k, v in over.items())
-                  + f" | {_seed_list(tried)} | {d['median']:.1f} ({d['min']:.1f}-"
+                  + f" | {seed_list(tried)} | {d['median']:.1f} ({d['min']:.1f}-"
                   f"{d['max']:.1f}) | {r['median']:.1f} ({r['min']:.1f}-{r['max']:.1f}) |")
     return {"scenario": LOS_SCENARIO, "seeds": [], "chosen_on": [], "rows": rows,
             "markdown": md}
@@ -846,8 +846,8 @@ def render(doc: Mapping[str, Any]) -> str:
         s = st["los"]
         lines += ["## LOS path following (`kvlcc2-los-gnss-ekf`)", "",
                   f"Scored seeds {s['seeds'][0]}-{s['seeds'][-1]}; parameters chosen on seeds "
-                  f"{_seed_list(s['chosen_on'])}"
-                  + (f"; seeds {_seed_list(s['looked_at']['seeds'])} were in view for "
+                  f"{seed_list(s['chosen_on'])}"
+                  + (f"; seeds {seed_list(s['looked_at']['seeds'])} were in view for "
                      f"{s['looked_at']['for']}" if "looked_at" in s else "") + ".", "",
                   f"- path deviation RMS: {_fmt(s['path_deviation_rms_m'], 'm')}",
                   f"- rudder saturated: {_fmt(s['rudder_saturated_pct'], '%')}",
@@ -865,7 +865,7 @@ def render(doc: Mapping[str, Any]) -> str:
                 f"`maneuver_turn`; {ramp}): radius {g['turn_radius']:.0f} m, wheel-over leads "
                 f"{_nums(g['wheel_over_lead'])} m, rate limit U/{g['min_turn_radius']:.0f} m, "
                 f"drift lead {g['drift_lead']:.0f} m; the fraction chosen on seeds "
-                f"{_seed_list(s['chosen_on'])}, the design frozen before the scored seeds "
+                f"{seed_list(s['chosen_on'])}, the design frozen before the scored seeds "
                 "were run.", ""]
         if "tuned" in s:
             d = s["tuned"]
@@ -918,7 +918,7 @@ def _nums(values: Sequence[float]) -> str:
     return ", ".join(f"{v:.0f}" for v in values)
 
 
-def _seed_list(seeds: Sequence[int]) -> str:
+def seed_list(seeds: Sequence[int]) -> str:
     """``[1, 2, 3, 4, 21, 22, 23]`` -> ``"1-4, 21-23"``."""
     parts: list[str] = []
     for s in sorted(seeds):
@@ -962,8 +962,8 @@ def _los_fillet_block(s: Mapping[str, Any], tried: Mapping[str, Any] | None) -> 
         f"{_nums(m['course_ramp_m'])} m (starboard, port), and a ramp as fast as the yaw "
         "rate (`fillet_ramp = \"yaw\"`, the default) leads the course the ship can fly (the "
         "`fillet_ramp = \"yaw\"` figures in the block above). Its one constant "
-        f"({g['fraction']:g} of the limit) was chosen on seeds {_seed_list(s['chosen_on'])}, "
-        f"the design frozen before the scored seeds {_seed_list(s['seeds'])} were run.\n\n")
+        f"({g['fraction']:g} of the limit) was chosen on seeds {seed_list(s['chosen_on'])}, "
+        f"the design frozen before the scored seeds {seed_list(s['seeds'])} were run.\n\n")
     miss = sum(v > t["rudder_saturated_pct"]["target"]
                for v in t["rudder_saturated_pct"]["values"])
     text += (
@@ -980,10 +980,10 @@ def _los_fillet_block(s: Mapping[str, Any], tried: Mapping[str, Any] | None) -> 
         tr = rows["tuned"]["rudder_saturated_pct"]
         over = [r["seed"] for r in rows["tuned"]["runs"]
                 if 100 * r["rudder_saturated_fraction"] > tr["target"]]
-        text += (f"; on seeds {_seed_list(rows['tuned']['seeds'])}, where it was scored "
+        text += (f"; on seeds {seed_list(rows['tuned']['seeds'])}, where it was scored "
                  f"before, its rudder is at its limit {_range_pct(tr)} % of the run, over "
                  f"the target on {len(over)}"
-                 + (f" (seed{'s' if len(over) > 1 else ''} {_seed_list(over)})" if over
+                 + (f" (seed{'s' if len(over) > 1 else ''} {seed_list(over)})" if over
                     else ""))
     text += ". "
     if "plain" in rows and "tuned" in rows:
@@ -994,7 +994,7 @@ def _los_fillet_block(s: Mapping[str, Any], tried: Mapping[str, Any] | None) -> 
             "Deriving the fillet from the turning test with the plain construction "
             "(`turn_rudder = 20`: lead = advance - transfer, radius = transfer, ramp = the "
             "run to 63 % of the steady yaw rate; the tuned rate limit kept) was tried on "
-            f"seeds {_seed_list(p['seeds'])}: path deviation RMS "
+            f"seeds {seed_list(p['seeds'])}: path deviation RMS "
             f"{_range_pct(p['path_deviation_rms_m'])} m against "
             f"{_range_pct(td['path_deviation_rms_m'])} m with the tuned fillet, rudder at its "
             f"limit {_range_pct(p['rudder_saturated_pct'])} % against "
@@ -1007,7 +1007,7 @@ def _los_fillet_block(s: Mapping[str, Any], tried: Mapping[str, Any] | None) -> 
     text += (
         "The turning-test fillet with the yaw-rate ramp at "
         f"{mv['overrides']['controller.fillet_rudder_fraction']:g} of the limit (the fraction "
-        f"chosen on seeds {_seed_list(mv['chosen_on'])}) "
+        f"chosen on seeds {seed_list(mv['chosen_on'])}) "
         + ("meets both targets on every held-out seed" if both
            else "does not meet both targets on every held-out seed")
         + " (the figures in the block above).\n\n")
@@ -1026,7 +1026,7 @@ def _los_fillet_block(s: Mapping[str, Any], tried: Mapping[str, Any] | None) -> 
             "; with the turning tests' curvature instead (`feedforward = \"turning\"`) the "
             f"path deviation RMS is {_range_pct(dt['path_deviation_rms_m'])} m and the rudder "
             f"is at its limit {_range_pct(dt['rudder_saturated_pct'])} % of the run (seeds "
-            f"{_seed_list(dt['seeds'])}, where it was tried; "
+            f"{seed_list(dt['seeds'])}, where it was tried; "
             + " and ".join(f"{w} target {'met' if dt[k]['met'] else 'NOT met'}"
                            for w, k in (("deviation", "path_deviation_rms_m"),
                                         ("saturation", "rudder_saturated_pct")))
@@ -1045,7 +1045,7 @@ def readme_blocks(doc: Mapping[str, Any]) -> dict[str, str]:
         out["los"] = (
             f"On `{s['scenario']}`, over the held-out seeds {s['seeds'][0]}-"
             f"{s['seeds'][-1]} (its parameters were chosen on seeds "
-            f"{_seed_list(s['chosen_on'])}), the path deviation RMS is "
+            f"{seed_list(s['chosen_on'])}), the path deviation RMS is "
             f"{d['min']:.1f}-{d['max']:.1f} m (median {d['median']:.1f} m; target 0.1 L = "
             f"{d['target']:.0f} m: met on {100 * d['met_fraction']:.0f} % of the seeds"
             f"{'' if d['met'] else ', so NOT met'}, worst-seed margin {d['margin']:+.1f} m), "
@@ -1183,7 +1183,7 @@ def readme_blocks(doc: Mapping[str, Any]) -> dict[str, str]:
                        b["min_quay_clearance_m"])
         out["berthing-rti1"] = (
             "The real-time iteration proper (`rti_steps = 1`, one QP per sample) on held-out "
-            f"seeds {_seed_list(b['seeds'])} ({b['machine']['cpu']}): targets met on "
+            f"seeds {seed_list(b['seeds'])} ({b['machine']['cpu']}): targets met on "
             f"{b['targets_met']} of {len(b['runs'])}, contact in {b['contacts']}; final "
             f"position error {pos['min']:.4f}-{pos['max']:.4f} m (median {pos['median']:.4f} m; "
             f"worst-seed margin {pos['margin']:+.4f} m), heading {hd['min']:.2f}-"
@@ -1249,10 +1249,10 @@ def _held_out_text(doc: Mapping[str, Any], seen: Sequence[int] = ()) -> str:
     whether ``seen`` of them were run before with an earlier scheme."""
     inside = _chosen_inside(doc)
     before = sorted(set(seen) & set(doc["seeds"]))
-    notes = ([f"`rti_tolerance` chosen on {_seed_list(inside)}"] if inside else [])
-    notes += ([f"{_seed_list(before)} run before with the unguarded real-time scheme"]
+    notes = ([f"`rti_tolerance` chosen on {seed_list(inside)}"] if inside else [])
+    notes += ([f"{seed_list(before)} run before with the unguarded real-time scheme"]
               if before else [])
-    return f"{_seed_list(doc['seeds'])} (" + ("; ".join(notes) or "held out") + ")"
+    return f"{seed_list(doc['seeds'])} (" + ("; ".join(notes) or "held out") + ")"
 
 
 def _rti_machine(*docs: Mapping[str, Any]) -> str:
@@ -1320,9 +1320,9 @@ def study_blocks(root: Path = ROOT) -> dict[str, str]:
                  + "".join(f"; `{k.split('.', 1)[1]} = {val}`" for k, val in over.items())
                  + ")")
         lines.append(_berth_row(
-            label, rows, f"{_seed_list(ipopt['seeds'])} (held out; variants chosen on "
-            f"{_seed_list(ipopt['chosen_on'])})" if ipopt.get("held_out")
-            else _seed_list(ipopt["seeds"]),
+            label, rows, f"{seed_list(ipopt['seeds'])} (held out; variants chosen on "
+            f"{seed_list(ipopt['chosen_on'])})" if ipopt.get("held_out")
+            else seed_list(ipopt["seeds"]),
             f"iterations {_span([r['iterations_median'] for r in rows], 1)} (cap "
             f"{rows[0]['max_iter']}); inexact plans used "
             f"{_span([r['inexact_solves_accepted'] for r in rows], 0)} per run",
@@ -1369,7 +1369,7 @@ def study_blocks(root: Path = ROOT) -> dict[str, str]:
     other = [g for g in guarded if g not in held]
     p95 = [r["solve_cpu_ms_warm_p95"] for rows in ip_rows.values() for r in rows]
     ip_goal = 20.0  # ms: the p95 solve goal of IPOPT (ipopt_berthing.py)
-    parts = [f"on the held-out seeds {_seed_list(g['seeds'])} (no setting chosen on them, "
+    parts = [f"on the held-out seeds {seed_list(g['seeds'])} (no setting chosen on them, "
              f"never run before) the guarded real-time scheme meets {verdict(g)}"
              for g in held]
     parts += [f"on seeds {_held_out_text(g, seen)} it meets {verdict(g)}" for g in other]

@@ -42,6 +42,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from benchmarks.claims import parse_seeds  # noqa: E402 - the seed ranges as the claims read them
+
 SCENARIO = "container-heading-roll"
 #: the turning-circle rudder angles of the heel table, deg
 RUDDERS = (5.0, 10.0, 20.0, 35.0)
@@ -49,11 +51,6 @@ RUDDERS = (5.0, 10.0, 20.0, 35.0)
 SPEED = 8.0
 #: the earlier design frequency the page compares the rudder's noise response with, rad/s
 WN_EARLIER = 0.05
-
-
-def _seeds(spec: str) -> list[int]:
-    a, _, b = spec.partition("-")
-    return list(range(int(a), int(b or a) + 1))
 
 
 def design() -> dict[str, Any]:
@@ -203,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         from workbench.sim.save import machine_info
 
-        doc = {"design": design(), "closed_loop": closed_loop(_seeds(args.seeds)),
+        doc = {"design": design(), "closed_loop": closed_loop(parse_seeds(args.seeds)),
                "machine": machine_info()}
         Path(args.json).write_text(json.dumps(doc, indent=1) + "\n")
     update(Path(args.docs), blocks(doc))

@@ -54,10 +54,9 @@ MD_PATH = ROOT / "docs" / "benchmarks.md"
 # ---------------------------------------------------------------- measure
 def _load() -> list[float] | None:
     """Load averages (1, 5, 15 min) of the machine, or None where the OS has none."""
-    try:
-        return [round(v, 2) for v in os.getloadavg()]
-    except OSError:
-        return None
+    from workbench.bench.timing import load_average
+
+    return load_average() or None
 
 
 def _utc() -> str:

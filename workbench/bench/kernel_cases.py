@@ -17,11 +17,12 @@ absolute figures depend on what else runs.
 from __future__ import annotations
 
 import math
-import os
 import time
 from typing import Any
 
 import numpy as np
+
+from workbench.bench.timing import load_average
 
 __all__ = ["turning_kvlcc2_kernel_case", "cmaes_generation_case"]
 
@@ -45,11 +46,6 @@ def _best(fn: Any, repeat: int, block_s: float = 0.2) -> float:
     return best
 
 
-def _load() -> list[float]:
-    try:
-        return [round(v, 2) for v in os.getloadavg()]
-    except OSError:
-        return []
 
 
 def _turn_schedule(plant: Any, rudder: float, duration: float, h: float) -> tuple[Any, Any]:
@@ -163,7 +159,7 @@ def turning_kvlcc2_kernel_case(duration: float = 1500.0, repeat: int = 5,
         "reference": f"turning_circle (its default step, h = {ref.settings['h_s']} s)",
         "reference_s": ref_s,
         "ratio_reference_over_project": ref_s / wall,
-        "load_avg": _load(),
+        "load_avg": load_average(),
     }
 
 
@@ -223,5 +219,5 @@ def cmaes_generation_case(candidates: int = 16, windows: int = 10, steps: int = 
         "reference_s": ref_s,
         "ratio_reference_over_project": ref_s / wall,
         "target_s": 0.05,
-        "load_avg": _load(),
+        "load_avg": load_average(),
     }

@@ -15,14 +15,13 @@ means).
 from __future__ import annotations
 
 import math
-import os
 import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from workbench.bench.timing import best_time
+from workbench.bench.timing import best_time, load_average
 
 __all__ = ["turning_kvlcc2_default_case"]
 
@@ -35,11 +34,6 @@ def _best(fn: Callable[[], Any], repeat: int, block_s: float = 0.2) -> float:
     return best_time(fn, max(1, math.ceil(block_s / once)), repeat)
 
 
-def _load() -> list[float]:
-    try:
-        return [round(v, 2) for v in os.getloadavg()]
-    except OSError:
-        return []
 
 
 def turning_kvlcc2_default_case(duration: float = 1500.0, repeat: int = 5) -> dict[str, Any]:
@@ -124,5 +118,5 @@ def turning_kvlcc2_default_case(duration: float = 1500.0, repeat: int = 5) -> di
                                            and max(peer_err.values()) < 1e-3),
         "fixed_0_5s_s": fixed_s,
         "ratio_fixed_0_5s_over_project": fixed_s / wall,
-        "load_avg": _load(),
+        "load_avg": load_average(),
     }

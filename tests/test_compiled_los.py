@@ -16,7 +16,7 @@ import math
 from typing import Any
 
 import pytest
-from run_identity import as_objects, same_state
+from run_identity import as_objects, identical_runs, same_state
 
 from workbench.sim import compiled_los, compiled_tick, engine
 from workbench.sim.engine import build
@@ -78,21 +78,12 @@ def test_compiled_equals_python_path_bit_for_bit(monkeypatch: pytest.MonkeyPatch
     assert cl.tick_path == "compiled" and ref_cl.tick_path == "fast"
     assert fast.status == ref.status == "ok"
     assert fast.metrics["controller_held_samples"] == 0
-    a, b = fast.log, ref.log
-    assert a.n_valid == b.n_valid
+    a = fast.log
+    assert a.n_valid == len(a.X)  # the whole log is compared below
     seg = a.series("diag.segment")
     assert seg[0] == 0.0 and seg[-1] == 1.0 and a.series("diag.switched").sum() == 1.0
     assert a.series("diag.turn").max() == 1.0  # the arc was flown
-    for arr_a, arr_b in ((a.X, b.X), (a.U_cmd, b.U_cmd), (a.U_act, b.U_act)):
-        assert arr_a.tobytes() == arr_b.tobytes()
-    assert list(a.data) == list(b.data)  # same series, created in the same order
-    for key in a.data:
-        assert a.data[key].tobytes() == b.data[key].tobytes(), key
-    assert a.held_ticks == b.held_ticks
-    for key, val in fast.metrics.items():
-        other = ref.metrics[key]
-        assert val == other or (isinstance(val, float) and math.isnan(val)
-                                and math.isnan(other)), key
+    identical_runs(fast, ref)
     for name in ("gnss", "heading"):
         obs, ref_obs = getattr(cl.observer, name), getattr(ref_cl.observer, name)
         assert obs.x.tobytes() == ref_obs.x.tobytes() and obs.P.tobytes() == ref_obs.P.tobytes()
@@ -125,18 +116,9 @@ def test_builtin_objects_take_the_compiled_tick_with_the_object_paths_results(
         ref = engine.execute(ref_cl)
     assert cl.tick_path == "compiled" and ref_cl.tick_path == "objects"
     assert res.status == ref.status == "ok" and res.metrics["controller_held_samples"] == 0
-    a, b = res.log, ref.log
-    assert a.n_valid == b.n_valid and a.series("diag.switched").sum() == 1.0
-    for arr_a, arr_b in ((a.X, b.X), (a.U_cmd, b.U_cmd), (a.U_act, b.U_act)):
-        assert arr_a.tobytes() == arr_b.tobytes()
-    assert list(a.data) == list(b.data)
-    for key in a.data:
-        assert a.data[key].tobytes() == b.data[key].tobytes(), key
-    assert a.held_ticks == b.held_ticks
-    for key, val in res.metrics.items():
-        other = ref.metrics[key]
-        assert val == other or (isinstance(val, float) and math.isnan(val)
-                                and math.isnan(other)), key
+    a = res.log
+    assert a.n_valid == len(a.X) and a.series("diag.switched").sum() == 1.0
+    identical_runs(res, ref)
     # the state compared below is a run's (the filters updated, the LOS observer stepped)
     assert cl.observer.gnss.nis_log and math.isfinite(cl.controller.observer._a)
     for part, ref_part in ((cl.controller, ref_cl.controller), (cl.observer, ref_cl.observer),

@@ -45,7 +45,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from benchmarks.claims import seed_list  # noqa: E402 - the seed ranges as the claims write them
+from benchmarks.claims import chosen_inside, seed_list  # noqa: E402 - as the claims read them
 
 JSON_PATH = ROOT / "docs" / "bench.json"
 MD_PATH = ROOT / "docs" / "benchmarks.md"
@@ -552,8 +552,7 @@ def _chosen_note(chosen: Any, seeds: Sequence[int]) -> str:
     chosen on (``chosen_on``: a list, or lists by setting), else ``" (held out)"``."""
     if chosen is None:
         return ""
-    lists = chosen.values() if isinstance(chosen, Mapping) else [chosen]
-    inside = sorted({int(s) for v in lists for s in v} & set(seeds))
+    inside = chosen_inside(chosen, seeds)
     return f" (settings chosen on {seed_list(inside)})" if inside else " (held out)"
 
 

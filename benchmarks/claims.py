@@ -1236,18 +1236,17 @@ def _berth_row(label: str, runs: Sequence[Mapping[str, Any]], seeds_text: str, w
             f" | {work} | {cpu} | {machine_text} |")
 
 
-def _chosen_inside(doc: Mapping[str, Any]) -> list[int]:
-    """The seeds of an ``rti_berthing.py`` JSON that some setting was chosen on."""
-    chosen = doc["chosen_on"]
-    on = {int(s) for v in (chosen.values() if isinstance(chosen, Mapping) else [chosen])
-          for s in v}
-    return sorted(on & set(doc["seeds"]))
+def chosen_inside(chosen: Any, seeds: Sequence[int]) -> list[int]:
+    """The ``seeds`` that some setting was chosen on, by a study JSON's ``chosen_on`` (a
+    list of seeds, or lists by setting)."""
+    lists = chosen.values() if isinstance(chosen, Mapping) else [chosen]
+    return sorted({int(s) for v in lists for s in v} & set(seeds))
 
 
 def _held_out_text(doc: Mapping[str, Any], seen: Sequence[int] = ()) -> str:
     """The seeds of an ``rti_berthing.py`` JSON, whether any setting was chosen on them and
     whether ``seen`` of them were run before with an earlier scheme."""
-    inside = _chosen_inside(doc)
+    inside = chosen_inside(doc["chosen_on"], doc["seeds"])
     before = sorted(set(seen) & set(doc["seeds"]))
     notes = ([f"`rti_tolerance` chosen on {seed_list(inside)}"] if inside else [])
     notes += ([f"{seed_list(before)} run before with the unguarded real-time scheme"]
@@ -1365,7 +1364,8 @@ def study_blocks(root: Path = ROOT) -> dict[str, str]:
                 f"{goal:g} ms, met on {sum(r['solve_cpu_ms_warm_median'] <= goal for r in runs)}"
                 f" of {len(runs)})")
 
-    held = [g for g in guarded if not _chosen_inside(g) and not set(seen) & set(g["seeds"])]
+    held = [g for g in guarded if not chosen_inside(g["chosen_on"], g["seeds"])
+            and not set(seen) & set(g["seeds"])]
     other = [g for g in guarded if g not in held]
     p95 = [r["solve_cpu_ms_warm_p95"] for rows in ip_rows.values() for r in rows]
     ip_goal = 20.0  # ms: the p95 solve goal of IPOPT (ipopt_berthing.py)
